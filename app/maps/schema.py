@@ -1,0 +1,131 @@
+"""Pydantic models of the map format and the fixed vocabularies it draws on.
+
+A map is a set of typed nodes (places, or decision points grouped into places)
+joined by directed edges, each labelled with one robot behavior and the
+landmarks passed along it.
+
+>>> m = NavMap.model_validate({"id": "tiny", "nodes": [
+...     {"id": "O-1", "type": "office"}, {"id": "C-1", "type": "corridor"}],
+...     "edges": [{"source": "O-1", "behavior": "oor", "target": "C-1"}]})
+>>> m.edges[0].behavior, m.node_index()["C-1"].place_id
+('oor', 'C-1')
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = [
+    "BEHAVIORS",
+    "BEHAVIOR_RULES",
+    "ID_PATTERN",
+    "LANDMARK_TYPES",
+    "MAX_EDGES",
+    "MAX_NODES",
+    "NODE_TYPES",
+    "OPEN_TYPES",
+    "ROOM_TYPES",
+    "Edge",
+    "Landmark",
+    "NavMap",
+    "Node",
+]
+
+BehaviorName = Literal[
+    "ool", "oor", "iol", "ior", "oio", "lt", "rt", "cf", "sp", "chl", "chr", "chs"
+]
+NodeType = Literal["room", "lab", "office", "kitchen", "hall", "corridor", "bathroom"]
+LandmarkType = Literal[
+    "bike", "bed", "bookshelf", "chair", "clock", "computer", "dustbin", "fridge", "lamp",
+    "locker", "photo", "printer", "shelf", "shoes", "sink", "sofa", "table", "tv", "vase",
+    "window",
+]
+
+BEHAVIORS: tuple[str, ...] = BehaviorName.__args__  # type: ignore[attr-defined]
+NODE_TYPES: tuple[str, ...] = NodeType.__args__  # type: ignore[attr-defined]
+LANDMARK_TYPES: tuple[str, ...] = LandmarkType.__args__  # type: ignore[attr-defined]
+
+ROOM_TYPES = frozenset({"room", "lab", "office", "kitchen", "bathroom"})
+OPEN_TYPES = frozenset({"corridor", "hall"})
+
+# behavior -> (allowed source types, allowed target types); checked on all 100 dataset maps.
+BEHAVIOR_RULES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "ool": (ROOM_TYPES, OPEN_TYPES),
+    "oor": (ROOM_TYPES, OPEN_TYPES),
+    "iol": (OPEN_TYPES, ROOM_TYPES),
+    "ior": (OPEN_TYPES, ROOM_TYPES),
+    "oio": (ROOM_TYPES, ROOM_TYPES),
+    "lt": (OPEN_TYPES, OPEN_TYPES),
+    "rt": (OPEN_TYPES, OPEN_TYPES),
+    "cf": (OPEN_TYPES, OPEN_TYPES),
+    "sp": (OPEN_TYPES, OPEN_TYPES),
+    "chl": (OPEN_TYPES, OPEN_TYPES),
+    "chr": (OPEN_TYPES, OPEN_TYPES),
+    "chs": (OPEN_TYPES, OPEN_TYPES),
+}
+
+MAX_NODES = 5_000
+MAX_EDGES = 20_000
+ID_PATTERN = r"^[A-Za-z0-9_.:@#\-]{1,64}$"
+
+Identifier = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-")]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Landmark(_Strict):
+    """Something the robot passes along an edge, on one side."""
+
+    type: LandmarkType
+    side: Literal["left", "right"]
+    count: Annotated[int, Field(ge=1, le=99)] | None = None
+
+    def token(self) -> str:
+        """The paper's attribute spelling: ``2lamp-r``."""
+        prefix = "" if self.count in (None, 1) else str(self.count)
+        return f"{prefix}{self.type}-{self.side[0]}"
+
+
+class Node(_Strict):
+    """A place, or a decision point inside the place named by ``place``."""
+
+    id: Identifier
+    type: NodeType
+    name: Annotated[str, Field(min_length=1, max_length=64)] | None = None
+    place: Identifier | None = None
+    x: float | None = None
+    y: float | None = None
+
+    @property
+    def place_id(self) -> str:
+        return self.place if self.place is not None else self.id
+
+
+class Edge(_Strict):
+    """One behavior that takes the robot from ``source`` to ``target``."""
+
+    source: Identifier
+    behavior: BehaviorName
+    target: Identifier
+    landmarks: Annotated[list[Landmark], Field(max_length=32)] = Field(default_factory=list)
+
+    def attr_token(self) -> str:
+        """The behavior with its landmark attributes: ``cf[2lamp-r,vase-l]``."""
+        if not self.landmarks:
+            return self.behavior
+        return f"{self.behavior}[{','.join(lm.token() for lm in self.landmarks)}]"
+
+
+class NavMap(_Strict):
+    """A whole map. Use :func:`app.maps.validate_map` to check it beyond its schema."""
+
+    id: Identifier
+    nodes: Annotated[list[Node], Field(min_length=1, max_length=MAX_NODES)]
+    edges: Annotated[list[Edge], Field(max_length=MAX_EDGES)]
+
+    def node_index(self) -> dict[str, Node]:
+        return {n.id: n for n in self.nodes}

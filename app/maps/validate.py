@@ -1,0 +1,207 @@
+"""Check a map document against the format and report every problem at once.
+
+>>> report = validate_map({"id": "m", "nodes": [{"id": "O-1", "type": "office"}],
+...     "edges": [{"source": "O-1", "behavior": "fly", "target": "C-9"}]})
+>>> for p in report.errors: print(p)
+edges[0].behavior: unknown behavior 'fly' (expected one of ool, oor, iol, ior, oio, lt, rt, cf, sp, chl, chr, chs)
+edges[0].target: unknown node 'C-9'
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import ValidationError
+
+from app.maps.schema import BEHAVIOR_RULES, BEHAVIORS, MAX_EDGES, MAX_NODES, NavMap
+
+__all__ = ["MapInvalid", "Problem", "ValidationReport", "load_map", "validate_map"]
+
+Granularity = Literal["place-level", "fine-grained"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a map, at a JSON location such as ``edges[12].target``."""
+
+    location: str
+    message: str
+    severity: Literal["error", "warning"] = "error"
+
+    def __str__(self) -> str:
+        return f"{self.location}: {self.message}"
+
+
+@dataclass
+class ValidationReport:
+    problems: list[Problem] = field(default_factory=list)
+    map: NavMap | None = None
+    granularity: Granularity | None = None
+
+    @property
+    def errors(self) -> list[Problem]:
+        return [p for p in self.problems if p.severity == "error"]
+
+    @property
+    def warnings(self) -> list[Problem]:
+        return [p for p in self.problems if p.severity == "warning"]
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors and self.map is not None
+
+
+class MapInvalid(ValueError):
+    """A map failed validation; ``problems`` lists every reason."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = problems
+        shown = "; ".join(str(p) for p in problems[:20])
+        more = f" (and {len(problems) - 20} more)" if len(problems) > 20 else ""
+        super().__init__(f"invalid map: {shown}{more}")
+
+
+def _loc(parts: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in parts:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(map)"
+
+
+def _schema_problems(err: ValidationError) -> list[Problem]:
+    problems = []
+    for e in err.errors():
+        loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p.startswith("literal[")))
+        msg = e["msg"]
+        if e["type"] == "literal_error" and loc and loc[-1] == "behavior":
+            msg = f"unknown behavior {e['input']!r} (expected one of {', '.join(BEHAVIORS)})"
+        elif e["type"] == "literal_error":
+            msg = f"unknown value {e['input']!r}: {msg.lower()}"
+        elif e["type"] == "string_pattern_mismatch":
+            msg = f"invalid id {e['input']!r}: 1-64 letters, digits or _.:@#-"
+        problems.append(Problem(_loc(loc), msg))
+    return problems
+
+
+def _as_list(value: Any) -> list[Any]:
+    return value if isinstance(value, list) else []
+
+
+def _semantic_problems(doc: dict[str, Any]) -> list[Problem]:
+    """Checks across records, done on the raw document so they run beside schema errors."""
+    problems: list[Problem] = []
+    nodes = _as_list(doc.get("nodes"))
+    edges = _as_list(doc.get("edges"))
+    if len(nodes) > MAX_NODES:
+        problems.append(Problem("nodes", f"{len(nodes)} nodes, more than the {MAX_NODES} allowed"))
+    if len(edges) > MAX_EDGES:
+        problems.append(Problem("edges", f"{len(edges)} edges, more than the {MAX_EDGES} allowed"))
+    types: dict[str, str] = {}
+    first_seen: dict[str, int] = {}
+    for i, node in enumerate(nodes):
+        if not isinstance(node, dict) or not isinstance(node.get("id"), str):
+            continue
+        nid = node["id"]
+        if nid in first_seen:
+            problems.append(Problem(f"nodes[{i}].id", f"duplicate node id {nid!r} "
+                                    f"(first at nodes[{first_seen[nid]}])"))
+            continue
+        first_seen[nid] = i
+        types[nid] = node.get("type") if isinstance(node.get("type"), str) else ""
+    seen_edges: dict[tuple[str, str, str], int] = {}
+    for i, edge in enumerate(edges):
+        if not isinstance(edge, dict):
+            continue
+        ends = {k: edge.get(k) for k in ("source", "target")}
+        for key, nid in ends.items():
+            if isinstance(nid, str) and nid not in types:
+                problems.append(Problem(f"edges[{i}].{key}", f"unknown node {nid!r}"))
+        src, beh, dst = edge.get("source"), edge.get("behavior"), edge.get("target")
+        if not (isinstance(src, str) and isinstance(beh, str) and isinstance(dst, str)):
+            continue
+        key3 = (src, beh, dst)
+        if key3 in seen_edges:
+            problems.append(Problem(f"edges[{i}]", f"duplicate edge {src} {beh} {dst} "
+                                    f"(first at edges[{seen_edges[key3]}])"))
+        seen_edges.setdefault(key3, i)
+        rule = BEHAVIOR_RULES.get(beh)
+        if rule is None or src not in types or dst not in types:
+            continue
+        for role, nid, allowed in (("source", src, rule[0]), ("target", dst, rule[1])):
+            if types[nid] and types[nid] not in allowed:
+                problems.append(Problem(
+                    f"edges[{i}].{role}",
+                    f"'{beh}' needs a {role} of type {'/'.join(sorted(allowed))}, "
+                    f"but {nid!r} is a {types[nid]}"))
+    return problems
+
+
+def _granularity(m: NavMap) -> tuple[Granularity, list[Problem]]:
+    """Fine-grained maps name places and never branch on a (source, behavior) pair."""
+    targets: dict[tuple[str, str], list[int]] = defaultdict(list)
+    for i, e in enumerate(m.edges):
+        targets[(e.source, e.behavior)].append(i)
+    branching = {k: v for k, v in targets.items() if len(v) > 1}
+    declares_places = any(n.place is not None and n.place != n.id for n in m.nodes)
+    self_loops = any(e.source == e.target for e in m.edges)
+    if declares_places:
+        problems = [
+            Problem(f"edges[{idx[1]}]", f"fine-grained map (nodes name their place) but "
+                    f"{src} {beh} already leads elsewhere (edges[{idx[0]}])")
+            for (src, beh), idx in branching.items()
+        ]
+        return "fine-grained", problems
+    if branching or self_loops:
+        return "place-level", []
+    return "fine-grained", []
+
+
+def validate_map(doc: Any) -> ValidationReport:
+    """Validate a parsed JSON document; never raises on bad input."""
+    if not isinstance(doc, dict):
+        return ValidationReport([Problem("(map)", "a map must be a JSON object")])
+    problems: list[Problem] = []
+    parsed: NavMap | None = None
+    try:
+        parsed = NavMap.model_validate(doc)
+    except ValidationError as err:
+        problems.extend(_schema_problems(err))
+    problems.extend(_semantic_problems(doc))
+    report = ValidationReport(problems)
+    if parsed is not None and not report.errors:
+        report.granularity, extra = _granularity(parsed)
+        report.problems.extend(extra)
+        report.map = parsed if not report.errors else None
+    return report
+
+
+def load_map(source: str | Path | dict[str, Any]) -> NavMap:
+    """Read and validate a map from a JSON file or document; raise :class:`MapInvalid`."""
+    if isinstance(source, dict):
+        doc: Any = source
+    else:
+        try:
+            doc = json.loads(Path(source).read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError) as err:
+            raise MapInvalid([Problem(str(source), f"cannot read: {err}")]) from err
+        except json.JSONDecodeError as err:
+            raise MapInvalid([Problem(str(source), f"not JSON: {err}")]) from err
+    report = validate_map(doc)
+    if not report.ok or report.map is None:
+        raise MapInvalid(report.errors)
+    return report.map
+
+
+def summarize(m: NavMap) -> dict[str, Any]:
+    """Counts people look at first: nodes by type, edges by behavior."""
+    return {
+        "id": m.id,
+        "nodes": len(m.nodes),
+        "edges": len(m.edges),
+        "node_types": dict(Counter(n.type for n in m.nodes)),
+        "behaviors": dict(Counter(e.behavior for e in m.edges)),
+    }
