@@ -1,0 +1,15 @@
+"""The ``navplan`` command line. Each command family lives in its own module."""
+
+from __future__ import annotations
+
+import typer
+
+from app.cli import maps as maps_cli
+
+app = typer.Typer(help="navplan: navigation instructions to behavioral robot plans.",
+                  no_args_is_help=True, add_completion=False)
+app.add_typer(maps_cli.app, name="maps")
+
+
+def main() -> None:
+    app()

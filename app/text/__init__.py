@@ -1,0 +1,1 @@
+"""Instruction preprocessing, vocabularies and word embeddings."""

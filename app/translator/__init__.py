@@ -1,0 +1,1 @@
+"""The translator: instruction + map + start node → plan."""
