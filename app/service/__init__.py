@@ -1,0 +1,1 @@
+"""The navplan HTTP service: FastAPI app, map catalog, inference and metrics."""

@@ -1,0 +1,180 @@
+"""The maps the service can plan on: bundled read-only files over an uploaded-map store.
+
+The catalog validates every write before it reaches the store, so a failed
+upload leaves the store exactly as it was. Parsed maps are cached by etag:
+a replaced map gets a new etag, so nothing stale is ever served, even when
+another replica changed the shared store.
+
+>>> import tempfile, pathlib
+>>> from app.service.store import SQLiteMapStore
+>>> doc = {"id": "tiny", "nodes": [{"id": "O-1", "type": "office"},
+...        {"id": "C-1", "type": "corridor"}],
+...        "edges": [{"source": "O-1", "behavior": "oor", "target": "C-1"}]}
+>>> with tempfile.TemporaryDirectory() as d:
+...     cat = MapCatalog(SQLiteMapStore(pathlib.Path(d) / "m.sqlite3"), {})
+...     rec = cat.create(doc)
+...     again = cat.get("tiny")
+...     cat.close()
+>>> rec.etag == again.etag, again.read_only, sorted(again.node_ids)
+(True, False, ['C-1', 'O-1'])
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from app.graph.behavioral import BehavioralGraph
+from app.maps.schema import NavMap
+from app.maps.validate import MapInvalid, Problem, load_map, validate_map
+from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStore
+
+__all__ = ["IdMismatch", "MapCatalog", "MapRecord", "canonical", "load_bundled"]
+
+
+class IdMismatch(MapInvalid):
+    """``PUT /maps/{id}`` with a body whose ``id`` differs."""
+
+    def __init__(self, path_id: str, body_id: str):
+        super().__init__([Problem("id", f"map id {body_id!r} does not match the URL's "
+                                  f"{path_id!r}")])
+
+
+def canonical(navmap: NavMap) -> tuple[str, str]:
+    """The map's canonical JSON text and its etag (a content hash)."""
+    text = navmap.model_dump_json(exclude_none=True)
+    return text, hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@dataclass(frozen=True, eq=False)
+class MapRecord:
+    """One parsed, valid map with what the service needs about it."""
+
+    map: NavMap
+    etag: str
+    read_only: bool
+    granularity: str
+    warnings: list[str] = field(default_factory=list)
+    updated_at: str | None = None
+
+    @property
+    def id(self) -> str:
+        return self.map.id
+
+    @cached_property
+    def node_ids(self) -> frozenset[str]:
+        return frozenset(n.id for n in self.map.nodes)
+
+    @cached_property
+    def graph(self) -> BehavioralGraph:
+        return BehavioralGraph(self.map)
+
+
+def _record(navmap: NavMap, *, read_only: bool, updated_at: str | None = None) -> MapRecord:
+    report = validate_map(navmap.model_dump(exclude_none=True))
+    if not report.ok:
+        raise MapInvalid(report.errors)
+    _, etag = canonical(navmap)
+    return MapRecord(navmap, etag, read_only, report.granularity or "place-level",
+                     [str(w) for w in report.warnings], updated_at)
+
+
+def validated(doc: Any) -> tuple[NavMap, list[str], str]:
+    """Validate a raw document; raise :class:`MapInvalid` with every problem."""
+    report = validate_map(doc)
+    if not report.ok or report.map is None:
+        raise MapInvalid(report.errors)
+    return report.map, [str(w) for w in report.warnings], report.granularity or "place-level"
+
+
+def load_bundled(directory: Path) -> dict[str, NavMap]:
+    """Every ``*.json`` map of a folder; a broken bundled file stops the service."""
+    maps: dict[str, NavMap] = {}
+    for path in sorted(directory.glob("*.json")) if directory.is_dir() else []:
+        navmap = load_map(path)
+        if navmap.id in maps:
+            raise MapInvalid([Problem(str(path), f"map id {navmap.id!r} is bundled twice")])
+        maps[navmap.id] = navmap
+    return maps
+
+
+class MapCatalog:
+    """Bundled maps (read-only, in memory) layered over a :class:`MapStore`."""
+
+    def __init__(self, store: MapStore, bundled: dict[str, NavMap], *, cache_size: int = 256):
+        self.store = store
+        self.bundled = {k: _record(v, read_only=True) for k, v in bundled.items()}
+        self._cache: OrderedDict[str, MapRecord] = OrderedDict()
+        self._cache_size = cache_size
+        self._lock = threading.Lock()
+
+    def get(self, map_id: str) -> MapRecord:
+        if map_id in self.bundled:
+            return self.bundled[map_id]
+        etag = self.store.etag(map_id)
+        if etag is None:
+            raise MapNotFound(map_id)
+        with self._lock:
+            hit = self._cache.get(map_id)
+            if hit is not None and hit.etag == etag:
+                self._cache.move_to_end(map_id)
+                return hit
+        row = self.store.get(map_id)
+        if row is None:  # deleted between the two reads
+            raise MapNotFound(map_id)
+        rec = self._remember(row.doc, row.updated_at)
+        return rec
+
+    def _remember(self, doc: str, updated_at: str | None) -> MapRecord:
+        navmap, warnings, granularity = validated(json.loads(doc))
+        _, etag = canonical(navmap)
+        rec = MapRecord(navmap, etag, False, granularity, warnings, updated_at)
+        with self._lock:
+            self._cache[navmap.id] = rec
+            self._cache.move_to_end(navmap.id)
+            while len(self._cache) > self._cache_size:
+                self._cache.popitem(last=False)
+        return rec
+
+    def list(self) -> list[MapRecord]:
+        uploaded = [self.get(row.id) for row in self.store.list() if row.id not in self.bundled]
+        return sorted([*self.bundled.values(), *uploaded], key=lambda r: r.id)
+
+    def count(self) -> int:
+        return len(self.bundled) + self.store.count()
+
+    def create(self, doc: Any) -> MapRecord:
+        """Validate and add a new map; raise MapInvalid or MapExists, changing nothing."""
+        navmap, _, _ = validated(doc)
+        if navmap.id in self.bundled:
+            raise MapExists(navmap.id, bundled=True)
+        text, etag = canonical(navmap)
+        self.store.insert(navmap.id, text, etag)
+        return self.get(navmap.id)
+
+    def replace(self, map_id: str, doc: Any) -> tuple[MapRecord, bool]:
+        """Validate and add or replace ``map_id``; return the record and whether it is new."""
+        navmap, _, _ = validated(doc)
+        if navmap.id != map_id:
+            raise IdMismatch(map_id, navmap.id)
+        if map_id in self.bundled:
+            raise MapReadOnly(map_id)
+        text, etag = canonical(navmap)
+        created = self.store.upsert(map_id, text, etag)
+        return self.get(map_id), created
+
+    def delete(self, map_id: str) -> None:
+        if map_id in self.bundled:
+            raise MapReadOnly(map_id)
+        self.store.delete(map_id)
+        with self._lock:
+            self._cache.pop(map_id, None)
+
+    def close(self) -> None:
+        self.store.close()

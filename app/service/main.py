@@ -1,0 +1,49 @@
+"""Builds the FastAPI app: middleware, routers, lifespan. Nothing else lives here."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from app.service.errors import install_error_handlers
+from app.service.inference import TranslatorFactory, load_translator
+from app.service.logging import configure_logging
+from app.service.metrics import ServiceMetrics
+from app.service.middleware import BodyLimitMiddleware, ObserveMiddleware
+from app.service.routers import maps, ops, plan, web
+from app.service.settings import Settings
+from app.service.state import ServiceState
+
+__all__ = ["create_app"]
+
+
+def create_app(settings: Settings | None = None, *,
+               translator_factory: TranslatorFactory = load_translator) -> FastAPI:
+    """A new app; ``translator_factory(model_dir)`` loads the translator (tests inject one)."""
+    settings = settings if settings is not None else Settings()
+    configure_logging(settings.log_level)
+    metrics = ServiceMetrics()
+    state = ServiceState(settings, metrics, translator_factory)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        await state.start()
+        try:
+            yield
+        finally:
+            await state.stop()
+
+    app = FastAPI(title="navplan", version="0.1.0", lifespan=lifespan,
+                  separate_input_output_schemas=False,
+                  description="Translate navigation instructions into behavioral robot plans.")
+    app.state.navplan = state
+    install_error_handlers(app)
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(ObserveMiddleware, metrics=metrics)
+    for router in (plan.router, maps.router, ops.router, web.router):
+        app.include_router(router)
+    app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
+    return app

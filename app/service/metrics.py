@@ -1,0 +1,63 @@
+"""Prometheus metrics of the service, on a registry of its own (one per app).
+
+Labels carry only route templates (``/maps/{map_id}``), methods, status codes
+and the model's name and version: never a map id or an instruction.
+
+>>> m = ServiceMetrics()
+>>> m.observe_request("/plan", "POST", 200, 0.004)
+>>> b'navplan_http_requests_total{method="POST",route="/plan",status="200"} 1.0' in m.render()
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Gauge, Histogram
+from prometheus_client.exposition import generate_latest
+
+__all__ = ["CONTENT_TYPE", "ServiceMetrics"]
+
+CONTENT_TYPE = CONTENT_TYPE_LATEST
+LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.0075, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0,
+                   2.5, 5.0, 10.0)
+STEP_BUCKETS = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40)
+
+
+class ServiceMetrics:
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry()
+        r = self.registry
+        self.requests = Counter("navplan_http_requests", "HTTP requests answered.",
+                                ["route", "method", "status"], registry=r)
+        self.duration = Histogram("navplan_http_request_duration_seconds",
+                                  "Time to answer an HTTP request.", ["route"],
+                                  buckets=LATENCY_BUCKETS, registry=r)
+        self.inference = Histogram("navplan_plan_inference_seconds",
+                                   "Time the translator took for one plan (queueing included).",
+                                   buckets=LATENCY_BUCKETS, registry=r)
+        self.decode_steps = Histogram("navplan_plan_decode_steps",
+                                      "Decoder steps of one plan.", buckets=STEP_BUCKETS,
+                                      registry=r)
+        self.maps_loaded = Gauge("navplan_maps_loaded", "Maps the service can plan on.",
+                                 registry=r)
+        self.model_info = Gauge("navplan_model_info", "The loaded translator (value 1).",
+                                ["name", "version"], registry=r)
+
+    def observe_request(self, route: str, method: str, status: int, seconds: float) -> None:
+        self.requests.labels(route=route, method=method, status=str(status)).inc()
+        self.duration.labels(route=route).observe(seconds)
+
+    def observe_plan(self, seconds: float, decode_steps: int) -> None:
+        self.inference.observe(seconds)
+        self.decode_steps.observe(decode_steps)
+
+    def track_maps(self, count: Callable[[], int]) -> None:
+        self.maps_loaded.set_function(lambda: float(count()))
+
+    def set_model(self, name: str, version: str) -> None:
+        self.model_info.clear()
+        self.model_info.labels(name=name, version=version).set(1)
+
+    def render(self) -> bytes:
+        return generate_latest(self.registry)

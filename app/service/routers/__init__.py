@@ -1,0 +1,1 @@
+"""HTTP routers: planning, maps, operations, and the web page."""

@@ -1,0 +1,106 @@
+"""``POST /plan`` and ``POST /plan/batch``."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from typing import Any
+
+from fastapi import APIRouter
+
+from app.maps.validate import MapInvalid, Problem
+from app.service.catalog import MapCatalog, MapRecord, validated
+from app.service.deps import CatalogDep, MetricsDep, PlannerDep
+from app.service.errors import error_body
+from app.service.inference import Planner
+from app.service.metrics import ServiceMetrics
+from app.service.schemas import (
+    Alternative,
+    Attention,
+    BatchItem,
+    BatchRequest,
+    BatchResponse,
+    ErrorResponse,
+    PlanRequest,
+    PlanResponse,
+)
+from app.translator.api import PlanResult
+
+router = APIRouter(prefix="/plan", tags=["plan"])
+
+ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorResponse, "description": "unknown map_id"},
+    413: {"model": ErrorResponse, "description": "body over the size limit"},
+    422: {"model": ErrorResponse, "description": "invalid request, map or start node"},
+    503: {"model": ErrorResponse, "description": "the model is not loaded (yet)"},
+}
+
+
+def _inline_record(req: PlanRequest) -> MapRecord:
+    assert req.map is not None
+    try:
+        navmap, warnings, granularity = validated(req.map.model_dump(exclude_none=True))
+    except MapInvalid as err:
+        raise MapInvalid([Problem(f"body.map.{p.location}", p.message, p.severity)
+                          for p in err.problems]) from None
+    return MapRecord(navmap, "inline", False, granularity, warnings)
+
+
+def _resolve(req: PlanRequest, catalog: MapCatalog) -> MapRecord:
+    return catalog.get(req.map_id) if req.map_id is not None else _inline_record(req)
+
+
+async def resolve_map(req: PlanRequest, catalog: MapCatalog) -> MapRecord:
+    """Bundled maps come from memory; stored and inline ones off the event loop."""
+    if req.map_id is not None and req.map_id in catalog.bundled:
+        return catalog.bundled[req.map_id]
+    return await asyncio.to_thread(_resolve, req, catalog)
+
+
+def to_response(result: PlanResult, record: MapRecord, model: str, *, attention: bool
+                ) -> PlanResponse:
+    return PlanResponse(
+        behaviors=result.behaviors, path=result.path, goal=result.goal, score=result.score,
+        attention=Attention(triplets=result.triplets, weights=result.attention)
+        if attention else None,
+        alternatives=[Alternative(behaviors=a.behaviors, path=a.path, goal=a.goal, score=a.score)
+                      for a in result.alternatives],
+        model=model, map_id=record.id, warnings=list(result.warnings),
+        decode_steps=result.decode_steps)
+
+
+async def run_plan(req: PlanRequest, record: MapRecord, planner: Planner,
+                   metrics: ServiceMetrics) -> PlanResponse:
+    t0 = time.perf_counter()
+    result = await planner.plan(record, req.start, req.instruction, beam_size=req.beam_size)
+    metrics.observe_plan(time.perf_counter() - t0, result.decode_steps or len(result.behaviors))
+    return to_response(result, record, planner.info.label, attention=req.attention)
+
+
+@router.post("", response_model=PlanResponse, response_model_exclude_none=True,
+             responses=ERRORS, summary="Plan a route from an instruction")
+async def plan(req: PlanRequest, catalog: CatalogDep, planner: PlannerDep,
+               metrics: MetricsDep) -> PlanResponse:
+    record = await resolve_map(req, catalog)
+    return await run_plan(req, record, planner, metrics)
+
+
+async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
+               metrics: ServiceMetrics) -> BatchItem:
+    try:
+        record = await resolve_map(req, catalog)
+        response = await run_plan(req, record, planner, metrics)
+    except Exception as err:
+        status, body = error_body(err)
+        if status == 500:
+            raise
+        return BatchItem(status=status, error=body)
+    return BatchItem(status=200, result=response)
+
+
+@router.post("/batch", response_model=BatchResponse, response_model_exclude_none=True,
+             responses=ERRORS, summary="Plan up to 64 requests at once")
+async def plan_batch(batch: BatchRequest, catalog: CatalogDep, planner: PlannerDep,
+                     metrics: MetricsDep) -> BatchResponse:
+    items = await asyncio.gather(*(_one(r, catalog, planner, metrics) for r in batch.requests))
+    return BatchResponse(results=list(items))

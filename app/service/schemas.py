@@ -1,0 +1,171 @@
+"""Request and response bodies of the HTTP API, split by role.
+
+>>> PlanRequest.model_validate({"map_id": "m", "start": "O-1", "instruction": "go"}).beam_size
+1
+>>> try:
+...     PlanRequest.model_validate({"map_id": "m", "start": "O-1", "instruction": "  "})
+... except ValueError as err:
+...     print(err.errors()[0]["loc"], err.errors()[0]["msg"])
+('instruction',) Value error, instruction is empty or only whitespace
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+from app.maps.schema import ID_PATTERN, NavMap
+
+__all__ = [
+    "MAX_BATCH",
+    "MAX_INSTRUCTION_CHARS",
+    "Alternative",
+    "Attention",
+    "BatchItem",
+    "BatchRequest",
+    "BatchResponse",
+    "ErrorProblem",
+    "ErrorResponse",
+    "Health",
+    "MapSummary",
+    "ModelCard",
+    "PlanRequest",
+    "PlanResponse",
+    "Readiness",
+]
+
+MAX_INSTRUCTION_CHARS = 2000
+MAX_BATCH = 64
+MAX_BEAM = 10
+
+MapId = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-",
+                             examples=["office-floor"])]
+
+
+def _not_blank(text: str) -> str:
+    if not text.strip():
+        raise ValueError("instruction is empty or only whitespace")
+    return text
+
+
+Instruction = Annotated[
+    str, Field(min_length=1, max_length=MAX_INSTRUCTION_CHARS,
+               description="free-form navigation instruction; over 150 words it is truncated",
+               examples=["exit the office, turn right and enter the kitchen on your left"]),
+    AfterValidator(_not_blank)]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class PlanRequest(_In):
+    """Plan on a stored map (``map_id``) or on an inline ``map``: exactly one of the two."""
+
+    map_id: MapId | None = None
+    map: NavMap | None = Field(None, description="an inline map in the navplan format")
+    start: Annotated[str, Field(pattern=ID_PATTERN, description="start node id",
+                                examples=["O-3"])]
+    instruction: Instruction
+    beam_size: int = Field(1, ge=1, le=MAX_BEAM, description="above 1: n-best alternatives")
+    attention: bool = Field(True, description="include the decoder's attention weights")
+
+    @model_validator(mode="after")
+    def _one_map(self) -> PlanRequest:
+        if (self.map_id is None) == (self.map is None):
+            raise ValueError("give exactly one of map_id or map")
+        return self
+
+
+class BatchRequest(_In):
+    requests: list[PlanRequest] = Field(min_length=1, max_length=MAX_BATCH)
+
+
+class Attention(_Out):
+    triplets: list[str] = Field(description="the triplets the model saw, in its input order")
+    weights: list[list[float]] = Field(description="one row per decoding step over triplets")
+
+
+class Alternative(_Out):
+    behaviors: list[str]
+    path: list[str]
+    goal: str
+    score: float
+
+
+class PlanResponse(_Out):
+    behaviors: list[str]
+    path: list[str] = Field(description="start first, then one node per behavior")
+    goal: str
+    score: float = Field(description="log-probability of the plan under the model")
+    attention: Attention | None = Field(None, description="left out when attention is false")
+    alternatives: list[Alternative] = Field(default_factory=list,
+                                            description="n-best plans when beam_size > 1")
+    model: str = Field(description="the translator's name@version")
+    map_id: str
+    warnings: list[str] = Field(default_factory=list,
+                                description="e.g. a truncated instruction or map")
+    decode_steps: int = 0
+
+
+class ErrorProblem(_Out):
+    location: str = Field(description="where, e.g. body.instruction or map.edges[3].target")
+    message: str
+    severity: Literal["error", "warning"] = "error"
+
+
+class ErrorResponse(_Out):
+    error: str = Field(description="a stable code, e.g. map_not_found")
+    detail: str = Field(description="a sentence for people")
+    problems: list[ErrorProblem] = Field(default_factory=list)
+
+
+class BatchItem(_Out):
+    status: int = Field(description="the HTTP status this item would have had alone")
+    result: PlanResponse | None = None
+    error: ErrorResponse | None = None
+
+
+class BatchResponse(_Out):
+    results: list[BatchItem]
+
+
+class MapSummary(_Out):
+    id: str
+    nodes: int
+    edges: int = Field(description="also the number of triplets the map encodes to")
+    node_types: dict[str, int]
+    behaviors: dict[str, int]
+    granularity: str
+    read_only: bool = Field(description="bundled with the service")
+    etag: str
+    updated_at: str | None = None
+    warnings: list[str] = Field(default_factory=list)
+
+
+class Health(_Out):
+    status: Literal["ok"] = "ok"
+
+
+class Readiness(_Out):
+    status: Literal["ready", "loading", "failed"]
+    model: bool
+    maps: bool
+    detail: str | None = None
+
+
+class ModelCard(_Out):
+    name: str
+    version: str
+    directory: str
+    inference: str = Field(description="threads or batch")
+    config: dict[str, Any]
+    metrics: dict[str, Any]
+    card: str
+    load_seconds: float
+    warmup_seconds: float

@@ -1,0 +1,49 @@
+"""Service settings: one pydantic-settings class, read from ``NAVPLAN_*`` variables.
+
+Nothing else in the service reads the environment.
+
+>>> s = Settings(port=9000, api_token="secret")
+>>> s.port, s.api_token.get_secret_value() if s.api_token else None
+(9000, 'secret')
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, SecretStr
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+__all__ = ["ROOT", "Settings"]
+
+ROOT = Path(__file__).resolve().parents[2]  # the repository (or image) root
+
+
+class Settings(BaseSettings):
+    """Every knob of the service; each field is ``NAVPLAN_<FIELD>`` in the environment."""
+
+    model_config = SettingsConfigDict(env_prefix="NAVPLAN_", frozen=True, extra="forbid")
+
+    host: str = Field(default="127.0.0.1", description="address to bind")
+    port: int = Field(default=8000, ge=1, le=65535, description="port to bind")
+    model_dir: Path | None = Field(
+        default=None, description="translator folder; unset: the one <model_store>/default names")
+    model_store: Path = Field(default=ROOT / "model_store", description="model folders")
+    maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
+    db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",
+                          description="SQLite file of uploaded maps (created if missing)")
+    api_token: SecretStr | None = Field(
+        default=None, description="bearer token for POST/PUT/DELETE /maps; unset: writes open")
+    max_body_bytes: int = Field(default=2 * 1024 * 1024, ge=1024,
+                                description="larger request bodies get 413")
+    worker_threads: int = Field(default=2, ge=1, le=64, description="inference threads")
+    inference: Literal["threads", "batch"] = Field(
+        default="batch", description="a thread pool of single plans, or micro-batches")
+    max_batch_size: int = Field(default=32, ge=1, le=256,
+                                description="largest micro-batch handed to plan_batch")
+    map_cache_size: int = Field(default=256, ge=1, description="parsed maps kept in memory")
+    shutdown_timeout_s: float = Field(default=30.0, gt=0,
+                                      description="on SIGTERM, longest wait for requests")
+    log_level: Literal["debug", "info", "warning", "error"] = Field(
+        default="info", description="log level of the JSON logs")
