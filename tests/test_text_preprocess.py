@@ -125,6 +125,14 @@ def test_truncation_reports_original_length() -> None:
     assert p.process("go left").truncated is False
 
 
+def test_truncation_counts_words_not_punctuation() -> None:
+    p = Preprocessor(PreprocessConfig(max_words=2, spellcheck=False))
+    r = p.process("go, left. then")
+    assert r.tokens == ["go", ",", "left", "."]
+    assert r.truncated is True and r.original_length == 5
+    assert p.process("go, left.").truncated is False
+
+
 def test_config_round_trip_and_errors() -> None:
     cfg = PreprocessConfig(spellcheck=False, max_words=20)
     assert PreprocessConfig.from_dict(cfg.to_dict()) == cfg

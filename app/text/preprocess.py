@@ -59,6 +59,7 @@ _ORDINAL_DIGITS = {f"{i}{s}": ORDINALS[i - 1] for i, s in (
     (1, "st"), (2, "nd"), (3, "rd"), *((k, "th") for k in range(4, 21))
 )}
 _ALNUM_RUN = re.compile(r"\d+(?:st|nd|rd|th)(?![a-z])|\d+|[a-z]+(?:'[a-z]+)?")
+SENTENCE_PUNCT = frozenset({".", ","})
 _PUNCT_MAP = {".": ".", "!": ".", "?": ".", ",": ",", ";": ",", ":": ",", "&": "and"}
 
 
@@ -72,7 +73,7 @@ class PreprocessConfig:
     split_alnum: bool = True  # "office12" -> "office 12": names and numbers become separate tokens
     spellcheck: bool = True  # rare misspelt tokens map onto known words instead of <unk>
     lemmatize: bool = True  # "doors" -> "door": fewer, more frequent word types
-    max_words: int = 150  # the paper's limit on instruction length (Sec. 6.3)
+    max_words: int = 150  # the paper's limit (Sec. 6.3); counts words, not "." and ","
     ordinals_as_words: bool = True  # "2nd" -> "second", one token type per ordinal
     punctuation: bool = True  # keep "." and "," tokens: they separate the steps of a route
 
@@ -95,8 +96,8 @@ class PreprocessConfig:
 @dataclass(frozen=True)
 class PreprocessResult:
     tokens: list[str]
-    truncated: bool  # True when the instruction had more than ``max_words`` tokens
-    original_length: int  # token count before truncation
+    truncated: bool  # True when the instruction had more than ``max_words`` words
+    original_length: int  # token count (punctuation included) before truncation
 
 
 def tokenize(text: str, *, lowercase: bool = True, split_alnum: bool = True,
@@ -218,8 +219,12 @@ class Preprocessor:
                 words = [self._lemma(w) for w in words]
             out.extend(words)
         n = len(out)
-        return PreprocessResult(tokens=out[: cfg.max_words], truncated=n > cfg.max_words,
-                                original_length=n)
+        words = 0
+        for i, token in enumerate(out):
+            words += token not in SENTENCE_PUNCT
+            if words > cfg.max_words:
+                return PreprocessResult(tokens=out[:i], truncated=True, original_length=n)
+        return PreprocessResult(tokens=out, truncated=False, original_length=n)
 
     def tokens(self, text: str) -> list[str]:
         return self.process(text).tokens
