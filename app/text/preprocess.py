@@ -219,10 +219,10 @@ class Preprocessor:
                 words = [self._lemma(w) for w in words]
             out.extend(words)
         n = len(out)
-        words = 0
+        n_words = 0
         for i, token in enumerate(out):
-            words += token not in SENTENCE_PUNCT
-            if words > cfg.max_words:
+            n_words += token not in SENTENCE_PUNCT
+            if n_words > cfg.max_words:
                 return PreprocessResult(tokens=out[:i], truncated=True, original_length=n)
         return PreprocessResult(tokens=out, truncated=False, original_length=n)
 
