@@ -9,7 +9,9 @@ does not show in the process list.
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
+from types import FrameType
 from typing import Annotated, Any
 
 import typer
@@ -19,12 +21,13 @@ __all__ = ["serve"]
 
 
 def serve(
-    host: Annotated[str | None, typer.Option(help="address to bind [127.0.0.1]")] = None,
-    port: Annotated[int | None, typer.Option(help="port to bind [8000]")] = None,
+    host: Annotated[str | None, typer.Option(help="address to bind (default 127.0.0.1)")] = None,
+    port: Annotated[int | None, typer.Option(help="port to bind (default 8000)")] = None,
     model_dir: Annotated[Path | None, typer.Option(
-        help="translator folder [the one model_store/default names]")] = None,
+        help="translator folder (default: the one model_store/default names)")] = None,
     db: Annotated[Path | None, typer.Option(help="SQLite file of uploaded maps")] = None,
-    maps_dir: Annotated[Path | None, typer.Option(help="bundled maps folder [maps/]")] = None,
+    maps_dir: Annotated[Path | None, typer.Option(
+        help="bundled maps folder (default maps/)")] = None,
     worker_threads: Annotated[int | None, typer.Option(help="inference threads")] = None,
     inference: Annotated[str | None, typer.Option(help="threads or batch")] = None,
     log_level: Annotated[str | None, typer.Option(help="debug, info, warning, error")] = None,
@@ -49,4 +52,12 @@ def serve(
         create_app(settings), host=settings.host, port=settings.port, lifespan="on",
         access_log=False, log_config=uvicorn_log_config(settings.log_level),
         timeout_graceful_shutdown=int(settings.shutdown_timeout_s))
+    # uvicorn shuts down gracefully on these signals, restores the handlers it found and
+    # raises the signal again: with these handlers that last step is a clean exit 0.
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, _exit_cleanly)
     uvicorn.Server(config).run()
+
+
+def _exit_cleanly(signum: int, frame: FrameType | None) -> None:
+    raise SystemExit(0)

@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import copy
+import socket
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
+import httpx
 from fastapi.testclient import TestClient
 
 # A small floor written for these tests: two offices and a kitchen on two corridors.
@@ -45,3 +50,39 @@ def wait_ready(client: TestClient, timeout_s: float = 10.0) -> None:
             return
         time.sleep(0.01)
     raise AssertionError(f"service not ready after {timeout_s}s: {client.get('/readyz').text}")
+
+
+def same_map(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Equal as maps (defaults such as empty landmark lists filled in)."""
+    from app.maps.schema import NavMap
+    return NavMap.model_validate(a) == NavMap.model_validate(b)
+
+
+@contextmanager
+def live_server(app: Any, *, timeout_s: float = 15.0) -> Iterator[str]:
+    """Run ``app`` under a real uvicorn on a free loopback port, in a thread; yield its URL."""
+    import uvicorn
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = int(s.getsockname()[1])
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_config=None,
+                            access_log=False, lifespan="on")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + timeout_s
+    while not server.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise AssertionError("uvicorn did not start")
+        time.sleep(0.02)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        while time.monotonic() < deadline:
+            if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
+                break
+            time.sleep(0.02)
+        yield url
+    finally:
+        server.should_exit = True
+        thread.join(timeout_s)

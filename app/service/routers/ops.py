@@ -16,7 +16,8 @@ async def healthz() -> Health:
     return Health()
 
 
-@router.get("/readyz", response_model=Readiness, summary="Model and map store are loaded",
+@router.get("/readyz", response_model=Readiness, response_model_exclude_none=True,
+            summary="Model and map store are loaded",
             responses={503: {"model": Readiness, "description": "not ready yet, or failed"}})
 async def readyz(state: StateDep, response: Response) -> Readiness:
     maps = state.catalog is not None

@@ -1,0 +1,175 @@
+"""/maps: list, read, upload, replace, delete, and that bad uploads change nothing."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+
+from fastapi import FastAPI
+from fastapi.testclient import TestClient
+
+from service.helpers import floor, same_map, wait_ready
+
+
+def ids(client: TestClient) -> list[str]:
+    return [m["id"] for m in client.get("/maps").json()]
+
+
+def test_list_shows_bundled_maps_read_only(client: TestClient) -> None:
+    r = client.get("/maps")
+    assert r.status_code == 200
+    (summary,) = r.json()
+    assert summary["id"] == "test-floor" and summary["read_only"] is True
+    assert summary["nodes"] == 5 and summary["edges"] == 8
+    assert summary["node_types"] == {"office": 2, "corridor": 2, "kitchen": 1}
+    assert summary["granularity"] == "place-level"  # C-1 cf C-1 is a self-loop
+
+
+def test_get_returns_the_document_with_an_etag(client: TestClient) -> None:
+    r = client.get("/maps/test-floor")
+    assert r.status_code == 200
+    assert same_map(r.json(), floor())
+    assert r.headers["etag"].strip('"') == client.get("/maps").json()[0]["etag"]
+
+
+def test_upload_then_get_list_and_plan(client: TestClient) -> None:
+    r = client.post("/maps", json=floor("floor-2"))
+    assert r.status_code == 201, r.text
+    assert r.headers["location"] == "/maps/floor-2"
+    assert r.json()["id"] == "floor-2" and r.json()["read_only"] is False
+    assert ids(client) == ["floor-2", "test-floor"]
+    assert same_map(client.get("/maps/floor-2").json(), floor("floor-2"))
+    p = client.post("/plan", json={"map_id": "floor-2", "start": "K-1", "instruction": "go"})
+    assert p.status_code == 200 and p.json()["map_id"] == "floor-2"
+
+
+def test_same_id_again_is_409_and_keeps_the_first(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-2")).status_code == 201
+    changed = floor("floor-2")
+    changed["nodes"][0]["name"] = "changed"
+    r = client.post("/maps", json=changed)
+    assert r.status_code == 409 and r.json()["error"] == "map_exists"
+    assert same_map(client.get("/maps/floor-2").json(), floor("floor-2"))
+
+
+def test_bundled_id_is_409_on_post_and_403_on_put_and_delete(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("test-floor")).status_code == 409
+    assert client.put("/maps/test-floor", json=floor("test-floor")).status_code == 403
+    r = client.delete("/maps/test-floor")
+    assert r.status_code == 403 and r.json()["error"] == "map_read_only"
+    assert ids(client) == ["test-floor"]
+
+
+def test_invalid_upload_is_422_with_the_complete_list(client: TestClient) -> None:
+    doc = floor("broken")
+    doc["nodes"].append({"id": "O-1", "type": "office"})  # duplicate node id
+    doc["edges"].append({"source": "C-2", "behavior": "fly", "target": "C-1"})
+    doc["edges"].append({"source": "C-2", "behavior": "cf", "target": "C-7"})  # dangling
+    r = client.post("/maps", json=doc)
+    assert r.status_code == 422
+    body = r.json()
+    assert body["error"] == "invalid_map" and body["detail"] == "invalid map: 3 problems"
+    assert [(p["location"], p["message"]) for p in body["problems"]] == [
+        ("edges[8].behavior", "unknown behavior 'fly' (expected one of ool, oor, iol, ior, oio, "
+                              "lt, rt, cf, sp, chl, chr, chs)"),
+        ("nodes[5].id", "duplicate node id 'O-1' (first at nodes[0])"),
+        ("edges[9].target", "unknown node 'C-7'"),
+    ]
+    assert ids(client) == ["test-floor"]
+
+
+def test_not_json_and_not_an_object_are_422(client: TestClient) -> None:
+    r = client.post("/maps", content=b"{nope", headers={"content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["problems"][0]["location"] == "(body)"
+    r = client.post("/maps", json=[1, 2])
+    assert r.status_code == 422 and "JSON object" in r.text
+    assert ids(client) == ["test-floor"]
+
+
+def test_body_over_2_mb_is_413_and_changes_nothing(client: TestClient) -> None:
+    doc = floor("huge")
+    doc["nodes"][0]["name"] = "x" * 10
+    doc["padding"] = "x" * (2 * 1024 * 1024)
+    r = client.post("/maps", content=json.dumps(doc).encode(),
+                    headers={"content-type": "application/json"})
+    assert r.status_code == 413 and r.json()["error"] == "body_too_large"
+    assert ids(client) == ["test-floor"]
+
+
+def test_streamed_body_over_the_limit_is_413(client: TestClient) -> None:
+    def chunks():  # no Content-Length: the limit must count what arrives
+        for _ in range(3):
+            yield b" " * (1024 * 1024)
+    r = client.post("/maps", content=chunks(), headers={"content-type": "application/json"})
+    assert r.status_code == 413
+
+
+def test_put_replaces_and_plans_use_the_new_map(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-2")).status_code == 201
+    before = client.post("/plan", json={"map_id": "floor-2", "start": "O-1",
+                                        "instruction": "go"}).json()
+    new = floor("floor-2")
+    new["edges"][0] = {"source": "O-1", "behavior": "ool", "target": "C-2"}
+    r = client.put("/maps/floor-2", json=new)
+    assert r.status_code == 200 and r.json()["etag"] != client.get("/maps").json()[1]["etag"]
+    assert same_map(client.get("/maps/floor-2").json(), new)
+    after = client.post("/plan", json={"map_id": "floor-2", "start": "O-1",
+                                       "instruction": "go"}).json()
+    assert before["path"][:2] == ["O-1", "C-1"] and after["path"][:2] == ["O-1", "C-2"]
+
+
+def test_put_creates_a_missing_map_with_201(client: TestClient) -> None:
+    r = client.put("/maps/floor-3", json=floor("floor-3"))
+    assert r.status_code == 201 and r.headers["location"] == "/maps/floor-3"
+
+
+def test_put_with_another_id_in_the_body_is_422(client: TestClient) -> None:
+    r = client.put("/maps/floor-3", json=floor("floor-4"))
+    assert r.status_code == 422
+    assert r.json()["problems"][0]["location"] == "id" and "floor-4" in r.text
+    assert ids(client) == ["test-floor"]
+
+
+def test_invalid_put_leaves_the_old_map(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-2")).status_code == 201
+    bad = floor("floor-2")
+    bad["edges"][0]["target"] = "nowhere"
+    assert client.put("/maps/floor-2", json=bad).status_code == 422
+    assert same_map(client.get("/maps/floor-2").json(), floor("floor-2"))
+
+
+def test_delete_then_404(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-2")).status_code == 201
+    assert client.delete("/maps/floor-2").status_code == 204
+    assert client.get("/maps/floor-2").status_code == 404
+    assert client.delete("/maps/floor-2").status_code == 404
+    p = client.post("/plan", json={"map_id": "floor-2", "start": "O-1", "instruction": "go"})
+    assert p.status_code == 404
+
+
+def test_unknown_map_is_404_and_bad_id_is_422(client: TestClient) -> None:
+    r = client.get("/maps/nope")
+    assert r.status_code == 404 and r.json() == {
+        "error": "map_not_found", "detail": "no map with id 'nope'", "problems": []}
+    r = client.get("/maps/a%20b")  # a space is not allowed in an id
+    assert r.status_code == 422 and r.json()["problems"][0]["location"] == "path.map_id"
+
+
+def test_ids_that_look_like_sql_or_paths_are_just_ids(client: TestClient) -> None:
+    for weird in ("x'--", "%2E%2E", "a;b", "%2E%2E%2Fetc"):
+        r = client.get(f"/maps/{weird}")
+        assert r.status_code in (404, 422), weird
+    doc = floor("drop.table@maps#1")
+    assert client.post("/maps", json=doc).status_code == 201
+    assert client.get("/maps/drop.table@maps%231").json()["id"] == "drop.table@maps#1"
+    assert ids(client) == ["drop.table@maps#1", "test-floor"]
+
+
+def test_bundled_maps_are_never_written_to_the_database(
+        make_app: Callable[..., FastAPI], tmp_path) -> None:
+    with TestClient(make_app()) as c:
+        wait_ready(c)
+        c.post("/maps", json=floor("floor-2"))
+    import sqlite3
+    rows = sqlite3.connect(tmp_path / "db.sqlite3").execute("SELECT id FROM maps").fetchall()
+    assert rows == [("floor-2",)]
