@@ -1,7 +1,7 @@
 """Graph operations shared by training, decoding and the service."""
 
 from app.graph.behavioral import BehavioralGraph, PlanError, Step
-from app.graph.mask import STOP, OUTPUT_VOCAB, GraphTensors, behavior_mask, edge_mask
+from app.graph.mask import OUTPUT_VOCAB, STOP, GraphTensors, behavior_mask, edge_mask
 from app.graph.triplets import Triplet, encode_triplets
 
 __all__ = [

@@ -2,8 +2,8 @@
 
 >>> report = validate_map({"id": "m", "nodes": [{"id": "O-1", "type": "office"}],
 ...     "edges": [{"source": "O-1", "behavior": "fly", "target": "C-9"}]})
->>> for p in report.errors: print(p)
-edges[0].behavior: unknown behavior 'fly' (expected one of ool, oor, iol, ior, oio, lt, rt, cf, sp, chl, chr, chs)
+>>> for p in report.errors: print(p)  # doctest: +ELLIPSIS
+edges[0].behavior: unknown behavior 'fly' (expected one of ool, oor, iol, ..., chl, chr, chs)
 edges[0].target: unknown node 'C-9'
 """
 
@@ -111,7 +111,8 @@ def _semantic_problems(doc: dict[str, Any]) -> list[Problem]:
                                     f"(first at nodes[{first_seen[nid]}])"))
             continue
         first_seen[nid] = i
-        types[nid] = node.get("type") if isinstance(node.get("type"), str) else ""
+        kind = node.get("type")
+        types[nid] = kind if isinstance(kind, str) else ""
     seen_edges: dict[tuple[str, str, str], int] = {}
     for i, edge in enumerate(edges):
         if not isinstance(edge, dict):

@@ -1,0 +1,366 @@
+"""Where each node of a map goes on the page.
+
+When every node has ``x`` and ``y`` (y up, any unit), those are used, scaled so
+that no two labels overlap, and corridors whose rooms line up beside them are
+drawn as bands along that line. Otherwise the layout is built from the graph:
+open places (corridors, halls) are spread out by stress majorization over
+their shortest-path distances, and each room sits on a ring around the
+corridor it opens onto, leaving gaps towards the neighbouring corridors.
+Both are deterministic.
+
+>>> from app.maps import NavMap
+>>> m = NavMap.model_validate({"id": "t", "nodes": [
+...     {"id": "O-1", "type": "office"}, {"id": "C-1", "type": "corridor"}],
+...     "edges": [{"source": "O-1", "behavior": "oor", "target": "C-1"}]})
+>>> lay = layout_map(m)
+>>> lay.hub_of["O-1"], lay.from_coordinates
+('C-1', False)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import defaultdict
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from app.maps.geometry import Point, Rect, Segment, text_width
+from app.maps.schema import OPEN_TYPES, NavMap, Node
+
+__all__ = ["Layout", "LayoutConfig", "layout_map", "node_label", "natural_key"]
+
+TYPE_ORDER = ("office", "room", "lab", "kitchen", "bathroom", "hall", "corridor")
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    font: float = 11.0  # px; node label size, sets the box widths
+    room_height: float = 24.0  # px; height of a room-like node's box
+    hub_height: float = 28.0  # px; height of a corridor or hall pill
+    min_width: float = 46.0  # px; narrowest box, so short ids stay clickable
+    gap: float = 14.0  # px; space kept between any two boxes
+    ring_aspect: float = 1.5  # rings are ellipses, wider than tall, as labels are
+    band_margin: float = 26.0  # px; a corridor band runs this far past its last door
+    band_elongation: float = 1.5  # rooms "line up" when this many times longer than wide
+    margin: float = 30.0  # px; empty border around the drawing
+    max_hubs_for_stress: int = 400  # beyond this a grid replaces stress majorization
+
+
+@dataclass(frozen=True)
+class Layout:
+    boxes: dict[str, Rect]  # every node's box, in pixels
+    bands: dict[str, Segment]  # open nodes drawn as a corridor band
+    hub_of: dict[str, str]  # each node's open place (itself for hubs)
+    from_coordinates: bool
+    width: float
+    height: float
+
+    def segment(self, node: str) -> Segment:
+        """The band of ``node``, or its centre as a zero-length segment."""
+        if node in self.bands:
+            return self.bands[node]
+        box = self.boxes[node]
+        return ((box.x, box.y), (box.x, box.y))
+
+
+def node_label(node: Node) -> str:
+    return node.name or node.id
+
+
+def natural_key(text: str) -> tuple[tuple[int, int | str], ...]:
+    """Sort ``O-2`` before ``O-10``.
+
+    >>> sorted(["O-10", "O-2", "C-1"], key=natural_key)
+    ['C-1', 'O-2', 'O-10']
+    """
+    return tuple((0, int(p)) if p.isdigit() else (1, p) for p in re.findall(r"\d+|\D+", text))
+
+
+def _size(node: Node, cfg: LayoutConfig) -> tuple[float, float]:
+    is_hub = node.type in OPEN_TYPES
+    bold = is_hub
+    w = max(cfg.min_width, text_width(node_label(node), cfg.font, bold=bold) + 18)
+    return w, cfg.hub_height if is_hub else cfg.room_height
+
+
+def _pair_scale(pos: np.ndarray, half: np.ndarray, gap: float) -> float:
+    """Smallest scale at which no two boxes (centres ``pos``, half sizes ``half``) overlap."""
+    n = len(pos)
+    if n < 2:
+        return 0.0
+    best = 0.0
+    for i in range(n - 1):  # row by row keeps memory linear in n
+        d = np.abs(pos[i + 1:] - pos[i])  # (n-i-1, 2)
+        need = half[i + 1:] + half[i] + gap  # (n-i-1, 2)
+        with np.errstate(divide="ignore"):
+            per_axis = np.where(d > 1e-12, need / np.maximum(d, 1e-12), np.inf)
+        best = max(best, float(per_axis.min(axis=1).max()))
+    return best
+
+
+def _from_coordinates(m: NavMap, sizes: dict[str, tuple[float, float]], cfg: LayoutConfig
+                      ) -> dict[str, Point]:
+    ids = [n.id for n in m.nodes]
+    pos = np.array([[n.x, -(n.y or 0.0)] for n in m.nodes], dtype=float)  # (N, 2), y down
+    half = np.array([[sizes[i][0] / 2, sizes[i][1] / 2] for i in ids])  # (N, 2)
+    extent = float(max(np.ptp(pos[:, 0]), np.ptp(pos[:, 1]), 1e-9))
+    scale = _pair_scale(pos, half, cfg.gap) if len(ids) <= 1500 else 0.0
+    scale = min(max(scale, 300.0 / extent), 6000.0 / extent)
+    return {i: (float(p[0] * scale), float(p[1] * scale)) for i, p in zip(ids, pos, strict=True)}
+
+
+def _assign_hubs(m: NavMap) -> dict[str, str]:
+    """Each room goes with the open place it has most edges to; open places are hubs."""
+    types = {n.id: n.type for n in m.nodes}
+    links: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+    for e in m.edges:
+        links[e.source][e.target] += 1
+        links[e.target][e.source] += 1
+    hub_of = {n: n for n, t in types.items() if t in OPEN_TYPES}
+    for node in sorted(types, key=natural_key):
+        if node in hub_of:
+            continue
+        opens = {k: v for k, v in links[node].items() if types[k] in OPEN_TYPES}
+        if opens:
+            hub_of[node] = min(opens, key=lambda k: (-opens[k], natural_key(k)))
+    changed = True
+    while changed:  # rooms reached only through other rooms join those rooms' hubs
+        changed = False
+        for node in sorted(types, key=natural_key):
+            if node in hub_of:
+                continue
+            known = sorted((k for k in links[node] if k in hub_of), key=natural_key)
+            if known:
+                hub_of[node] = hub_of[known[0]]
+                changed = True
+    for node in types:  # isolated rooms stand alone
+        hub_of.setdefault(node, node)
+    return hub_of
+
+
+def _stress(dist: np.ndarray, iterations: int = 300) -> np.ndarray:
+    """Stress majorization (Gansner et al. 2004) from a classical-MDS start: ``(n, 2)``."""
+    n = len(dist)
+    if n == 1:
+        return np.zeros((1, 2))
+    sq = dist ** 2
+    centre = np.eye(n) - 1.0 / n
+    vals, vecs = np.linalg.eigh(-0.5 * centre @ sq @ centre)
+    pos = vecs[:, -2:][:, ::-1] * np.sqrt(np.maximum(vals[-2:][::-1], 1e-6))  # (n, 2)
+    pos += 1e-3 * np.stack([np.cos(np.arange(n)), np.sin(np.arange(n))], axis=1)
+    for axis in range(2):  # eigenvectors have no sign of their own: fix one
+        if pos[np.argmax(np.abs(pos[:, axis])), axis] < 0:
+            pos[:, axis] *= -1
+    weight = np.where(dist > 0, 1.0 / np.maximum(dist, 1e-9) ** 2, 0.0)  # (n, n)
+    for _ in range(iterations):
+        diff = pos[:, None, :] - pos[None, :, :]  # (n, n, 2)
+        norm = np.linalg.norm(diff, axis=2)  # (n, n)
+        ratio = np.where(norm > 1e-9, dist / np.maximum(norm, 1e-9), 0.0)
+        target = pos[None, :, :] + ratio[:, :, None] * diff  # (n, n, 2)
+        pos = (weight[:, :, None] * target).sum(1) / weight.sum(1, keepdims=True)
+    return pos
+
+
+def _hub_positions(hubs: list[str], m: NavMap, hub_of: dict[str, str], half: np.ndarray,
+                   cfg: LayoutConfig) -> np.ndarray:
+    """Pixel positions ``(H, 2)`` for hubs whose rings have half sizes ``half`` ``(H, 2)``.
+
+    Neighbouring hubs are asked to sit as far apart as their rings need; stress
+    majorization finds positions that keep those graph distances, and a final
+    pass pushes apart any rings that still overlap.
+    """
+    index = {h: i for i, h in enumerate(hubs)}
+    reach = half.mean(axis=1)  # (H,)
+    g = nx.Graph()
+    g.add_nodes_from(hubs)
+    for e in m.edges:
+        a, b = hub_of[e.source], hub_of[e.target]
+        if a != b:
+            g.add_edge(a, b, weight=float(reach[index[a]] + reach[index[b]] + 2 * cfg.gap))
+    if len(hubs) > cfg.max_hubs_for_stress:
+        order = list(nx.bfs_tree(g, hubs[0]))
+        order += [h for h in hubs if h not in set(order)]
+        side = math.ceil(math.sqrt(len(hubs)))
+        step = 2 * float(half.max()) + cfg.gap
+        where = {h: (step * (i % side), step * (i // side)) for i, h in enumerate(order)}
+        return np.array([where[h] for h in hubs], dtype=float)
+    dist = np.full((len(hubs), len(hubs)), -1.0)  # (H, H)
+    for src, lengths in nx.all_pairs_dijkstra_path_length(g):
+        for dst, d in lengths.items():
+            dist[index[src], index[dst]] = d
+    widest = float(dist.max()) + 2 * float(reach.max()) + 2 * cfg.gap
+    dist[dist < 0] = widest  # separate components sit beyond the widest one
+    return _separate(_stress(dist), half, cfg.gap * 2)
+
+
+def _separate(pos: np.ndarray, half: np.ndarray, gap: float, rounds: int = 300) -> np.ndarray:
+    """Push overlapping boxes apart along their axis of least overlap ``(H, 2)``."""
+    n = len(pos)
+    pos = pos.copy()
+    later = np.arange(n)[None, :] > np.arange(n)[:, None]  # (H, H): j after i
+    for _ in range(rounds):
+        d = pos[None, :, :] - pos[:, None, :]  # (H, H, 2): from i to j
+        over = half[:, None, :] + half[None, :, :] + gap - np.abs(d)  # (H, H, 2)
+        hit = (over > 0).all(axis=2) & ~np.eye(n, dtype=bool)  # (H, H)
+        if not hit.any():
+            break
+        axis = np.argmin(over, axis=2)  # (H, H)
+        amount = np.take_along_axis(over, axis[..., None], axis=2)[..., 0]  # (H, H)
+        along = np.take_along_axis(d, axis[..., None], axis=2)[..., 0]  # (H, H)
+        sign = np.where(along > 0, 1.0, np.where(along < 0, -1.0, np.where(later, 1.0, -1.0)))
+        push = np.zeros_like(d)  # (H, H, 2): how far j moves away from i
+        rows, cols = np.nonzero(hit)
+        push[rows, cols, axis[rows, cols]] = sign[rows, cols] * amount[rows, cols] * 0.5
+        pos += push.sum(axis=0)
+    return pos
+
+
+def _ring(count: int, hub: tuple[float, float], sat: tuple[float, float], slots: int,
+          cfg: LayoutConfig) -> tuple[float, float]:
+    """Radii (rx, ry) of an ellipse whose ``slots`` boxes of size ``sat`` clear each other."""
+    if count == 0:
+        return 0.0, 0.0
+    ry = hub[1] / 2 + sat[1] + cfg.gap
+    angles = [2 * math.pi * j / slots - math.pi / 2 for j in range(slots)]
+    while True:
+        rx = max(ry * cfg.ring_aspect, hub[0] / 2 + sat[0] / 2 + cfg.gap)
+        pts = [(rx * math.cos(a), ry * math.sin(a)) for a in angles]
+        clear = all(abs(p[0] - q[0]) >= sat[0] + cfg.gap or abs(p[1] - q[1]) >= sat[1] + 4
+                    for i, p in enumerate(pts) for q in pts[i + 1:])
+        if clear or ry > 2000:
+            return rx, ry
+        ry *= 1.08
+
+
+def _flower(m: NavMap, sizes: dict[str, tuple[float, float]], hub_of: dict[str, str],
+            cfg: LayoutConfig) -> dict[str, Point]:
+    hubs = sorted({h for h in hub_of.values()}, key=natural_key)
+    types = {n.id: n.type for n in m.nodes}
+    rank = {t: i for i, t in enumerate(TYPE_ORDER)}
+    sats: dict[str, list[str]] = {h: [] for h in hubs}
+    for node in sorted(hub_of, key=lambda n: (rank[types[n]], natural_key(n))):
+        if hub_of[node] != node:
+            sats[hub_of[node]].append(node)
+    neighbours: dict[str, set[str]] = {h: set() for h in hubs}
+    looped = {e.source for e in m.edges if e.source == e.target}
+    for e in m.edges:
+        a, b = hub_of[e.source], hub_of[e.target]
+        if a != b:
+            neighbours[a].add(b)
+            neighbours[b].add(a)
+    rings: dict[str, tuple[float, float, int]] = {}
+    for h in hubs:
+        n = len(sats[h])
+        slots = max(n + len(neighbours[h]) + (h in looped) + 2, 6) if n else 0
+        widest = max((sizes[s][0] for s in sats[h]), default=0.0)
+        rx, ry = _ring(n, sizes[h], (widest, cfg.room_height), slots, cfg)
+        rings[h] = (rx, ry, slots)
+    half = np.array([[rings[h][0] + max((sizes[s][0] for s in sats[h]), default=sizes[h][0])
+                      / 2, rings[h][1] + cfg.room_height / 2 + 6] for h in hubs])  # (H, 2)
+    where = _hub_positions(hubs, m, hub_of, half, cfg)  # (H, 2)
+    centre = {h: (float(p[0]), float(p[1])) for h, p in zip(hubs, where, strict=True)}
+    out: dict[str, Point] = dict(centre)
+    links = sorted({tuple(sorted((a, b))) for a in hubs for b in neighbours[a]})
+    for h in hubs:
+        if not sats[h]:
+            continue
+        towards = [centre[o] for o in neighbours[h]]
+        if h in looped:  # keep the top free for the loop drawn there
+            towards.append((centre[h][0], centre[h][1] - 1.0))
+        crossing = [(centre[a], centre[b]) for a, b in links if h not in (a, b)]
+        widest = max(sizes[s][0] for s in sats[h])
+        out.update(_place_ring(sats[h], centre[h], rings[h], towards, crossing,
+                               (widest / 2 + cfg.gap, cfg.room_height / 2 + cfg.gap)))
+    return out
+
+
+def _place_ring(sats: list[str], centre: Point, ring: tuple[float, float, int],
+                towards: list[Point], crossing: list[Segment], clear: tuple[float, float]
+                ) -> dict[str, Point]:
+    """Put rooms on the ring's free slots: away from the lines to neighbouring hubs and
+    off other hubs' connecting lines (``crossing``) that pass through the ring."""
+    rx, ry, slots = ring
+    cx, cy = centre
+    angles = [2 * math.pi * j / slots - math.pi / 2 for j in range(slots)]
+    away = [math.atan2((p[1] - cy) / ry, (p[0] - cx) / rx) for p in towards]
+
+    def score(j: int) -> tuple[bool, float]:
+        p = (cx + rx * math.cos(angles[j]), cy + ry * math.sin(angles[j]))
+        blocked = any(_near_segment(p, seg, clear) for seg in crossing)
+        gap = min((abs(math.remainder(angles[j] - t, 2 * math.pi)) for t in away), default=0.0)
+        return (not blocked, gap)
+
+    best = sorted(range(slots), key=lambda j: (not score(j)[0], -score(j)[1], j))
+    chosen = sorted(best[:len(sats)])
+    return {node: (cx + rx * math.cos(angles[j]), cy + ry * math.sin(angles[j]))
+            for node, j in zip(sats, chosen, strict=True)}
+
+
+def _near_segment(p: Point, seg: Segment, clear: tuple[float, float]) -> bool:
+    """Whether a box of half size ``clear`` centred at ``p`` touches the segment."""
+    steps = 24
+    for k in range(steps + 1):
+        t = k / steps
+        q = (seg[0][0] + (seg[1][0] - seg[0][0]) * t, seg[0][1] + (seg[1][1] - seg[0][1]) * t)
+        if abs(q[0] - p[0]) < clear[0] and abs(q[1] - p[1]) < clear[1]:
+            return True
+    return False
+
+
+def _axes(pts: np.ndarray) -> list[np.ndarray]:
+    """Candidate directions for a band: the two screen axes (preferred), then the principal one."""
+    vecs = np.linalg.eigh(np.cov(pts.T))[1]  # (2, 2), columns by ascending variance
+    return [np.array([1.0, 0.0]), np.array([0.0, -1.0]), vecs[:, 1]]
+
+
+def _spread(rel: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Positions along ``axis`` ``(R,)`` and how many times longer than wide they spread."""
+    if axis[0] < -1e-9 or (abs(axis[0]) <= 1e-9 and axis[1] > 0):
+        axis = -axis  # along +x, or up the screen when vertical
+    along = rel @ axis  # (R,)
+    across = rel @ np.array([-axis[1], axis[0]])  # (R,)
+    return axis, along, float(np.ptp(along)) / max(float(np.ptp(across)), 1.0)
+
+
+def _bands(m: NavMap, centres: dict[str, Point], hub_of: dict[str, str], cfg: LayoutConfig
+           ) -> dict[str, Segment]:
+    """Corridors whose rooms line up along one axis, as a segment along it."""
+    bands: dict[str, Segment] = {}
+    types = {n.id: n.type for n in m.nodes}
+    for hub in (n for n, t in types.items() if t in OPEN_TYPES):
+        rooms = [n for n, h in hub_of.items() if h == hub and n != hub]
+        if len(rooms) < 2:
+            continue
+        pts = np.array([centres[r] for r in rooms] + [centres[hub]])  # (R+1, 2)
+        c = np.array(centres[hub])
+        fits = [_spread(pts - c, a) for a in _axes(pts)]
+        axis, t, ratio = max(fits, key=lambda f: f[2] * (0.8 if f is fits[2] else 1.0))
+        if ratio < cfg.band_elongation:
+            continue
+        lo, hi = float(t.min()) - cfg.band_margin, float(t.max()) + cfg.band_margin
+        a, b = c + lo * axis, c + hi * axis
+        bands[hub] = ((float(a[0]), float(a[1])), (float(b[0]), float(b[1])))
+    return bands
+
+
+def layout_map(m: NavMap, config: LayoutConfig | None = None) -> Layout:
+    """Boxes for every node, translated so the drawing starts at ``config.margin``."""
+    cfg = config or LayoutConfig()
+    sizes = {n.id: _size(n, cfg) for n in m.nodes}
+    hub_of = _assign_hubs(m)
+    coords = all(n.x is not None and n.y is not None for n in m.nodes)
+    centres = _from_coordinates(m, sizes, cfg) if coords else _flower(m, sizes, hub_of, cfg)
+    bands = _bands(m, centres, hub_of, cfg) if coords else {}
+    xs = [centres[i][0] + s * sizes[i][0] / 2 for i in centres for s in (-1, 1)]
+    ys = [centres[i][1] + s * sizes[i][1] / 2 for i in centres for s in (-1, 1)]
+    for a, b in bands.values():
+        xs += [a[0], b[0]]
+        ys += [a[1], b[1]]
+    dx, dy = cfg.margin - min(xs), cfg.margin - min(ys)
+    boxes = {i: Rect(centres[i][0] + dx, centres[i][1] + dy, *sizes[i]) for i in centres}
+    moved = {h: ((a[0] + dx, a[1] + dy), (b[0] + dx, b[1] + dy)) for h, (a, b) in bands.items()}
+    return Layout(boxes, moved, hub_of, coords, max(xs) + dx + cfg.margin,
+                  max(ys) + dy + cfg.margin)
