@@ -161,14 +161,17 @@ def _granularity(m: NavMap) -> tuple[Granularity, list[Problem]]:
     return "fine-grained", []
 
 
-def validate_map(doc: Any) -> ValidationReport:
-    """Validate a parsed JSON document; never raises on bad input."""
+def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
+    """Validate a parsed JSON document; never raises on bad input.
+
+    With ``strict`` no value is coerced (``"y": false`` is an error, not 0.0).
+    """
     if not isinstance(doc, dict):
         return ValidationReport([Problem("(map)", "a map must be a JSON object")])
     problems: list[Problem] = []
     parsed: NavMap | None = None
     try:
-        parsed = NavMap.model_validate(doc)
+        parsed = NavMap.model_validate(doc, strict=strict)
     except ValidationError as err:
         problems.extend(_schema_problems(err))
     problems.extend(_semantic_problems(doc))
