@@ -86,8 +86,8 @@ def _record(navmap: NavMap, *, read_only: bool, updated_at: str | None = None) -
 
 
 def validated(doc: Any) -> tuple[NavMap, list[str], str]:
-    """Validate a raw document; raise :class:`MapInvalid` with every problem."""
-    report = validate_map(doc)
+    """Validate a raw document strictly; raise :class:`MapInvalid` with every problem."""
+    report = validate_map(doc, strict=True)
     if not report.ok or report.map is None:
         raise MapInvalid(report.errors)
     return report.map, [str(w) for w in report.warnings], report.granularity or "place-level"

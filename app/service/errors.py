@@ -18,6 +18,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 from app.graph.behavioral import PlanError, UnknownNode
 from app.maps.validate import MapInvalid
@@ -104,11 +105,24 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
                                     detail=f"invalid request: {fields}", problems=problems))
 
 
+def _allowed_methods(request: Request) -> str:
+    """Every method any route offers on this path (Starlette names only the first route's)."""
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        match, _ = route.matches(request.scope)
+        if match != Match.NONE:
+            methods |= set(getattr(route, "methods", None) or ())
+    return ", ".join(sorted(methods))
+
+
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     code = HTTP_CODES.get(exc.status_code, f"http_{exc.status_code}")
+    headers = dict(exc.headers) if exc.headers else {}
+    if exc.status_code == 405:
+        headers["Allow"] = _allowed_methods(request)
     return _json(exc.status_code, ErrorResponse(error=code, detail=str(exc.detail)),
-                 headers=dict(exc.headers) if exc.headers else None)
+                 headers=headers or None)
 
 
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -13,7 +13,15 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    field_validator,
+    model_validator,
+)
+from pydantic.json_schema import SkipJsonSchema
 
 from app.maps.schema import ID_PATTERN, NavMap
 
@@ -57,7 +65,7 @@ Instruction = Annotated[
 
 
 class _In(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # no coercion: false is not 0.0
 
 
 class _Out(BaseModel):
@@ -67,18 +75,34 @@ class _Out(BaseModel):
 class PlanRequest(_In):
     """Plan on a stored map (``map_id``) or on an inline ``map``: exactly one of the two."""
 
-    map_id: MapId | None = None
-    map: NavMap | None = Field(None, description="an inline map in the navplan format")
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={
+        "oneOf": [{"required": ["map_id"]}, {"required": ["map"]}]})
+
+    map_id: MapId | SkipJsonSchema[None] = None
+    map: NavMap | SkipJsonSchema[None] = Field(
+        None, description="an inline map in the navplan format")
     start: Annotated[str, Field(pattern=ID_PATTERN, description="start node id",
                                 examples=["O-3"])]
     instruction: Instruction
     beam_size: int = Field(1, ge=1, le=MAX_BEAM, description="above 1: n-best alternatives")
     attention: bool = Field(True, description="include the decoder's attention weights")
 
+    @field_validator("map", mode="before")
+    @classmethod
+    def _strict_map(cls, value: Any) -> Any:
+        """Nested models keep their own (lax) config: check the inline map strictly here."""
+        if value is None or isinstance(value, NavMap):
+            return value
+        # A ValidationError raised here joins the request's errors, located under body.map.
+        return NavMap.model_validate(value, strict=True)
+
     @model_validator(mode="after")
     def _one_map(self) -> PlanRequest:
-        if (self.map_id is None) == (self.map is None):
+        given = {"map_id", "map"} & self.model_fields_set
+        if len(given) != 1:
             raise ValueError("give exactly one of map_id or map")
+        if self.map_id is None and self.map is None:
+            raise ValueError(f"{given.pop()} must not be null")
         return self
 
 

@@ -14,7 +14,6 @@ from app.service.catalog import MapRecord
 from app.service.deps import CatalogDep, WriterDep
 from app.service.schemas import ErrorResponse, MapSummary
 
-router = APIRouter(prefix="/maps", tags=["maps"])
 
 MapIdPath = Annotated[str, Path(pattern=ID_PATTERN, description="the map's id")]
 MAP_BODY: dict[str, Any] = {"requestBody": {
@@ -31,6 +30,9 @@ NOT_FOUND: dict[int | str, dict[str, Any]] = {404: _err("no such map")}
 WRITE_ERRORS: dict[int | str, dict[str, Any]] = {401: _err("missing or wrong bearer token"),
                 413: _err("body over the size limit"),
                 422: _err("invalid map: every problem, with its location")}
+
+router = APIRouter(prefix="/maps", tags=["maps"],
+                   responses={422: _err("invalid request or map: every problem")})
 
 
 def summary(rec: MapRecord) -> MapSummary:

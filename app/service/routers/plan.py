@@ -26,14 +26,15 @@ from app.service.schemas import (
 )
 from app.translator.api import PlanResult
 
-router = APIRouter(prefix="/plan", tags=["plan"])
-
 ERRORS: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorResponse, "description": "the body is not UTF-8 text"},
     404: {"model": ErrorResponse, "description": "unknown map_id"},
     413: {"model": ErrorResponse, "description": "body over the size limit"},
     422: {"model": ErrorResponse, "description": "invalid request, map or start node"},
     503: {"model": ErrorResponse, "description": "the model is not loaded (yet)"},
 }
+
+router = APIRouter(prefix="/plan", tags=["plan"], responses=ERRORS)
 
 
 def _inline_record(req: PlanRequest) -> MapRecord:
@@ -78,7 +79,7 @@ async def run_plan(req: PlanRequest, record: MapRecord, planner: Planner,
 
 
 @router.post("", response_model=PlanResponse, response_model_exclude_none=True,
-             responses=ERRORS, summary="Plan a route from an instruction")
+             summary="Plan a route from an instruction")
 async def plan(req: PlanRequest, catalog: CatalogDep, planner: PlannerDep,
                metrics: MetricsDep) -> PlanResponse:
     record = await resolve_map(req, catalog)
@@ -99,7 +100,7 @@ async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
 
 
 @router.post("/batch", response_model=BatchResponse, response_model_exclude_none=True,
-             responses=ERRORS, summary="Plan up to 64 requests at once")
+             summary="Plan up to 64 requests at once")
 async def plan_batch(batch: BatchRequest, catalog: CatalogDep, planner: PlannerDep,
                      metrics: MetricsDep) -> BatchResponse:
     items = await asyncio.gather(*(_one(r, catalog, planner, metrics) for r in batch.requests))
