@@ -14,7 +14,6 @@ from app.service.catalog import MapRecord
 from app.service.deps import CatalogDep, WriterDep
 from app.service.schemas import ErrorResponse, MapSummary
 
-
 MapIdPath = Annotated[str, Path(pattern=ID_PATTERN, description="the map's id")]
 MAP_BODY: dict[str, Any] = {"requestBody": {
     "required": True,
