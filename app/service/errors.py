@@ -21,6 +21,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from app.graph.behavioral import PlanError, UnknownNode
+from app.maps import render
 from app.maps.validate import MapInvalid
 from app.service.inference import ModelNotReady, StartNotInMap
 from app.service.logging import get_logger
@@ -39,8 +40,10 @@ ERROR_STATUS: list[tuple[type[Exception], int, str]] = [
     (MapStoreError, 409, "map_store_conflict"),
     (MapInvalid, 422, "invalid_map"),
     (StartNotInMap, 422, "unknown_start"),
+    (render.UnknownStart, 422, "unknown_start"),
     (UnknownNode, 422, "unknown_node"),
     (PlanError, 422, "invalid_plan"),
+    (render.RenderError, 422, "invalid_drawing"),
     (ModelNotReady, 503, "model_not_ready"),
 ]
 
@@ -54,6 +57,10 @@ def _problems(exc: BaseException) -> list[ErrorProblem]:
                 for p in exc.problems]
     if isinstance(exc, StartNotInMap):
         return [ErrorProblem(location="body.start", message=str(exc))]
+    if isinstance(exc, render.UnknownStart):
+        return [ErrorProblem(location="query.start", message=str(exc))]
+    if isinstance(exc, PlanError) and isinstance(exc, render.RenderError):
+        return [ErrorProblem(location="query.plan", message=str(exc))]
     return []
 
 

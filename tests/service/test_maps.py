@@ -173,3 +173,41 @@ def test_bundled_maps_are_never_written_to_the_database(
     import sqlite3
     rows = sqlite3.connect(tmp_path / "db.sqlite3").execute("SELECT id FROM maps").fetchall()
     assert rows == [("floor-2",)]
+
+
+def test_render_svg_draws_nodes_and_the_route(client: TestClient) -> None:
+    r = client.get("/maps/test-floor/render.svg")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
+    assert r.text.lstrip().startswith("<svg") and 'data-node-id="K-1"' in r.text
+    assert 'class="route' not in r.text
+    r = client.get("/maps/test-floor/render.svg", params={"start": "O-1", "plan": "oor lt iol"})
+    assert r.status_code == 200 and 'class="route' in r.text
+    assert 'data-start="O-1"' in r.text and 'data-goal="K-1"' in r.text
+    same = client.get("/maps/test-floor/render.svg", params={"start": "O-1",
+                                                             "plan": "oor,lt,iol"})
+    assert same.text == r.text
+
+
+def test_render_errors_are_404_and_422(client: TestClient) -> None:
+    assert client.get("/maps/nope/render.svg").status_code == 404
+    r = client.get("/maps/test-floor/render.svg", params={"start": "X-1"})
+    assert r.status_code == 422 and r.json()["problems"][0]["location"] == "query.start"
+    assert "X-1" in r.json()["detail"]
+    r = client.get("/maps/test-floor/render.svg", params={"start": "O-1", "plan": "oor rt"})
+    assert r.status_code == 422 and r.json()["problems"][0]["location"] == "query.plan"
+    assert "'rt' is not possible at C-1" in r.json()["detail"]
+    r = client.get("/maps/test-floor/render.svg", params={"plan": "oor"})
+    assert r.status_code == 422 and "start" in r.json()["detail"]
+
+
+def test_render_draws_the_exact_node_path_when_given(client: TestClient) -> None:
+    # From C-1, "cf" then "lt": the path is C-1 C-1 C-2; a path that skips the loop is refused.
+    ok = client.get("/maps/test-floor/render.svg",
+                    params={"start": "O-1", "plan": "oor cf lt", "path": "O-1 C-1 C-1 C-2"})
+    assert ok.status_code == 200 and 'data-goal="C-2"' in ok.text
+    bad = client.get("/maps/test-floor/render.svg",
+                     params={"start": "O-1", "plan": "oor cf lt", "path": "O-1 C-1 C-2 C-2"})
+    assert bad.status_code == 422 and bad.json()["problems"][0]["location"] == "query.plan"
+    short = client.get("/maps/test-floor/render.svg",
+                       params={"start": "O-1", "plan": "oor cf", "path": "O-1 C-1"})
+    assert short.status_code == 422 and "3 nodes" in short.json()["detail"]

@@ -1,4 +1,4 @@
-"""``/maps``: list, read, upload, replace and delete maps."""
+"""``/maps``: list, read, draw, upload, replace and delete maps."""
 
 from __future__ import annotations
 
@@ -6,8 +6,11 @@ import asyncio
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Path, Request, Response, status
+from fastapi import APIRouter, Path, Query, Request, Response, status
 
+from app.graph.behavioral import PlanError
+from app.maps.overlay import Route
+from app.maps.render import ImpossiblePlan, build_scene, render_svg, scene_to_svg
 from app.maps.schema import ID_PATTERN
 from app.maps.validate import MapInvalid, Problem, summarize
 from app.service.catalog import MapRecord
@@ -74,6 +77,42 @@ async def get_map(map_id: MapIdPath, catalog: CatalogDep) -> Response:
     rec = await asyncio.to_thread(catalog.get, map_id)
     return Response(rec.map.model_dump_json(exclude_none=True), media_type="application/json",
                     headers={"ETag": f'"{rec.etag}"'})
+
+
+def _draw(rec: MapRecord, start: str | None, plan: str | None, path: str | None) -> str:
+    behaviors = plan.replace(",", " ").split() if plan else None
+    if path is None or start is None or not behaviors:
+        return render_svg(rec.map, start=start, behaviors=behaviors)
+    # A place-level map may fit the behaviors with several node paths: draw the one asked for.
+    nodes = path.replace(",", " ").split()
+    if not nodes or nodes[0] != start or len(nodes) != len(behaviors) + 1:
+        raise ImpossiblePlan(0, f"path must be the start then one node per behavior "
+                             f"({len(behaviors) + 1} nodes), got {len(nodes)}")
+    try:
+        rec.graph.execute(start, list(zip(behaviors, nodes[1:], strict=True)))
+    except PlanError as err:
+        raise ImpossiblePlan(err.index, err.reason) from None
+    route = Route(start, tuple(behaviors), tuple(nodes), 1)
+    return scene_to_svg(build_scene(rec.map, route))
+
+
+@router.get("/{map_id}/render.svg", response_class=Response, summary="The map as SVG",
+            responses={**NOT_FOUND, 200: {"content": {"image/svg+xml": {}},
+                                          "description": "the drawing, with the route if asked"},
+                       422: _err("unknown start node, or a plan that cannot run from it")})
+async def render_map(map_id: MapIdPath, catalog: CatalogDep,
+                     start: Annotated[str | None, Query(
+                         pattern=ID_PATTERN, description="start node to mark")] = None,
+                     plan: Annotated[str | None, Query(
+                         max_length=2000, description="behaviors to draw from start, "
+                         "space- or comma-separated: oor cf lt")] = None,
+                     path: Annotated[str | None, Query(
+                         max_length=20000, description="the node path to draw (start first); "
+                         "without it the first path that fits the behaviors")] = None
+                     ) -> Response:
+    rec = await asyncio.to_thread(catalog.get, map_id)
+    svg = await asyncio.to_thread(_draw, rec, start, plan, path)
+    return Response(svg, media_type="image/svg+xml", headers={"Cache-Control": "no-cache"})
 
 
 @router.put("/{map_id}", response_model=MapSummary, openapi_extra=MAP_BODY,

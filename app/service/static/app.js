@@ -1,0 +1,291 @@
+// navplan web page: pick a map, click a start, type an instruction, see the route.
+"use strict";
+
+const BEHAVIOR_WORDS = {
+  ool: "exit and turn left", oor: "exit and turn right", iol: "turn left and enter",
+  ior: "turn right and enter", oio: "exit and enter straight ahead", lt: "turn left",
+  rt: "turn right", cf: "follow the corridor", sp: "go straight at the T",
+  chl: "cross the hall and turn left", chr: "cross the hall and turn right",
+  chs: "cross the hall and go straight", "<stop>": "stop",
+};
+const HEAT = ["#fbfaf7", "#f8cfdd", "#ec7fa5", "#d6336c", "#8f1d46", "#4a0d24"];
+const TOP_TRIPLETS = 14;
+
+const state = { maps: [], mapId: null, doc: null, start: null, result: null, shown: null };
+const $ = (id) => document.getElementById(id);
+
+async function api(path, options = {}) {
+  const response = await fetch(path, options);
+  const type = response.headers.get("content-type") || "";
+  const body = type.includes("json") ? await response.json() : await response.text();
+  if (!response.ok) {
+    const err = new Error(body && body.detail ? body.detail : `HTTP ${response.status}`);
+    err.problems = (body && body.problems) || [];
+    throw err;
+  }
+  return body;
+}
+
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") node.className = v;
+    else if (k.startsWith("on")) node.addEventListener(k.slice(2), v);
+    else node.setAttribute(k, v);
+  }
+  for (const child of children) node.append(child);
+  return node;
+}
+
+function showMessage(text, problems = [], ok = false) {
+  const box = $("message");
+  box.replaceChildren(text);
+  box.classList.toggle("ok", ok);
+  if (problems.length) {
+    box.append(el("ul", {}, ...problems.slice(0, 12).map(
+      (p) => el("li", {}, `${p.location}: ${p.message}`))));
+  }
+  box.hidden = false;
+}
+
+function clearMessage() { $("message").hidden = true; }
+
+function nodeName(id) {
+  const node = state.doc && state.doc.nodes.find((n) => n.id === id);
+  return node && node.name ? `${id} · ${node.name}` : id;
+}
+
+async function refreshStatus() {
+  const box = $("status");
+  try {
+    const ready = await fetch("/readyz").then((r) => r.json());
+    if (ready.status === "ready") {
+      const model = await api("/models");
+      box.className = "status ready";
+      $("status-text").textContent = `${model.name} ${model.version}`;
+    } else {
+      box.className = "status";
+      $("status-text").textContent = ready.status === "failed" ? "model failed to load" : "model loading…";
+      if (ready.status === "loading") setTimeout(refreshStatus, 1000);
+    }
+  } catch (err) {
+    box.className = "status down";
+    $("status-text").textContent = "service unreachable";
+  }
+}
+
+async function loadMaps(select) {
+  state.maps = await api("/maps");
+  const list = $("map-list");
+  list.replaceChildren(...state.maps.map((m) => el("li", {}, el("button", {
+    type: "button", "data-map-id": m.id, "aria-current": String(m.id === state.mapId),
+    onclick: () => selectMap(m.id),
+  }, el("span", { class: "map-name" }, m.id, ...(m.read_only ? [el("span", { class: "tag" }, "bundled")] : [])),
+     el("span", { class: "map-meta" }, `${m.nodes} places · ${m.edges} triplets`)))));
+  if (select) await selectMap(select);
+  else if (!state.mapId && state.maps.length) await selectMap(state.maps[0].id);
+}
+
+async function selectMap(id) {
+  state.mapId = id;
+  state.start = null;
+  state.result = null;
+  state.shown = null;
+  for (const b of document.querySelectorAll("#map-list button")) {
+    b.setAttribute("aria-current", String(b.dataset.mapId === id));
+  }
+  $("map-title").textContent = id;
+  $("results").hidden = true;
+  document.querySelector(".layout").classList.add("no-results");
+  clearMessage();
+  state.doc = await api(`/maps/${encodeURIComponent(id)}`);
+  updateStart();
+  await draw();
+}
+
+function updateStart() {
+  const chip = $("start-chip");
+  chip.hidden = !state.start;
+  $("start-label").textContent = state.start ? nodeName(state.start) : "";
+  $("start-hint").textContent = state.start
+    ? "Now type an instruction and plan. Click another room to start elsewhere."
+    : "Click a room on the drawing to start there.";
+  $("plan-button").disabled = !state.start;
+}
+
+async function draw(behaviors, path) {
+  const params = new URLSearchParams();
+  if (state.start) params.set("start", state.start);
+  if (behaviors && behaviors.length) params.set("plan", behaviors.join(" "));
+  if (behaviors && behaviors.length && path) params.set("path", path.join(" "));
+  const query = params.toString();
+  const drawing = $("drawing");
+  try {
+    const svg = await api(`/maps/${encodeURIComponent(state.mapId)}/render.svg${query ? "?" + query : ""}`);
+    drawing.innerHTML = svg;
+  } catch (err) {
+    drawing.replaceChildren(el("div", { class: "empty" }, `Cannot draw this map: ${err.message}`));
+    return;
+  }
+  for (const g of drawing.querySelectorAll("g.node[data-node-id]")) {
+    g.addEventListener("click", () => chooseStart(g.dataset.nodeId));
+    if (g.dataset.nodeId === state.start) g.classList.add("chosen");
+  }
+}
+
+async function chooseStart(nodeId) {
+  state.start = nodeId;
+  state.result = null;
+  updateStart();
+  $("results").hidden = true;
+  document.querySelector(".layout").classList.add("no-results");
+  await draw();
+  $("instruction").focus();
+}
+
+async function plan(event) {
+  event.preventDefault();
+  const instruction = $("instruction").value;
+  if (!state.start) return showMessage("Click a start node on the drawing first.");
+  if (!instruction.trim()) return showMessage("Type an instruction first.");
+  const button = $("plan-button");
+  button.disabled = true;
+  button.textContent = "Planning…";
+  clearMessage();
+  try {
+    const result = await api("/plan", {
+      method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ map_id: state.mapId, start: state.start, instruction,
+                             beam_size: Number($("beam").value), attention: true }),
+    });
+    state.result = result;
+    state.shown = 0;
+    showResult(result);
+    await draw(result.behaviors, result.path);
+  } catch (err) {
+    showMessage(err.message, err.problems);
+  } finally {
+    button.disabled = !state.start;
+    button.textContent = "Plan route";
+  }
+}
+
+function showResult(result) {
+  $("results").hidden = false;
+  document.querySelector(".layout").classList.remove("no-results");
+  const steps = [el("li", { class: "origin" }, el("span", { class: "num" }, "S"),
+                    el("span", { class: "what" }, "start"), el("span", { class: "node" }, nodeName(result.path[0])))];
+  result.behaviors.forEach((b, i) => {
+    const last = i === result.behaviors.length - 1;
+    steps.push(el("li", { class: last ? "goal" : "" }, el("span", { class: "num" }, String(i + 1)),
+      el("span", { class: "what" }, el("span", { class: "code" }, b), BEHAVIOR_WORDS[b] || b),
+      el("span", { class: "node" }, nodeName(result.path[i + 1]))));
+  });
+  if (!result.behaviors.length) {
+    steps.push(el("li", {}, el("span", { class: "num" }, "·"), el("span", { class: "what" }, "stay where you are"), el("span")));
+  }
+  $("route").replaceChildren(...steps);
+  $("route-meta").textContent = `${result.behaviors.length} steps · goal ${result.goal} · log p ${result.score.toFixed(2)}`;
+  $("warnings").replaceChildren(...(result.warnings || []).map((w) => el("li", {}, w)));
+  const alts = result.alternatives || [];
+  $("alternatives").replaceChildren(...(alts.length > 1 ? [el("h2", {}, "Alternatives"), ...alts.map((a, i) =>
+    el("button", { type: "button", "aria-pressed": String(i === 0), onclick: (e) => showAlternative(i, e.currentTarget) },
+      el("span", { class: "seq" }, a.behaviors.join(" ") || "(stop)"), el("span", { class: "meta" }, a.score.toFixed(2))))] : []));
+  drawHeatmap();
+}
+
+async function showAlternative(i, button) {
+  for (const b of document.querySelectorAll("#alternatives button")) b.setAttribute("aria-pressed", "false");
+  button.setAttribute("aria-pressed", "true");
+  const alt = state.result.alternatives[i];
+  await draw(alt.behaviors, alt.path);
+}
+
+function heat(t) {
+  const x = Math.max(0, Math.min(1, t)) * (HEAT.length - 1);
+  const i = Math.min(Math.floor(x), HEAT.length - 2);
+  const mix = (a, b, f) => Math.round(a + (b - a) * f);
+  const [c0, c1] = [HEAT[i], HEAT[i + 1]].map((h) => [1, 3, 5].map((k) => parseInt(h.slice(k, k + 2), 16)));
+  return `rgb(${c0.map((v, k) => mix(v, c1[k], x - i)).join(",")})`;
+}
+
+function drawHeatmap() {
+  const box = $("heatmap");
+  const att = state.result && state.result.attention;
+  if (!att || !att.weights.length) {
+    box.replaceChildren(el("p", { class: "hint" }, "No attention weights for this plan."));
+    return;
+  }
+  const steps = att.weights.length;
+  const labels = [...state.result.behaviors, "stop"].slice(0, steps);
+  while (labels.length < steps) labels.push(`step ${labels.length + 1}`);
+  const peak = att.triplets.map((_, j) => Math.max(...att.weights.map((row) => row[j] || 0)));
+  let order = att.triplets.map((_, j) => j);
+  if (!$("all-triplets").checked) order = order.sort((a, b) => peak[b] - peak[a]).slice(0, TOP_TRIPLETS);
+  const max = Math.max(1e-9, ...peak);
+  const longest = Math.max(...order.map((j) => Math.min(att.triplets[j].length, 24)));
+  const cw = 27, ch = 19, left = Math.ceil(longest * 6.4) + 14, top = 46;
+  const width = left + steps * cw + 8, height = top + order.length * ch + 6;
+  const ns = "http://www.w3.org/2000/svg";
+  const svg = document.createElementNS(ns, "svg");
+  svg.setAttribute("width", width);
+  svg.setAttribute("height", height);
+  svg.setAttribute("viewBox", `0 0 ${width} ${height}`);
+  svg.setAttribute("class", "attention");
+  const add = (tag, attrs, text) => {
+    const n = document.createElementNS(ns, tag);
+    for (const [k, v] of Object.entries(attrs)) n.setAttribute(k, v);
+    if (text !== undefined) n.textContent = text;
+    svg.append(n);
+    return n;
+  };
+  labels.forEach((b, s) => {
+    const x = left + s * cw + cw / 2;
+    add("text", { x, y: top - 26, "text-anchor": "middle", "font-size": 9, fill: "#6b7686" }, String(s + 1));
+    add("text", { x, y: top - 12, "text-anchor": "middle", "font-size": 10, "font-weight": 700 }, b);
+  });
+  order.forEach((j, r) => {
+    const y = top + r * ch;
+    const label = att.triplets[j].length > 24 ? att.triplets[j].slice(0, 23) + "…" : att.triplets[j];
+    add("text", { x: left - 8, y: y + ch / 2 + 3.5, "text-anchor": "end", "font-size": 10.5 }, label);
+    for (let s = 0; s < steps; s++) {
+      const w = att.weights[s][j] || 0;
+      const cell = add("rect", { x: left + s * cw + 1, y: y + 1, width: cw - 2, height: ch - 2, rx: 3,
+                                 fill: heat(w / max), class: "cell" });
+      const title = document.createElementNS(ns, "title");
+      title.textContent = `step ${s + 1} (${labels[s]}) · ${att.triplets[j]} · ${w.toFixed(3)}`;
+      cell.append(title);
+    }
+  });
+  box.replaceChildren(svg);
+  if (!$("all-triplets").checked && att.triplets.length > order.length) {
+    box.append(el("p", { class: "hint" }, `The ${order.length} most attended of ${att.triplets.length} triplets.`));
+  }
+}
+
+async function upload(event) {
+  event.preventDefault();
+  const file = $("upload-file").files[0];
+  if (!file) return showMessage("Choose a JSON map file first.");
+  const headers = { "content-type": "application/json" };
+  const token = $("upload-token").value.trim();
+  if (token) headers.authorization = `Bearer ${token}`;
+  try {
+    const summary = await api("/maps", { method: "POST", headers, body: await file.text() });
+    await loadMaps(summary.id);
+    showMessage(`Uploaded ${summary.id}: ${summary.nodes} places, ${summary.edges} triplets.`, [], true);
+  } catch (err) {
+    showMessage(`Upload failed: ${err.message}`, err.problems);
+  }
+}
+
+window.addEventListener("DOMContentLoaded", () => {
+  $("plan-form").addEventListener("submit", plan);
+  $("upload-form").addEventListener("submit", upload);
+  $("all-triplets").addEventListener("change", drawHeatmap);
+  $("instruction").addEventListener("keydown", (e) => {
+    if (e.key === "Enter" && (e.ctrlKey || e.metaKey)) $("plan-form").requestSubmit();
+  });
+  refreshStatus();
+  loadMaps().catch((err) => showMessage(`Cannot list maps: ${err.message}`));
+});
