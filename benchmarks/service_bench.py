@@ -1,0 +1,243 @@
+"""Load the planning service over loopback and report /plan throughput and latency.
+
+    .venv/bin/python benchmarks/service_bench.py                      # starts its own service
+    .venv/bin/python benchmarks/service_bench.py --inference threads,batch
+    .venv/bin/python benchmarks/service_bench.py --url http://127.0.0.1:8000
+
+It uploads the dataset's largest map (map20: 132 triplets) with PUT, sends
+/plan requests with that map's own instructions and starts from the dataset
+at concurrency 1, 8 and 32 (async httpx; each level bounded in requests and
+seconds), and sets the latencies beside the in-process ``translator.plan``
+latency on the same requests, so that the HTTP overhead shows as a ratio.
+The client shares the machine's cores with the server.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
+from app.maps.validate import load_map  # noqa: E402
+
+MAP_ID = "map20"
+
+
+@dataclass(frozen=True)
+class Level:
+    concurrency: int
+    requests: int
+    seconds: float
+    latencies_ms: list[float]
+    errors: int
+
+    @property
+    def throughput(self) -> float:
+        return len(self.latencies_ms) / self.seconds if self.seconds else 0.0
+
+
+def pct(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    if not ordered:
+        return float("nan")
+    return ordered[min(len(ordered) - 1, int(round(q / 100 * (len(ordered) - 1))))]
+
+
+def workload(data_dir: Path, limit: int) -> list[tuple[str, str]]:
+    """(start, instruction) pairs of the map, read from the dataset's split files."""
+    pairs: list[tuple[str, str]] = []
+    for split in ("dev", "train"):
+        maps = (data_dir / f"{split}.map").read_text(encoding="utf-8").splitlines()
+        texts = (data_dir / f"{split}.instruction").read_text(encoding="utf-8").splitlines()
+        answers = (data_dir / f"{split}.answer").read_text(encoding="utf-8").splitlines()
+        for m, text, answer in zip(maps, texts, answers, strict=True):
+            if m.strip() == MAP_ID and text.strip():
+                pairs.append((answer.split()[0], text.strip()))
+    if not pairs:
+        raise SystemExit(f"no examples for {MAP_ID} in {data_dir}")
+    return pairs[:limit]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextmanager
+def service(inference: str, workers: int) -> Iterator[str]:
+    """``navplan serve`` on a free loopback port with a throwaway database."""
+    port = free_port()
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
+        env.update(NAVPLAN_INFERENCE=inference, NAVPLAN_WORKER_THREADS=str(workers),
+                   NAVPLAN_LOG_LEVEL="warning")
+        cmd = [sys.executable, "-c", "from app.cli import main; main()", "serve",
+               "--port", str(port), "--db", str(Path(tmp) / "bench.sqlite3")]
+        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        url = f"http://127.0.0.1:{port}"
+        try:
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                try:
+                    r = httpx.get(f"{url}/readyz", timeout=2)
+                    if r.status_code == 200:
+                        break
+                    if r.json().get("status") == "failed":
+                        raise SystemExit(f"service failed to load its model: {r.text}")
+                except httpx.TransportError:
+                    pass
+                if proc.poll() is not None:
+                    raise SystemExit("navplan serve exited during start-up")
+                time.sleep(0.2)
+            else:
+                raise SystemExit("service not ready after 120 s")
+            yield url
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
+                    max_requests: int, max_seconds: float) -> Level:
+    latencies: list[float] = []
+    errors = 0
+    sent = 0
+    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
+    async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30) as client:
+        for start, text in pairs[:concurrency]:  # warm the connections
+            await client.post("/plan", json={"map_id": MAP_ID, "start": start,
+                                             "instruction": text})
+        t_end = time.perf_counter() + max_seconds
+
+        async def worker() -> None:
+            nonlocal sent, errors
+            while sent < max_requests and time.perf_counter() < t_end:
+                start, text = pairs[sent % len(pairs)]
+                sent += 1
+                t0 = time.perf_counter()
+                r = await client.post("/plan", json={"map_id": MAP_ID, "start": start,
+                                                     "instruction": text})
+                if r.status_code == 200:
+                    latencies.append((time.perf_counter() - t0) * 1000)
+                else:
+                    errors += 1
+
+        t0 = time.perf_counter()
+        await asyncio.gather(*(worker() for _ in range(concurrency)))
+        elapsed = time.perf_counter() - t0
+    return Level(concurrency, sent, elapsed, latencies, errors)
+
+
+def in_process(pairs: list[tuple[str, str]], repeats: int) -> tuple[list[float], float, str]:
+    """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32)."""
+    from app.service.inference import resolve_model_dir
+    from app.service.settings import Settings
+    from app.translator.api import PlanRequest, Translator
+
+    s = Settings()
+    directory = resolve_model_dir(s.model_dir, s.model_store)
+    translator = Translator.load(directory)
+    navmap = load_map(DEFAULT_DATA_DIR / "maps" / f"{MAP_ID}.json")
+    for start, text in pairs[:8]:
+        translator.plan(navmap, start, text)
+    lat = []
+    for i in range(repeats):
+        start, text = pairs[i % len(pairs)]
+        t0 = time.perf_counter()
+        translator.plan(navmap, start, text)
+        lat.append((time.perf_counter() - t0) * 1000)
+    batch = [PlanRequest(navmap, s_, t_) for s_, t_ in (pairs * 32)[:32]]
+    translator.plan_batch(batch)
+    t0 = time.perf_counter()
+    rounds = 5
+    for _ in range(rounds):
+        translator.plan_batch(batch)
+    per_s = rounds * 32 / (time.perf_counter() - t0)
+    return lat, per_s, f"{translator.name}@{translator.version} from {directory.name}"
+
+
+def upload(url: str, token: str | None) -> None:
+    doc = json.loads((DEFAULT_DATA_DIR / "maps" / f"{MAP_ID}.json").read_text(encoding="utf-8"))
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    r = httpx.put(f"{url}/maps/{MAP_ID}", json=doc, headers=headers, timeout=30)
+    if r.status_code not in (200, 201):
+        raise SystemExit(f"cannot upload {MAP_ID}: {r.status_code} {r.text[:300]}")
+    triplets = r.json()["edges"]
+    print(f"map {MAP_ID}: {triplets} triplets")
+
+
+def report(title: str, levels: list[Level], base_p50: float) -> None:
+    print(f"\n{title}")
+    print(f"{'concurrency':>11} {'requests':>8} {'errors':>6} {'plans/s':>8} "
+          f"{'p50 ms':>7} {'p99 ms':>7} {'p50 / in-process':>17}")
+    for lv in levels:
+        p50 = pct(lv.latencies_ms, 50)
+        print(f"{lv.concurrency:>11} {len(lv.latencies_ms):>8} {lv.errors:>6} "
+              f"{lv.throughput:>8.1f} {p50:>7.2f} {pct(lv.latencies_ms, 99):>7.2f} "
+              f"{p50 / base_p50:>16.2f}x")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--url", help="a running service (default: start one per mode)")
+    ap.add_argument("--inference", default="threads,batch",
+                    help="modes to compare when starting the service (comma-separated)")
+    ap.add_argument("--worker-threads", type=int, default=2)
+    ap.add_argument("--concurrency", default="1,8,32")
+    ap.add_argument("--requests", type=int, default=400, help="most requests per level")
+    ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
+    args = ap.parse_args()
+    pairs = workload(args.data, 2000)
+    levels = [int(c) for c in args.concurrency.split(",")]
+
+    lat, batch_rate, model = in_process(pairs, min(args.requests, 300))
+    base = statistics.median(lat)
+    print(f"model {model}; {len(pairs)} (start, instruction) pairs on {MAP_ID}")
+    print(f"in-process translator.plan: p50 {base:.2f} ms, p99 {pct(lat, 99):.2f} ms "
+          f"({1000 / base:.0f} plans/s one at a time); plan_batch(32): {batch_rate:.0f} plans/s")
+
+    token = os.environ.get("NAVPLAN_API_TOKEN")
+    targets = [("given service", args.url)] if args.url else \
+        [(mode, None) for mode in args.inference.split(",")]
+    for mode, url in targets:
+        ctx = service(mode, args.worker_threads) if url is None else _given(url)
+        with ctx as live:
+            upload(live, token)
+            results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
+                       for c in levels]
+        label = mode if url else url
+        report(f"HTTP /plan, inference={label}, {args.worker_threads} worker threads", results,
+               base)
+
+
+@contextmanager
+def _given(url: str) -> Iterator[str]:
+    yield url.rstrip("/")
+
+
+if __name__ == "__main__":
+    main()
