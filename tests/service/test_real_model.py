@@ -1,0 +1,170 @@
+"""The service with the real default model from model_store/: end to end, and ``make serve``.
+
+Skipped, with the reason, while model_store/default names no model folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from app.graph.behavioral import BehavioralGraph
+from app.maps.schema import NavMap
+from app.service.inference import ModelNotFound, resolve_model_dir
+from app.service.main import create_app
+from app.service.settings import ROOT, Settings
+from service.helpers import wait_ready
+
+try:
+    MODEL_DIR: Path | None = resolve_model_dir(None, ROOT / "model_store")
+except ModelNotFound as err:
+    MODEL_DIR, WHY = None, str(err)
+else:
+    WHY = ""
+
+pytestmark = pytest.mark.skipif(MODEL_DIR is None, reason=f"no default model: {WHY}")
+
+BUNDLED = sorted((ROOT / "maps").glob("*.json"))
+INSTRUCTION = "leave the room, turn right, walk down the corridor and enter the second door"
+
+
+@pytest.fixture(scope="module")
+def real(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    db = tmp_path_factory.mktemp("real") / "db.sqlite3"
+    app = create_app(Settings(db_path=db, log_level="warning"))
+    with TestClient(app) as c:
+        wait_ready(c, timeout_s=120)
+        yield c
+
+
+def room_start(doc: dict[str, Any]) -> str:
+    exits = {e["source"] for e in doc["edges"]}
+    rooms = [n["id"] for n in doc["nodes"] if n["type"] != "corridor" and n["id"] in exits]
+    return sorted(rooms)[0]
+
+
+def check_plan(body: dict[str, Any], navmap: NavMap, start: str) -> None:
+    assert body["path"][0] == start and len(body["path"]) == len(body["behaviors"]) + 1
+    BehavioralGraph(navmap).execute(start, list(zip(body["behaviors"], body["path"][1:],
+                                                    strict=True)))
+    assert body["goal"] == body["path"][-1]
+    att = body["attention"]
+    assert att["weights"] and all(len(row) == len(att["triplets"]) for row in att["weights"])
+    assert all(abs(sum(row) - 1.0) < 1e-3 for row in att["weights"])
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=[p.stem for p in BUNDLED])
+def test_bundled_maps_plan_with_path_and_attention(real: TestClient, path: Path) -> None:
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    start = room_start(doc)
+    r = real.post("/plan", json={"map_id": doc["id"], "start": start,
+                                 "instruction": INSTRUCTION})
+    assert r.status_code == 200, r.text
+    check_plan(r.json(), NavMap.model_validate(doc), start)
+    assert r.json()["model"].split("@")[0] == real.get("/models").json()["name"]
+
+
+def test_beam_search_gives_ranked_alternatives(real: TestClient) -> None:
+    doc = json.loads(BUNDLED[0].read_text(encoding="utf-8"))
+    r = real.post("/plan", json={"map_id": doc["id"], "start": room_start(doc),
+                                 "instruction": INSTRUCTION, "beam_size": 4})
+    alts = r.json()["alternatives"]
+    assert r.status_code == 200 and len(alts) >= 2
+    scores = [a["score"] for a in alts]
+    assert scores == sorted(scores, reverse=True)
+
+
+def test_long_instruction_is_truncated_with_a_warning(real: TestClient) -> None:
+    doc = json.loads(BUNDLED[0].read_text(encoding="utf-8"))
+    words = " ".join(["then walk on and turn right"] * 40)  # 240 words
+    r = real.post("/plan", json={"map_id": doc["id"], "start": room_start(doc),
+                                 "instruction": words})
+    assert r.status_code == 200
+    assert any("150" in w for w in r.json()["warnings"]), r.json()["warnings"]
+
+
+def big_map(rooms: int) -> dict[str, Any]:
+    """A corridor with ``rooms`` offices on it: 2 edges per office, so > 300 triplets."""
+    nodes = [{"id": "C-0", "type": "corridor"}]
+    edges = [{"source": "C-0", "behavior": "cf", "target": "C-0"}]
+    for i in range(rooms):
+        nodes.append({"id": f"O-{i}", "type": "office"})
+        edges += [{"source": f"O-{i}", "behavior": "oor", "target": "C-0"},
+                  {"source": "C-0", "behavior": "iol", "target": f"O-{i}"}]
+    return {"id": "big-floor", "nodes": nodes, "edges": edges}
+
+
+def test_map_over_the_triplet_limit_is_truncated_with_a_warning(real: TestClient) -> None:
+    r = real.post("/plan", json={"map": big_map(160), "start": "O-0",
+                                 "instruction": INSTRUCTION})
+    assert r.status_code == 200, r.text
+    assert len(r.json()["attention"]["triplets"]) <= 300
+    assert any("triplet" in w for w in r.json()["warnings"]), r.json()["warnings"]
+
+
+def test_a_replaced_map_is_planned_on_as_it_is_now(real: TestClient) -> None:
+    doc = {"id": "swap-floor", "nodes": [{"id": "O-1", "type": "office"},
+                                         {"id": "C-1", "type": "corridor"},
+                                         {"id": "C-2", "type": "corridor"}],
+           "edges": [{"source": "O-1", "behavior": "oor", "target": "C-1"}]}
+    assert real.put("/maps/swap-floor", json=doc).status_code in (200, 201)
+    ask = {"map_id": "swap-floor", "start": "O-1", "instruction": "exit and turn right"}
+    first = real.post("/plan", json=ask).json()
+    doc["edges"] = [{"source": "O-1", "behavior": "ool", "target": "C-2"}]
+    assert real.put("/maps/swap-floor", json=doc).status_code == 200
+    second = real.post("/plan", json=ask).json()
+    assert first["path"] in (["O-1"], ["O-1", "C-1"])
+    assert second["path"] in (["O-1"], ["O-1", "C-2"])
+    assert "oor" not in second["behaviors"]
+
+
+def test_models_card_of_the_real_model(real: TestClient) -> None:
+    body = real.get("/models").json()
+    assert body["name"] and body["version"] and body["config"]
+    assert Path(body["directory"]).resolve() == MODEL_DIR.resolve()  # type: ignore[union-attr]
+
+
+def test_make_serve_answers_plan_for_a_bundled_map() -> None:
+    with socket.socket() as s:
+        if s.connect_ex(("127.0.0.1", 8000)) == 0:
+            pytest.skip("port 8000 is taken, so make serve cannot bind it here")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
+    env["NAVPLAN_DB_PATH"] = str(Path(os.environ.get("TMPDIR", "/tmp")) /
+                                 f"navplan-make-serve-{os.getpid()}.sqlite3")
+    proc = subprocess.Popen(["make", "-s", "serve"], cwd=ROOT, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                if httpx.get("http://127.0.0.1:8000/readyz", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert proc.poll() is None, proc.stderr.read().decode()[-2000:] if proc.stderr else ""
+            assert time.monotonic() < deadline, "make serve not ready after 120 s"
+            time.sleep(0.3)
+        doc = json.loads(BUNDLED[0].read_text(encoding="utf-8"))
+        r = httpx.post("http://127.0.0.1:8000/plan", timeout=30,
+                       json={"map_id": doc["id"], "start": room_start(doc),
+                             "instruction": INSTRUCTION})
+        assert r.status_code == 200, r.text
+        check_plan(r.json(), NavMap.model_validate(doc), room_start(doc))
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+        Path(env["NAVPLAN_DB_PATH"]).unlink(missing_ok=True)
