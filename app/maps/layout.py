@@ -191,9 +191,13 @@ def _hub_positions(hubs: list[str], m: NavMap, hub_of: dict[str, str], half: np.
     for src, lengths in nx.all_pairs_dijkstra_path_length(g):
         for dst, d in lengths.items():
             dist[index[src], index[dst]] = d
-    widest = float(dist.max()) + 2 * float(reach.max()) + 2 * cfg.gap
-    dist[dist < 0] = widest  # separate components sit beyond the widest one
-    return _separate(_stress(dist), half, cfg.gap * 2)
+    step = float(np.mean([d["weight"] for _, _, d in g.edges(data=True)])) if g.edges else \
+        2 * float(reach.max()) + 2 * cfg.gap
+    # Long chains would run off in a straight line; asking far-apart hubs to sit no
+    # further than a few steps folds them into a readable block.
+    cap = step * max(5.0, 1.5 * math.sqrt(len(hubs)))
+    dist[dist < 0] = cap  # separate components sit a few steps away
+    return _separate(_stress(np.minimum(dist, cap)), half, cfg.gap * 2)
 
 
 def _separate(pos: np.ndarray, half: np.ndarray, gap: float, rounds: int = 300) -> np.ndarray:
@@ -284,30 +288,38 @@ def _place_ring(sats: list[str], centre: Point, ring: tuple[float, float, int],
     off other hubs' connecting lines (``crossing``) that pass through the ring."""
     rx, ry, slots = ring
     cx, cy = centre
-    angles = [2 * math.pi * j / slots - math.pi / 2 for j in range(slots)]
-    away = [math.atan2((p[1] - cy) / ry, (p[0] - cx) / rx) for p in towards]
-
-    def score(j: int) -> tuple[bool, float]:
-        p = (cx + rx * math.cos(angles[j]), cy + ry * math.sin(angles[j]))
-        blocked = any(_near_segment(p, seg, clear) for seg in crossing)
-        gap = min((abs(math.remainder(angles[j] - t, 2 * math.pi)) for t in away), default=0.0)
-        return (not blocked, gap)
-
-    best = sorted(range(slots), key=lambda j: (not score(j)[0], -score(j)[1], j))
+    angles = np.array([2 * math.pi * j / slots - math.pi / 2 for j in range(slots)])  # (S,)
+    spots = np.stack([cx + rx * np.cos(angles), cy + ry * np.sin(angles)], axis=1)  # (S, 2)
+    blocked = _blocked(spots, crossing, (rx, ry), centre, clear)  # (S,)
+    away = np.array([math.atan2((p[1] - cy) / ry, (p[0] - cx) / rx) for p in towards])
+    if len(away):
+        diff = np.abs(np.remainder(angles[:, None] - away[None, :] + math.pi, 2 * math.pi)
+                      - math.pi)  # (S, T)
+        gap = diff.min(axis=1)  # (S,)
+    else:
+        gap = np.zeros(slots)
+    best = sorted(range(slots), key=lambda j: (bool(blocked[j]), -round(float(gap[j]), 9), j))
     chosen = sorted(best[:len(sats)])
-    return {node: (cx + rx * math.cos(angles[j]), cy + ry * math.sin(angles[j]))
+    return {node: (float(spots[j, 0]), float(spots[j, 1]))
             for node, j in zip(sats, chosen, strict=True)}
 
 
-def _near_segment(p: Point, seg: Segment, clear: tuple[float, float]) -> bool:
-    """Whether a box of half size ``clear`` centred at ``p`` touches the segment."""
-    steps = 24
-    for k in range(steps + 1):
-        t = k / steps
-        q = (seg[0][0] + (seg[1][0] - seg[0][0]) * t, seg[0][1] + (seg[1][1] - seg[0][1]) * t)
-        if abs(q[0] - p[0]) < clear[0] and abs(q[1] - p[1]) < clear[1]:
-            return True
-    return False
+def _blocked(spots: np.ndarray, crossing: list[Segment], radii: tuple[float, float],
+             centre: Point, clear: tuple[float, float]) -> np.ndarray:
+    """Which slots ``(S, 2)`` a box of half size ``clear`` would put on a crossing line."""
+    if not crossing:
+        return np.zeros(len(spots), dtype=bool)
+    segs = np.array(crossing)  # (L, 2, 2)
+    lo = np.array(centre) - np.array(radii) - np.array(clear)  # ring's bounding box
+    hi = np.array(centre) + np.array(radii) + np.array(clear)
+    near = (segs.min(axis=1) <= hi).all(axis=1) & (segs.max(axis=1) >= lo).all(axis=1)
+    segs = segs[near]
+    if not len(segs):
+        return np.zeros(len(spots), dtype=bool)
+    t = np.linspace(0.0, 1.0, 25)[None, :, None]  # (1, 25, 1)
+    pts = segs[:, :1, :] + (segs[:, 1:, :] - segs[:, :1, :]) * t  # (L, 25, 2)
+    d = np.abs(pts[None, :, :, :] - spots[:, None, None, :])  # (S, L, 25, 2)
+    return ((d[..., 0] < clear[0]) & (d[..., 1] < clear[1])).any(axis=(1, 2))
 
 
 def _axes(pts: np.ndarray) -> list[np.ndarray]:

@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 from pydantic import ValidationError
 
-from app.maps.schema import BEHAVIOR_RULES, BEHAVIORS, MAX_EDGES, MAX_NODES, NavMap
+from app.maps.schema import BEHAVIOR_RULES, BEHAVIORS, MAX_EDGES, MAX_NODES, NODE_TYPES, NavMap
 
 __all__ = ["MapInvalid", "Problem", "ValidationReport", "load_map", "validate_map"]
 
@@ -111,8 +111,8 @@ def _semantic_problems(doc: dict[str, Any]) -> list[Problem]:
                                     f"(first at nodes[{first_seen[nid]}])"))
             continue
         first_seen[nid] = i
-        kind = node.get("type")
-        types[nid] = kind if isinstance(kind, str) else ""
+        kind = node.get("type")  # an unknown type is reported once, not again on each edge
+        types[nid] = kind if isinstance(kind, str) and kind in NODE_TYPES else ""
     seen_edges: dict[tuple[str, str, str], int] = {}
     for i, edge in enumerate(edges):
         if not isinstance(edge, dict):

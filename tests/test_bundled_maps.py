@@ -1,0 +1,154 @@
+"""The maps shipped in ``maps/``: dataset style, drawable, and known plans on each."""
+
+from __future__ import annotations
+
+import json
+import re
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from app.data.dataset import DEFAULT_DATA_DIR, parse_answer
+from app.graph.behavioral import BehavioralGraph, PlanError
+from app.graph.trace import count_paths, trace_behaviors
+from app.maps.notation import PREFIX_TYPES, format_triplets, map_from_triplets
+from app.maps.schema import NavMap
+from app.maps.validate import load_map, validate_map
+
+MAPS_DIR = Path(__file__).resolve().parents[1] / "maps"
+NAMES = ("office-floor", "lab-wing", "two-corridors")
+CORRIDOR_MOVES = {"lt", "rt", "sp", "chl", "chr", "chs", "cf"}
+
+# (map, gold plan in the dataset's answer notation)
+KNOWN_PLANS = [
+    ("office-floor", "O-0 ool C-0 cf C-0 iol O-3"),
+    ("office-floor", "K-0 oor C-0 lt C-1 ior O-8"),
+    ("office-floor", "O-9 ool C-1 rt C-0 cf C-0 iol B-0"),
+    ("lab-wing", "O-1 ool C-0 chs C-1 iol L-2"),
+    ("lab-wing", "L-3 ool C-1 chr C-2 cf C-2 ior R-2"),
+    ("lab-wing", "K-0 oor C-2 chr C-0 iol O-2"),
+    ("lab-wing", "L-0 oio L-1"),
+    ("two-corridors", "O-1 ool C-0 lt C-2 cf C-2 ior O-5"),
+    ("two-corridors", "B-1 ool C-1 rt C-2 rt C-3 iol O-7"),
+    ("two-corridors", "O-0 ool C-0 sp C-1 cf C-1 iol O-3"),
+]
+# (map, start, behaviors, index of the first impossible step)
+IMPOSSIBLE = [
+    ("office-floor", "K-0", "oor rt ior", 1),
+    ("lab-wing", "O-1", "ool lt", 1),
+    ("two-corridors", "R-0", "oor cf rt", 2),
+    ("two-corridors", "O-5", "ior", 0),
+]
+
+
+def bundled(name: str) -> NavMap:
+    return load_map(MAPS_DIR / f"{name}.json")
+
+
+def test_the_three_maps_are_there() -> None:
+    assert {p.stem for p in MAPS_DIR.glob("*.json")} >= set(NAMES)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_map_is_valid_place_level_with_ids_equal_to_file_names(name: str) -> None:
+    report = validate_map(json.loads((MAPS_DIR / f"{name}.json").read_text()))
+    assert report.ok and report.problems == [] and report.granularity == "place-level"
+    assert report.map is not None and report.map.id == name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_map_is_in_the_dataset_style(name: str) -> None:
+    m = bundled(name)
+    types = {n.id: n.type for n in m.nodes}
+    for node in m.nodes:
+        assert re.fullmatch(r"[ORCKBL]-\d+", node.id), node.id
+        assert PREFIX_TYPES[node.id[0]] == node.type
+        assert node.x is not None and node.y is not None
+        if node.type in ("office", "room", "lab"):
+            assert node.name == f"{node.type}-{node.id[2:]}"
+        else:
+            assert node.name is None
+    corridors = [n for n, t in types.items() if t == "corridor"]
+    loops = {e.source for e in m.edges if e.source == e.target}
+    assert loops == set(corridors)  # one cf self-loop per corridor, nothing else loops
+    for e in m.edges:
+        if types[e.source] == "corridor" and types[e.target] == "corridor":
+            assert e.behavior in CORRIDOR_MOVES
+    for room in (n for n, t in types.items() if t != "corridor"):
+        exits = {(e.behavior, e.target) for e in m.edges if e.source == room}
+        entries = {(e.behavior, e.source) for e in m.edges if e.target == room}
+        corridor_exits = {t for b, t in exits if b in ("ool", "oor")}
+        corridor_entries = {s for b, s in entries if b in ("iol", "ior")}
+        assert len(corridor_exits) == 1 and corridor_exits == corridor_entries, room
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_map_has_landmarks_and_round_trips_through_the_notation(name: str) -> None:
+    m = bundled(name)
+    landmarks = [lm for e in m.edges for lm in e.landmarks]
+    assert len(landmarks) >= 5
+    back = map_from_triplets(m.id, format_triplets(m))
+    assert format_triplets(back) == format_triplets(m)
+    assert {(n.id, n.type, n.name) for n in back.nodes} == \
+        {(n.id, n.type, n.name) for n in m.nodes}
+
+
+def test_office_floor_is_offices_along_a_corridor_with_vases_and_a_kitchen() -> None:
+    m = bundled("office-floor")
+    types = Counter(n.type for n in m.nodes)
+    assert types["kitchen"] >= 1 and types["office"] >= 8
+    along_c0 = {e.source for e in m.edges if e.target == "C-0" and e.source.startswith("O-")}
+    assert len(along_c0) >= 6
+    vases = [lm for e in m.edges for lm in e.landmarks if lm.type == "vase"]
+    assert len(vases) >= 3
+
+
+def test_lab_wing_crosses_a_hall_and_two_corridors_has_intersections() -> None:
+    lab = Counter(e.behavior for e in bundled("lab-wing").edges)
+    assert lab["chs"] >= 2 and lab["chl"] >= 2 and lab["chr"] >= 2 and lab["oio"] >= 2
+    assert sum(n.type == "lab" for n in bundled("lab-wing").nodes) >= 4
+    two = bundled("two-corridors")
+    behaviors = Counter(e.behavior for e in two.edges)
+    assert behaviors["sp"] >= 2 and behaviors["lt"] >= 3 and behaviors["rt"] >= 3
+    assert sum(n.type == "bathroom" for n in two.nodes) >= 3
+
+
+@pytest.mark.parametrize(("name", "answer"), KNOWN_PLANS)
+def test_known_plans_execute(name: str, answer: str) -> None:
+    g = BehavioralGraph(bundled(name))
+    start, plan = parse_answer(answer)
+    path = g.execute(start, plan)
+    assert path == [start, *(s.target for s in plan)]
+    behaviors = [s.behavior for s in plan]
+    assert path in g.paths(start, behaviors)  # the behaviors alone allow it too
+
+
+@pytest.mark.parametrize(("name", "start", "plan", "index"), IMPOSSIBLE)
+def test_impossible_plans_fail_at_the_right_step(name: str, start: str, plan: str,
+                                                 index: int) -> None:
+    g = BehavioralGraph(bundled(name))
+    with pytest.raises(PlanError) as err:
+        trace_behaviors(g, start, plan.split())
+    assert err.value.index == index
+    assert g.paths(start, plan.split()) == []
+
+
+def test_behaviors_alone_branch_on_these_place_level_maps() -> None:
+    g = BehavioralGraph(bundled("two-corridors"))
+    behaviors = ["ool", "rt", "rt", "iol"]
+    paths = g.paths("B-1", behaviors)
+    assert ["B-1", "C-1", "C-2", "C-3", "O-7"] in paths
+    assert {p[3] for p in paths} == {"C-0", "C-3"}  # C-2 rt leads to both
+    assert count_paths(g, "B-1", behaviors) == len(paths) > 1
+
+
+@pytest.mark.skipif(not (DEFAULT_DATA_DIR / "maps").exists(),
+                    reason=f"dataset maps not found at {DEFAULT_DATA_DIR}")
+def test_no_bundled_map_is_a_copy_of_a_dataset_map() -> None:
+    ours = {name: set(format_triplets(bundled(name)).split(" ; ")) for name in NAMES}
+    for path in (DEFAULT_DATA_DIR / "maps").glob("*.json"):
+        theirs = set(format_triplets(load_map(path)).split(" ; "))
+        for name, mine in ours.items():
+            plain = {re.sub(r"\[[^\]]*\]", "", t) for t in mine}
+            assert len(plain & theirs) < 0.6 * len(plain), (name, path.stem)
