@@ -1,0 +1,237 @@
+"""The edge-pointer translator: a decoder that points at the current node's outgoing edges.
+
+This is navplan's own model, built on the paper's future-work ideas:
+
+- the decoder chooses an *edge* leaving the node it is at (or stop), so every plan
+  is valid by construction and the node path is exact, also on place-level maps
+  where one behavior can lead to several places;
+- nodes are encoded from what transfers between maps: their type, the number in
+  their name (the word "3" for ``O-3``, embedded with the instruction's words) and
+  whether the robot starts there, plus an optional map-specific id embedding;
+- a graph encoder (rounds of message passing along the edges) gives each node
+  the context of its neighbourhood before the edges are scored.
+
+Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttention``
+→ ``EdgePointerModel``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from app.graph.mask import NEG_INF, STOP, edge_mask
+from app.maps.schema import NODE_TYPES
+from app.translator.batch import IGNORE, Batch
+from app.translator.config import ModelConfig
+from app.translator.decode import Decoded, EdgeConstraint, State, make_search
+from app.translator.featurizer import Featurizer
+from app.translator.model import BiGRU
+from app.translator.paths import edge_decoded
+
+__all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
+
+TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
+N_BEHAVIORS = 13  # OUTPUT_VOCAB: stop + 12 behaviors
+
+
+class NodeFeatures:
+    """Per-node input ids of a batch: type, name number (as a word), graph-token id, start."""
+
+    def __init__(self, featurizer: Featurizer):
+        self.featurizer = featurizer
+        self._cache: dict[tuple[int, str], tuple[list[int], list[int], list[int]]] = {}
+
+    def _graph_ids(self, batch: Batch, row: int) -> tuple[list[int], list[int], list[int]]:
+        graph = batch.graphs[row]
+        key = (id(graph), graph.id)
+        hit = self._cache.get(key)
+        if hit is None:
+            words, tokens = self.featurizer.words, self.featurizer.graph_tokens
+            types = [TYPE_INDEX[graph.nodes[n].type] for n in graph.node_ids]
+            numbers = [words.encode([n.rsplit("-", 1)[-1]])[0] if "-" in n else 1
+                       for n in graph.node_ids]
+            ids = tokens.encode(list(graph.node_ids))
+            hit = (types, numbers, ids)
+            if len(self._cache) > 1024:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def __call__(self, batch: Batch) -> dict[str, torch.Tensor]:
+        b, n = batch.size, batch.gt.num_nodes
+        out = {k: torch.zeros(b, n, dtype=torch.long) for k in ("type", "number", "id", "start")}
+        mask = torch.zeros(b, n, dtype=torch.bool)
+        for row in range(b):
+            types, numbers, ids = self._graph_ids(batch, row)
+            k = len(types)
+            out["type"][row, :k] = torch.tensor(types)
+            out["number"][row, :k] = torch.tensor(numbers)
+            out["id"][row, :k] = torch.tensor(ids)
+            out["start"][row, batch.gt.node_index[row][batch.starts[row]]] = 1
+            mask[row, :k] = True
+        out["mask"] = mask
+        return out
+
+
+class GraphEncoder(nn.Module):
+    """Node states from their features, refined by message passing; then one vector per edge."""
+
+    def __init__(self, config: ModelConfig, word_embed: nn.Embedding, n_graph_tokens: int,
+                 rounds: int = 2, use_ids: bool = True):
+        super().__init__()
+        h = config.hidden
+        self.word_embed = word_embed
+        self.type_embed = nn.Embedding(len(NODE_TYPES), h)
+        self.start_embed = nn.Embedding(2, h)
+        self.number_proj = nn.Linear(config.word_dim, h)
+        self.id_embed = nn.Embedding(n_graph_tokens, h) if use_ids else None
+        self.behavior_embed = nn.Embedding(N_BEHAVIORS, h)
+        self.messages = nn.ModuleList([nn.Linear(3 * h, h) for _ in range(rounds)])
+        self.updates = nn.ModuleList([nn.GRUCell(h, h) for _ in range(rounds)])
+        self.edge_proj = nn.Linear(3 * h, h)
+        self.dropout = nn.Dropout(config.dropout)
+
+    def forward(self, feats: dict[str, torch.Tensor], batch: Batch) -> torch.Tensor:
+        gt = batch.gt
+        node = (self.type_embed(feats["type"]) + self.start_embed(feats["start"])
+                + self.number_proj(self.word_embed(feats["number"])))  # (B, N, H)
+        if self.id_embed is not None:
+            node = node + self.id_embed(feats["id"])
+        b, n, h = node.shape
+        edge_ok = (gt.beh >= 0)[..., None].float()  # (B, E, 1)
+        behavior = self.behavior_embed(gt.beh.clamp(min=0))  # (B, E, H)
+        src_idx = gt.src[..., None].expand(-1, -1, h)  # (B, E, H)
+        dst_idx = gt.dst[..., None].expand(-1, -1, h)
+        for message, update in zip(self.messages, self.updates, strict=True):
+            src, dst = node.gather(1, src_idx), node.gather(1, dst_idx)  # (B, E, H)
+            msg = torch.relu(message(torch.cat([src, behavior, dst], -1))) * edge_ok
+            incoming = torch.zeros_like(node).scatter_add(1, dst_idx, msg)  # (B, N, H)
+            incoming = incoming.scatter_add(1, src_idx, msg)
+            node = update(incoming.reshape(b * n, h), node.reshape(b * n, h)).reshape(b, n, h)
+        src, dst = node.gather(1, src_idx), node.gather(1, dst_idx)
+        edges = torch.tanh(self.edge_proj(torch.cat([src, behavior, dst], -1)))  # (B, E, H)
+        return self.dropout(edges)
+
+
+class WordAttention(nn.Module):
+    """Additive attention of the decoder state over the encoded instruction."""
+
+    def __init__(self, hidden: int, memory: int):
+        super().__init__()
+        self.query = nn.Linear(hidden, hidden, bias=False)
+        self.key = nn.Linear(memory, hidden)
+        self.v = nn.Linear(hidden, 1, bias=False)
+
+    def forward(self, h: torch.Tensor, keys: torch.Tensor, values: torch.Tensor,
+                mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        e = self.v(torch.tanh(self.query(h)[:, None] + keys)).squeeze(-1)  # (R, M)
+        a = torch.softmax(e.masked_fill(~mask, NEG_INF), dim=-1)  # (R, M)
+        return torch.bmm(a[:, None], values).squeeze(1), a  # (R, D), (R, M)
+
+
+class EdgePointerModel(nn.Module):
+    """Instruction BiGRU + graph encoder + a GRU decoder that scores outgoing edges."""
+
+    def __init__(self, config: ModelConfig, featurizer: Featurizer,
+                 embeddings: torch.Tensor | None = None, *, rounds: int = 2,
+                 use_ids: bool = True):
+        super().__init__()
+        self.config = config
+        h, d = config.hidden, config.word_dim
+        self.features = NodeFeatures(featurizer)
+        self.word_embed = nn.Embedding(len(featurizer.words), d, padding_idx=0)
+        if embeddings is not None:
+            self.word_embed.weight.data.copy_(embeddings)
+        self.instruction = BiGRU(d, h)
+        self.graph = GraphEncoder(config, self.word_embed, len(featurizer.graph_tokens),
+                                  rounds=rounds, use_ids=use_ids)
+        self.init = nn.Linear(2 * h, h)
+        self.cell = nn.GRUCell(h + 2 * h, h)
+        self.words_att = WordAttention(h, 2 * h)
+        self.graph_att = WordAttention(h, h)
+        self.query = nn.Linear(4 * h, h)
+        self.candidate = nn.Linear(h, h)
+        self.stop = nn.Sequential(nn.Linear(4 * h, h), nn.Tanh(), nn.Linear(h, 1))
+        self.go = nn.Parameter(torch.zeros(h))
+        self.dropout = nn.Dropout(config.dropout)
+
+    def encode_graph(self, batch: Batch) -> torch.Tensor:
+        """Edge encodings ``(B, L, H)``: they depend on the map and start, not the words."""
+        return self.graph(self.features(batch), batch)
+
+    def _start(self, batch: Batch, graph_encoding: torch.Tensor | None) -> State:
+        words = self.dropout(self.word_embed(batch.words))  # (B, T, D)
+        enc, final = self.instruction(words, batch.word_lengths)  # (B, T, 2H), (B, 2H)
+        enc = self.dropout(enc)
+        wmask = batch.words != 0  # (B, T)
+        edges = graph_encoding if graph_encoding is not None else self.encode_graph(batch)
+        mean = (enc * wmask[..., None]).sum(1) / wmask.sum(1, keepdim=True).clamp(min=1)
+        return {
+            "h": torch.tanh(self.init(final)),  # (B, H)
+            "ctx": mean,  # (B, 2H) previous word context
+            "enc": enc, "enc_keys": self.words_att.key(enc), "wmask": wmask,
+            "edges": edges, "edge_keys": self.graph_att.key(edges),
+            "edge_cands": self.candidate(edges),  # (B, L, H)
+            "emask": batch.gt.beh >= 0,  # (B, L)
+        }
+
+    def step(self, state: State, prev: torch.Tensor
+             ) -> tuple[torch.Tensor, torch.Tensor, State]:
+        """One decoding step: ``prev`` (R,) is 0 (start or stop) or 1 + an edge index."""
+        edges = state["edges"]
+        col = (prev - 1).clamp(min=0)
+        picked = edges.gather(1, col[:, None, None].expand(-1, 1, edges.shape[2])).squeeze(1)
+        x = torch.where((prev > 0)[:, None], picked, self.go.expand_as(picked))  # (R, H)
+        h = self.cell(torch.cat([x, state["ctx"]], -1), state["h"])  # (R, H)
+        ctx, _ = self.words_att(h, state["enc_keys"], state["enc"], state["wmask"])  # (R, 2H)
+        gctx, gatt = self.graph_att(h, state["edge_keys"], edges, state["emask"])  # (R, H)
+        z = torch.cat([h, ctx, gctx], -1)  # (R, 4H)
+        scores = torch.bmm(state["edge_cands"], self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
+        logits = torch.cat([self.stop(z), scores], -1)  # (R, 1 + L)
+        new_state = dict(state, h=h, ctx=ctx)
+        return logits, gatt, new_state
+
+    def forward(self, batch: Batch, *, sampling_prob: float = 0.0,
+                generator: torch.Generator | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Teacher-forced logits ``(B, S, 1 + L)`` and the mean cross-entropy.
+
+        Scheduled sampling does not apply: once a sampled edge leaves the gold
+        path, the gold edge no longer leaves the current node.
+        """
+        del sampling_prob, generator
+        if batch.target_edges is None:
+            raise ValueError("forward needs a batch with gold plans (target_edges)")
+        state = self._start(batch, None)
+        gt, targets = batch.gt, batch.target_edges
+        current = torch.tensor([gt.node_index[r][s] for r, s in enumerate(batch.starts)])
+        prev = torch.zeros(batch.size, dtype=torch.long)
+        steps = []
+        for t in range(targets.shape[1]):
+            logits, _, state = self.step(state, prev)
+            allowed = edge_mask(gt, current)  # (B, 1 + L)
+            steps.append(logits.masked_fill(~allowed, NEG_INF))
+            gold = targets[:, t]
+            choice = torch.where(gold == IGNORE, torch.full_like(gold, STOP), gold)
+            current = gt.follow(current, choice)
+            prev = choice
+        logits = torch.stack(steps, 1)  # (B, S, 1 + L)
+        loss = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), targets.reshape(-1),
+                               ignore_index=IGNORE)
+        return logits, loss
+
+    @torch.no_grad()
+    def decode(self, batch: Batch, *, beam_size: int = 1,
+               graph_encoding: torch.Tensor | None = None) -> list[Decoded]:
+        state = self._start(batch, graph_encoding)
+        hyps = make_search(beam_size).search(
+            self.step, state, EdgeConstraint.start(batch.gt, batch.starts), rows=batch.size,
+            max_steps=self.config.max_decode_steps, start_token=STOP)
+        return [edge_decoded(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
+
+    def extra_state(self) -> dict[str, Any]:
+        return {"rounds": len(self.graph.messages), "use_ids": self.graph.id_embed is not None}

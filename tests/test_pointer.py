@@ -1,0 +1,97 @@
+"""The edge-pointer model: valid plans by construction, exact paths, beam search, learning."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from map_factory import place_level_doc
+
+from app.data.dataset import Example
+from app.graph.behavioral import BehavioralGraph, Step
+from app.maps.schema import NavMap
+from app.translator.batch import collate
+from app.translator.config import ModelConfig
+from app.translator.featurizer import Featurizer
+from app.translator.interface import build_model
+
+CONFIG = ModelConfig(decoder="edge", hidden=16, word_dim=12, dropout=0.0,
+                     scheduled_sampling=False, max_decode_steps=8)
+
+
+def _examples(navmap: NavMap) -> list[Example]:
+    plans = [
+        ("exit to the left and enter the first office on your left",
+         "O-1", [("ool", "C-1"), ("iol", "O-2")]),
+        ("go out right, walk past the vase and take the second office on the left",
+         "O-1", [("oor", "C-1"), ("cf", "C-1"), ("iol", "O-3")]),
+        ("leave, turn left at the end and go into room 1 on the right",
+         "O-1", [("oor", "C-1"), ("lt", "C-2"), ("ior", "R-1")]),
+    ]
+    out = []
+    for i, (text, start, steps) in enumerate(plans):
+        plan = tuple(Step(b, t) for b, t in steps)
+        BehavioralGraph(navmap).execute(start, plan)
+        out.append(Example("fixture", i, navmap.id, start, text, plan))
+    return out
+
+
+@pytest.fixture()
+def setup() -> tuple[torch.nn.Module, Featurizer, list[Example], dict[str, NavMap]]:
+    navmap = NavMap.model_validate(place_level_doc())
+    maps = {navmap.id: navmap}
+    examples = _examples(navmap)
+    featurizer = Featurizer.build(examples, maps, max_triplets=300)
+    torch.manual_seed(0)
+    return build_model(CONFIG, featurizer), featurizer, examples, maps
+
+
+def test_forward_gives_logits_over_stop_and_every_triplet(setup) -> None:
+    model, featurizer, examples, maps = setup
+    batch = collate(featurizer.items(examples, maps))
+    logits, loss = model(batch)
+    assert logits.shape == (3, 4, 1 + batch.triplets.shape[1])
+    assert torch.isfinite(loss) and loss.item() > 0
+
+
+def test_untrained_model_still_only_decodes_executable_plans(setup) -> None:
+    model, featurizer, examples, maps = setup
+    graph = BehavioralGraph(next(iter(maps.values())))
+    for beam in (1, 3):
+        for d in model.eval().decode(collate(featurizer.items(examples, maps)), beam_size=beam):
+            assert d.path is not None
+            assert graph.execute("O-1", list(zip(d.behaviors, d.path[1:], strict=True))) == d.path
+            assert d.end_nodes == frozenset([d.path[-1]])
+            assert len(d.behaviors) <= len(d.attention) <= len(d.behaviors) + 1
+
+
+def test_cached_graph_encoding_gives_the_same_plans(setup) -> None:
+    model, featurizer, examples, maps = setup
+    model.eval()
+    batch = collate(featurizer.items(examples, maps))
+    plain = model.decode(batch)
+    cached = model.decode(batch, graph_encoding=model.encode_graph(batch))
+    assert [d.behaviors for d in plain] == [d.behaviors for d in cached]
+
+
+def test_a_few_steps_of_training_fit_the_fixture(setup) -> None:
+    model, featurizer, examples, maps = setup
+    batch = collate(featurizer.items(examples, maps))
+    optim = torch.optim.Adam(model.parameters(), lr=0.02)
+    model.train()
+    for _ in range(60):
+        _, loss = model(batch)
+        optim.zero_grad()
+        loss.backward()
+        optim.step()
+    decoded = model.eval().decode(batch)
+    assert [d.behaviors for d in decoded] == [ex.behaviors for ex in examples]
+    assert [d.path[-1] for d in decoded if d.path] == [ex.goal for ex in examples]
+
+
+def test_beam_alternatives_are_distinct_and_sorted(setup) -> None:
+    model, featurizer, examples, maps = setup
+    d = model.eval().decode(collate(featurizer.items(examples[:1], maps)), beam_size=4)[0]
+    plans = [tuple(d.edges or [])] + [tuple(a.edges or []) for a in d.alternatives]
+    assert len(set(plans)) == len(plans)
+    scores = [d.score] + [a.score for a in d.alternatives]
+    assert scores == sorted(scores, reverse=True)
