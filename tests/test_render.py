@@ -55,14 +55,14 @@ def test_svg_parses_and_every_node_is_a_clickable_group() -> None:
 def test_route_elements_mark_path_start_and_goal() -> None:
     m = navmap(place_level_doc())
     root = parse(render_svg(m, start="O-1", behaviors=["oor", "cf", "lt", "ior"]))
-    route = [g for g in root.iter(f"{SVG}g") if "route" in classes(g)]
-    kinds = {c for g in route for c in classes(g)}
-    assert {"route-line", "route-steps", "route-start", "route-goal"} <= kinds
+    route = {g.get("data-route"): g for g in root.iter(f"{SVG}g") if classes(g) == ["route"]}
+    assert set(route) == {"casing", "line", "steps", "start", "goal"}
     assert root.get("data-start") == "O-1" and root.get("data-goal") == "R-1"
-    start = next(g for g in route if "route-start" in classes(g))
-    goal = next(g for g in route if "route-goal" in classes(g))
-    assert start.get("data-node-id") == "O-1" and goal.get("data-node-id") == "R-1"
-    steps = next(g for g in route if "route-steps" in classes(g))
+    assert route["start"].get("data-node-id") == "O-1"
+    assert route["goal"].get("data-node-id") == "R-1"
+    line = next(route["line"].iter(f"{SVG}polyline"))
+    assert len(line.get("points", "").split()) >= 4  # it runs from node to node
+    steps = route["steps"]
     assert {"1 oor", "2 cf", "3 lt", "4 ior"} <= set(texts(steps))
 
 
@@ -78,7 +78,7 @@ def test_several_consistent_paths_are_counted_and_the_first_drawn() -> None:
 def test_consecutive_self_loops_share_one_badge_on_a_point_corridor() -> None:
     m = navmap(place_level_doc())
     root = parse(render_svg(m, start="O-1", behaviors=["oor", "cf", "cf", "cf", "lt"]))
-    steps = next(g for g in root.iter(f"{SVG}g") if "route-steps" in classes(g))
+    steps = next(g for g in root.iter(f"{SVG}g") if g.get("data-route") == "steps")
     assert "2\u20134 cf\u00d73" in texts(steps) and "5 lt" in texts(steps)
 
 
@@ -95,8 +95,8 @@ def test_self_loops_and_landmarks_are_drawn() -> None:
 
 def test_start_without_plan_marks_only_the_start() -> None:
     root = parse(render_svg(navmap(place_level_doc()), start="K-1"))
-    kinds = {c for g in root.iter(f"{SVG}g") for c in classes(g)}
-    assert "route-start" in kinds and "route-goal" not in kinds and "route-line" not in kinds
+    kinds = {g.get("data-route") for g in root.iter(f"{SVG}g") if classes(g) == ["route"]}
+    assert kinds == {"start"}
 
 
 def test_unknown_start_and_impossible_plans_raise_typed_errors() -> None:

@@ -274,7 +274,7 @@ def _flower(m: NavMap, sizes: dict[str, tuple[float, float]], hub_of: dict[str, 
         towards = [centre[o] for o in neighbours[h]]
         if h in looped:  # keep the top free for the loop drawn there
             towards.append((centre[h][0], centre[h][1] - 1.0))
-        crossing = [(centre[a], centre[b]) for a, b in links if h not in (a, b)]
+        crossing = [(centre[a], centre[b]) for a, b in links]
         widest = max(sizes[s][0] for s in sats[h])
         out.update(_place_ring(sats[h], centre[h], rings[h], towards, crossing,
                                (widest / 2 + cfg.gap, cfg.room_height / 2 + cfg.gap)))

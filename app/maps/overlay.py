@@ -1,7 +1,8 @@
 """A highlighted route over a drawn map, and the side panel with legend and steps.
 
-Every route shape sits in a group with ``class="route"`` (start and goal
-markers add ``route-start`` / ``route-goal``), so a page can style or hide it.
+Every route shape sits in a group with ``class="route"`` and a ``data-route``
+of ``casing``, ``line``, ``steps``, ``start`` or ``goal`` (the last two also
+carry ``data-node-id``), so a page can style or hide it.
 """
 
 from __future__ import annotations
@@ -79,8 +80,8 @@ def draw_route_lines(scene: Scene, layout: Layout, route: Route) -> None:
         pts += [run.entry, run.exit]
     if len(runs) == 1:
         return
-    scene.add("route route-casing", Line(tuple(pts), "#ffffff", 10.0))
-    scene.add("route route-line", Line(tuple(pts), ROUTE_INK, 5.0, opacity=0.9))
+    scene.add("route", Line(tuple(pts), "#ffffff", 10.0), **{"data-route": "casing"})
+    scene.add("route", Line(tuple(pts), ROUTE_INK, 5.0, opacity=0.9), **{"data-route": "line"})
 
 
 class _Badges:
@@ -126,17 +127,17 @@ def draw_route_marks(scene: Scene, m: NavMap, layout: Layout, route: Route) -> N
     for run in runs:
         if run.steps:
             shapes += _loop_badges(layout, run, route, badges)
-    scene.add("route route-steps", *shapes, *badges.shapes)
+    if route.behaviors:
+        scene.add("route", *shapes, *badges.shapes, **{"data-route": "steps"})
     start, goal = layout.boxes[route.start], layout.boxes[route.path[-1]]
     same = route.start == route.path[-1] and bool(route.behaviors)
     leave = runs[1].entry if len(runs) > 1 else (start.x, start.y + 1.0)
     arrive = runs[-2].exit if len(runs) > 1 else (goal.x, goal.y - 1.0)
-    scene.add("route route-start", *_tag(start, "START", START_INK, leave, -30.0 if same else 0.0),
-              **{"data-node-id": route.start})
+    scene.add("route", *_tag(start, "START", START_INK, leave, -30.0 if same else 0.0),
+              **{"data-route": "start", "data-node-id": route.start})
     if route.behaviors:
-        scene.add("route route-goal", *_tag(goal, "GOAL", GOAL_INK, arrive,
-                                            30.0 if same else 0.0),
-                  **{"data-node-id": route.path[-1]})
+        scene.add("route", *_tag(goal, "GOAL", GOAL_INK, arrive, 30.0 if same else 0.0),
+                  **{"data-route": "goal", "data-node-id": route.path[-1]})
 
 
 def _loop_badges(layout: Layout, run: _Run, route: Route, badges: _Badges) -> list[Shape]:

@@ -8,7 +8,7 @@
 ...               {"source": "C-1", "behavior": "cf", "target": "C-1"},
 ...               {"source": "C-1", "behavior": "ior", "target": "R-1"}]})
 >>> svg = render_svg(m, start="O-1", behaviors=["oor", "cf", "ior"])
->>> 'data-node-id="R-1"' in svg and 'class="route route-line"' in svg
+>>> 'data-node-id="R-1"' in svg and '<g class="route" data-route="line">' in svg
 True
 >>> render_svg(m, start="O-1", behaviors=["oor", "lt"])
 Traceback (most recent call last):
