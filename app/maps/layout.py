@@ -29,6 +29,7 @@ import numpy as np
 
 from app.maps.geometry import Point, Rect, Segment, text_width
 from app.maps.schema import OPEN_TYPES, NavMap, Node
+from app.maps.stress import min_scale, separate, stress_layout
 
 __all__ = ["Layout", "LayoutConfig", "layout_map", "node_label", "natural_key"]
 
@@ -86,28 +87,13 @@ def _size(node: Node, cfg: LayoutConfig) -> tuple[float, float]:
     return w, cfg.hub_height if is_hub else cfg.room_height
 
 
-def _pair_scale(pos: np.ndarray, half: np.ndarray, gap: float) -> float:
-    """Smallest scale at which no two boxes (centres ``pos``, half sizes ``half``) overlap."""
-    n = len(pos)
-    if n < 2:
-        return 0.0
-    best = 0.0
-    for i in range(n - 1):  # row by row keeps memory linear in n
-        d = np.abs(pos[i + 1:] - pos[i])  # (n-i-1, 2)
-        need = half[i + 1:] + half[i] + gap  # (n-i-1, 2)
-        with np.errstate(divide="ignore"):
-            per_axis = np.where(d > 1e-12, need / np.maximum(d, 1e-12), np.inf)
-        best = max(best, float(per_axis.min(axis=1).max()))
-    return best
-
-
 def _from_coordinates(m: NavMap, sizes: dict[str, tuple[float, float]], cfg: LayoutConfig
                       ) -> dict[str, Point]:
     ids = [n.id for n in m.nodes]
     pos = np.array([[n.x, -(n.y or 0.0)] for n in m.nodes], dtype=float)  # (N, 2), y down
     half = np.array([[sizes[i][0] / 2, sizes[i][1] / 2] for i in ids])  # (N, 2)
     extent = float(max(np.ptp(pos[:, 0]), np.ptp(pos[:, 1]), 1e-9))
-    scale = _pair_scale(pos, half, cfg.gap) if len(ids) <= 1500 else 0.0
+    scale = min_scale(pos, half, cfg.gap) if len(ids) <= 1500 else 0.0
     scale = min(max(scale, 300.0 / extent), 6000.0 / extent)
     return {i: (float(p[0] * scale), float(p[1] * scale)) for i, p in zip(ids, pos, strict=True)}
 
@@ -139,29 +125,6 @@ def _assign_hubs(m: NavMap) -> dict[str, str]:
     for node in types:  # isolated rooms stand alone
         hub_of.setdefault(node, node)
     return hub_of
-
-
-def _stress(dist: np.ndarray, iterations: int = 300) -> np.ndarray:
-    """Stress majorization (Gansner et al. 2004) from a classical-MDS start: ``(n, 2)``."""
-    n = len(dist)
-    if n == 1:
-        return np.zeros((1, 2))
-    sq = dist ** 2
-    centre = np.eye(n) - 1.0 / n
-    vals, vecs = np.linalg.eigh(-0.5 * centre @ sq @ centre)
-    pos = vecs[:, -2:][:, ::-1] * np.sqrt(np.maximum(vals[-2:][::-1], 1e-6))  # (n, 2)
-    pos += 1e-3 * np.stack([np.cos(np.arange(n)), np.sin(np.arange(n))], axis=1)
-    for axis in range(2):  # eigenvectors have no sign of their own: fix one
-        if pos[np.argmax(np.abs(pos[:, axis])), axis] < 0:
-            pos[:, axis] *= -1
-    weight = np.where(dist > 0, 1.0 / np.maximum(dist, 1e-9) ** 2, 0.0)  # (n, n)
-    for _ in range(iterations):
-        diff = pos[:, None, :] - pos[None, :, :]  # (n, n, 2)
-        norm = np.linalg.norm(diff, axis=2)  # (n, n)
-        ratio = np.where(norm > 1e-9, dist / np.maximum(norm, 1e-9), 0.0)
-        target = pos[None, :, :] + ratio[:, :, None] * diff  # (n, n, 2)
-        pos = (weight[:, :, None] * target).sum(1) / weight.sum(1, keepdims=True)
-    return pos
 
 
 def _hub_positions(hubs: list[str], m: NavMap, hub_of: dict[str, str], half: np.ndarray,
@@ -197,29 +160,7 @@ def _hub_positions(hubs: list[str], m: NavMap, hub_of: dict[str, str], half: np.
     # further than a few steps folds them into a readable block.
     cap = step * max(5.0, 1.5 * math.sqrt(len(hubs)))
     dist[dist < 0] = cap  # separate components sit a few steps away
-    return _separate(_stress(np.minimum(dist, cap)), half, cfg.gap * 2)
-
-
-def _separate(pos: np.ndarray, half: np.ndarray, gap: float, rounds: int = 300) -> np.ndarray:
-    """Push overlapping boxes apart along their axis of least overlap ``(H, 2)``."""
-    n = len(pos)
-    pos = pos.copy()
-    later = np.arange(n)[None, :] > np.arange(n)[:, None]  # (H, H): j after i
-    for _ in range(rounds):
-        d = pos[None, :, :] - pos[:, None, :]  # (H, H, 2): from i to j
-        over = half[:, None, :] + half[None, :, :] + gap - np.abs(d)  # (H, H, 2)
-        hit = (over > 0).all(axis=2) & ~np.eye(n, dtype=bool)  # (H, H)
-        if not hit.any():
-            break
-        axis = np.argmin(over, axis=2)  # (H, H)
-        amount = np.take_along_axis(over, axis[..., None], axis=2)[..., 0]  # (H, H)
-        along = np.take_along_axis(d, axis[..., None], axis=2)[..., 0]  # (H, H)
-        sign = np.where(along > 0, 1.0, np.where(along < 0, -1.0, np.where(later, 1.0, -1.0)))
-        push = np.zeros_like(d)  # (H, H, 2): how far j moves away from i
-        rows, cols = np.nonzero(hit)
-        push[rows, cols, axis[rows, cols]] = sign[rows, cols] * amount[rows, cols] * 0.5
-        pos += push.sum(axis=0)
-    return pos
+    return separate(stress_layout(np.minimum(dist, cap)), half, cfg.gap * 2)
 
 
 def _ring(count: int, hub: tuple[float, float], sat: tuple[float, float], slots: int,
