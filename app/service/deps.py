@@ -1,4 +1,8 @@
-"""Dependencies of the routes, as ``Annotated`` aliases taken as plain parameters."""
+"""Dependencies of the routes, as ``Annotated`` aliases taken as plain parameters.
+
+They are ``async`` although none awaits: FastAPI runs plain ``def`` dependencies
+on its thread pool, a thread hop per dependency per request.
+"""
 
 from __future__ import annotations
 
@@ -27,7 +31,7 @@ __all__ = [
 _bearer = HTTPBearer(auto_error=False, description="NAVPLAN_API_TOKEN, when it is set")
 
 
-def get_state(request: Request) -> ServiceState:
+async def get_state(request: Request) -> ServiceState:
     state: ServiceState = request.app.state.navplan
     return state
 
@@ -35,19 +39,19 @@ def get_state(request: Request) -> ServiceState:
 StateDep = Annotated[ServiceState, Depends(get_state)]
 
 
-def get_settings(state: StateDep) -> Settings:
+async def get_settings(state: StateDep) -> Settings:
     return state.settings
 
 
-def get_catalog(state: StateDep) -> MapCatalog:
+async def get_catalog(state: StateDep) -> MapCatalog:
     return state.require_catalog()
 
 
-def get_planner(state: StateDep) -> Planner:
+async def get_planner(state: StateDep) -> Planner:
     return state.require_planner()
 
 
-def get_metrics(state: StateDep) -> ServiceMetrics:
+async def get_metrics(state: StateDep) -> ServiceMetrics:
     return state.metrics
 
 
@@ -66,7 +70,7 @@ def tokens_match(given: str, expected: str) -> bool:
     return hmac.compare_digest(given.encode(), expected.encode())
 
 
-def require_writer(settings: SettingsDep,
+async def require_writer(settings: SettingsDep,
                    credentials: Annotated[HTTPAuthorizationCredentials | None,
                                           Depends(_bearer)]) -> None:
     """Writes need ``Authorization: Bearer <NAVPLAN_API_TOKEN>`` when the token is set."""

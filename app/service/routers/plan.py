@@ -6,7 +6,7 @@ import asyncio
 import time
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
 from app.maps.validate import MapInvalid, Problem
 from app.service.catalog import MapCatalog, MapRecord, validated
@@ -35,6 +35,11 @@ ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 router = APIRouter(prefix="/plan", tags=["plan"], responses=ERRORS)
+
+
+def _json(body: PlanResponse | BatchResponse) -> Response:
+    """Serialise once, in pydantic's core (the response model is already validated)."""
+    return Response(body.model_dump_json(exclude_none=True), media_type="application/json")
 
 
 def _inline_record(req: PlanRequest) -> MapRecord:
@@ -81,9 +86,9 @@ async def run_plan(req: PlanRequest, record: MapRecord, planner: Planner,
 @router.post("", response_model=PlanResponse, response_model_exclude_none=True,
              summary="Plan a route from an instruction")
 async def plan(req: PlanRequest, catalog: CatalogDep, planner: PlannerDep,
-               metrics: MetricsDep) -> PlanResponse:
+               metrics: MetricsDep) -> Response:
     record = await resolve_map(req, catalog)
-    return await run_plan(req, record, planner, metrics)
+    return _json(await run_plan(req, record, planner, metrics))
 
 
 async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
@@ -102,6 +107,6 @@ async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
 @router.post("/batch", response_model=BatchResponse, response_model_exclude_none=True,
              summary="Plan up to 64 requests at once")
 async def plan_batch(batch: BatchRequest, catalog: CatalogDep, planner: PlannerDep,
-                     metrics: MetricsDep) -> BatchResponse:
+                     metrics: MetricsDep) -> Response:
     items = await asyncio.gather(*(_one(r, catalog, planner, metrics) for r in batch.requests))
-    return BatchResponse(results=list(items))
+    return _json(BatchResponse(results=list(items)))
