@@ -168,13 +168,15 @@ def _ring(count: int, hub: tuple[float, float], sat: tuple[float, float], slots:
     """Radii (rx, ry) of an ellipse whose ``slots`` boxes of size ``sat`` clear each other."""
     if count == 0:
         return 0.0, 0.0
-    ry = hub[1] / 2 + sat[1] + cfg.gap
+    ry = hub[1] / 2 + sat[1] + 2 * cfg.gap
     angles = [2 * math.pi * j / slots - math.pi / 2 for j in range(slots)]
     while True:
         rx = max(ry * cfg.ring_aspect, hub[0] / 2 + sat[0] / 2 + cfg.gap)
         pts = [(rx * math.cos(a), ry * math.sin(a)) for a in angles]
         clear = all(abs(p[0] - q[0]) >= sat[0] + cfg.gap or abs(p[1] - q[1]) >= sat[1] + 4
-                    for i, p in enumerate(pts) for q in pts[i + 1:])
+                    for i, p in enumerate(pts) for q in pts[i + 1:]) and \
+            all(abs(p[0]) >= (hub[0] + sat[0]) / 2 + cfg.gap or
+                abs(p[1]) >= (hub[1] + sat[1]) / 2 + cfg.gap for p in pts)
         if clear or ry > 2000:
             return rx, ry
         ry *= 1.08

@@ -88,7 +88,8 @@ class _Badges:
     """Step pills such as ``3 lt`` or ``4–6 cf×3``, nudged apart when they would overlap
     (a route that comes back along the same line puts two on one spot)."""
 
-    def __init__(self) -> None:
+    def __init__(self, obstacles: list[Rect]) -> None:
+        self.obstacles = obstacles  # node boxes: a badge on one would hide its label
         self.placed: list[Rect] = []
         self.shapes: list[Shape] = []
 
@@ -99,8 +100,11 @@ class _Badges:
             spot = add(at, nudge, 21.0 * k)
             rect = Rect(spot[0], spot[1], w + 4, 22.0)
             if not any(abs(r.x - rect.x) < (r.w + rect.w) / 2 and
-                       abs(r.y - rect.y) < (r.h + rect.h) / 2 for r in self.placed):
+                       abs(r.y - rect.y) < (r.h + rect.h) / 2
+                       for r in (*self.placed, *self.obstacles)):
                 break
+        else:
+            spot, rect = at, Rect(at[0], at[1], w + 4, 22.0)
         self.placed.append(rect)
         self.shapes += [Box(spot[0] - w / 2, spot[1] - 9, w, 18, ROUTE_INK, "#ffffff", 1.5, 9.0),
                         Label(spot[0], spot[1], text, 10.0, "#ffffff", bold=True)]
@@ -117,7 +121,7 @@ def draw_route_marks(scene: Scene, m: NavMap, layout: Layout, route: Route) -> N
     step_of_move = [i for i, (a, b) in enumerate(zip(route.path, route.path[1:],
                                                        strict=False)) if a != b]
     shapes: list[Shape] = []
-    badges = _Badges()
+    badges = _Badges(list(layout.boxes.values()))
     for k, (here, there) in enumerate(zip(runs, runs[1:], strict=False)):
         p, q = clip_between(layout, here.node, there.node, here.exit, there.entry)
         if length(p, q) > 1.0:
