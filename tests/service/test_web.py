@@ -39,14 +39,14 @@ def test_pick_map_and_start_then_plan_shows_the_route(page) -> None:  # type: ig
     page.wait_for_selector('#map-list button[data-map-id="test-floor"]')
     page.click('#map-list button[data-map-id="test-floor"]')
     page.wait_for_selector('#drawing g.node[data-node-id="O-1"]')
-    assert page.locator("#drawing .route-line").count() == 0
+    assert page.locator("#drawing g.route[data-route=line]").count() == 0
     assert page.is_disabled("#plan-button")
     page.click('#drawing g.node[data-node-id="O-1"]')
     page.wait_for_selector("#start-chip:not([hidden])")
     assert "O-1" in page.inner_text("#start-label")
     page.fill("#instruction", "go out of the office and take the door on the right")
     page.click("#plan-button")
-    page.wait_for_selector("#drawing .route-line")
+    page.wait_for_selector("#drawing g.route[data-route=line]")
     page.wait_for_selector("#results:not([hidden])")
     steps = page.locator("#route li").all_inner_texts()
     assert len(steps) == 4 and "oor" in steps[1] and "ior" in steps[3]  # start + 3 behaviors
@@ -63,4 +63,4 @@ def test_bad_instruction_shows_the_error(page) -> None:  # type: ignore[no-untyp
     page.click("#plan-button")
     page.wait_for_selector("#message:not([hidden])")
     assert "instruction" in page.inner_text("#message").lower()
-    assert page.locator("#drawing .route-line").count() == 0
+    assert page.locator("#drawing g.route[data-route=line]").count() == 0
