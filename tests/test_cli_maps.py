@@ -164,3 +164,20 @@ def test_console_script_validates_bundled_and_dataset_maps() -> None:
                           text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.count(": OK (") == len(files)
+
+
+def test_validate_prints_warnings_without_failing(good: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    import app.cli.maps as cli
+    from app.maps.validate import Problem, validate_map
+
+    def with_warning(doc: Any) -> Any:
+        report = validate_map(doc)
+        report.problems.append(Problem("edges[0]", "unusual but allowed", "warning"))
+        return report
+
+    monkeypatch.setattr(cli, "validate_map", with_warning)
+    result = run("validate", str(good))
+    assert result.exit_code == 0
+    assert f"{good}: warning: edges[0]: unusual but allowed" in result.stdout
+    assert f"{good}: OK (place-level" in result.stdout
