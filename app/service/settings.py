@@ -5,6 +5,8 @@ Nothing else in the service reads the environment.
 >>> s = Settings(port=9000, api_token="secret")
 >>> s.port, s.api_token.get_secret_value() if s.api_token else None
 (9000, 'secret')
+>>> Settings(api_token="  ").api_token is None
+True
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 __all__ = ["ROOT", "Settings"]
@@ -47,3 +49,9 @@ class Settings(BaseSettings):
                                       description="on SIGTERM, longest wait for requests")
     log_level: Literal["debug", "info", "warning", "error"] = Field(
         default="info", description="log level of the JSON logs")
+
+    @field_validator("api_token")
+    @classmethod
+    def _blank_is_unset(cls, token: SecretStr | None) -> SecretStr | None:
+        """``NAVPLAN_API_TOKEN=`` (empty) means no token, not an empty one."""
+        return token if token is not None and token.get_secret_value().strip() else None
