@@ -21,7 +21,8 @@ from typing import IO, Any
 __all__ = ["JsonFormatter", "configure_logging", "get_logger", "log_request", "uvicorn_log_config"]
 
 ROOT_LOGGER = "navplan"
-_STANDARD = set(vars(logging.makeLogRecord({}))) | {"message", "asctime", "taskName"}
+_STANDARD = set(vars(logging.makeLogRecord({}))) | {
+    "message", "asctime", "taskName", "color_message"}  # uvicorn adds a coloured copy
 
 
 class JsonFormatter(logging.Formatter):
