@@ -41,6 +41,7 @@ def test_pick_map_and_start_then_plan_shows_the_route(page) -> None:  # type: ig
     page.wait_for_selector('#drawing g.node[data-node-id="O-1"]')
     assert page.locator("#drawing g.route[data-route=line]").count() == 0
     assert page.is_disabled("#plan-button")
+    assert page.is_hidden("#results") and page.is_hidden("#start-chip")
     page.click('#drawing g.node[data-node-id="O-1"]')
     page.wait_for_selector("#start-chip:not([hidden])")
     assert "O-1" in page.inner_text("#start-label")
