@@ -189,3 +189,21 @@ def test_bundled_maps_draw_as_floor_plans(path: Path) -> None:
 def test_no_dataset_map_has_overlapping_nodes() -> None:
     crowded = {p.stem: o for p in DATA_MAPS if (o := overlaps(layout_map(load_map(p))))}
     assert crowded == {}
+
+
+@pytest.mark.parametrize(("name", "start", "plan"), [
+    ("office-floor", "K-0", "oor cf lt cf ior"), ("lab-wing", "L-3", "ool chr cf ior"),
+    ("two-corridors", "O-1", "ool lt rt iol")])
+def test_route_badges_do_not_cover_node_labels(name: str, start: str, plan: str) -> None:
+    from app.maps.render import build_scene
+    from app.maps.shapes import Box
+
+    m = load_map(Path(__file__).resolve().parents[1] / "maps" / f"{name}.json")
+    scene = build_scene(m, plan_route(m, start, plan.split()))
+    steps = next(g for g in scene.groups if g.attrs.get("data-route") == "steps")
+    badges = [s for s in steps.shapes if isinstance(s, Box)]
+    assert len(badges) == len(plan.split())
+    for box in layout_map(m).boxes.values():
+        for b in badges:
+            assert not (abs(b.x + b.w / 2 - box.x) < (b.w + box.w) / 2 and
+                        abs(b.y + b.h / 2 - box.y) < (b.h + box.h) / 2)

@@ -96,8 +96,11 @@ class _Badges:
     def add(self, at: Point, number: str, behavior: str, nudge: Point = (0.0, -1.0)) -> None:
         text = f"{number} {behavior}" if behavior else number
         w = max(18.0, text_width(text, 10.0, bold=True) + 10)
-        for k in (0, 1, -1, 2, -2, 3, -3):
-            spot = add(at, nudge, 21.0 * k)
+        along = (-nudge[1], nudge[0])
+        offsets = [(nudge, 0.0)] + [(d, k * sign) for k in (1.0, 2.0, 3.0)
+                                    for d in (nudge, along) for sign in (21.0, -21.0)]
+        for direction, dist in offsets:
+            spot = add(at, direction, dist)
             rect = Rect(spot[0], spot[1], w + 4, 22.0)
             if not any(abs(r.x - rect.x) < (r.w + rect.w) / 2 and
                        abs(r.y - rect.y) < (r.h + rect.h) / 2
@@ -150,11 +153,15 @@ def _loop_badges(layout: Layout, run: _Run, route: Route, badges: _Badges) -> li
     span = length(run.entry, run.exit)
     if run.node in layout.bands and span >= 34.0 * (len(run.steps) + 1):
         box = layout.boxes[run.node]
+        ux, uy = (run.exit[0] - run.entry[0]) / span, (run.exit[1] - run.entry[1]) / span
+        pill = ((box.x - run.entry[0]) * ux + (box.y - run.entry[1]) * uy) / span
+        reach = (abs(ux) * box.w / 2 + abs(uy) * box.h / 2 + 16) / span
         for j, i in enumerate(run.steps):
-            at = lerp(run.entry, run.exit, (j + 1) / (len(run.steps) + 1))
-            if box.contains(at, 12.0):  # step off the corridor's own label
-                at = lerp(run.entry, run.exit, min(1.0, (j + 1) / (len(run.steps) + 1)
-                                                   + (box.w / 2 + 16) / span))
+            t = (j + 1) / (len(run.steps) + 1)
+            if abs(t - pill) < reach:  # step off the corridor's own label, on the same side
+                t = pill + reach if (t >= pill and pill + reach <= 1) or pill - reach < 0 \
+                    else pill - reach
+            at = lerp(run.entry, run.exit, t)
             badges.add(at, str(i + 1), route.behaviors[i], normal(run.entry, run.exit))
         return []
     same = len(set(names)) == 1
