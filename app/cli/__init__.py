@@ -5,12 +5,14 @@ from __future__ import annotations
 import typer
 
 from app.cli import maps as maps_cli
+from app.cli import translator as translator_cli
 from app.cli.serve import serve
 
 app = typer.Typer(help="navplan: navigation instructions to behavioral robot plans.",
                   no_args_is_help=True, add_completion=False)
 app.add_typer(maps_cli.app, name="maps")
 app.command("serve")(serve)
+translator_cli.register(app)
 
 
 def main() -> None:

@@ -1,7 +1,14 @@
 """The public Python API of a trained translator.
 
-``Translator.load(dir)`` reads a model folder from ``model_store/``;
-``translator.plan(map, start, instruction)`` returns a :class:`PlanResult`.
+``Translator.load(dir)`` reads a model folder from ``model_store/`` (or the
+``model_store/default`` pointer file); ``translator.plan(map, start,
+instruction)`` returns a :class:`PlanResult`; ``plan_batch`` plans many
+requests in one forward pass. Errors come from one tree
+(:class:`app.translator.errors.TranslatorError`): :class:`UnknownStart`,
+:class:`EmptyInstruction`, :class:`ModelStoreError`, ...
+
+Thread-safe: inference runs under ``torch.inference_mode`` on a model in eval
+mode; the only shared mutable state is the graph-encoding cache (locked).
 """
 
 from __future__ import annotations
@@ -9,10 +16,30 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
+import torch
+
+from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import NavMap
+from app.translator.batch import Batch
+from app.translator.decode import Decoded
+from app.translator.errors import (
+    EmptyInstruction,
+    ModelStoreError,
+    TranslatorError,
+    TranslatorInputError,
+    UnknownStart,
+)
+from app.translator.featurizer import _LRU, Featurizer, map_fingerprint
+from app.translator.paths import most_likely_path
+from app.translator.store import StoredModel, load_model
 
-__all__ = ["PlanRequest", "PlanResult", "Translator"]
+__all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
+           "TranslatorError", "TranslatorInputError", "UnknownStart"]
+
+MAX_BEAM = 16
+GRAPH_CACHE = 128
 
 
 @dataclass(frozen=True)
@@ -36,19 +63,111 @@ class PlanResult:
     decode_steps: int = 0
 
 
+def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tuple[str, str, str]]
+               ) -> tuple[list[str], list[str]]:
+    """The node path to report and the warnings it needs."""
+    if d.path is not None:
+        return d.path, []
+    sets = graph.reachable_sets(start, d.behaviors)
+    runnable = next((i for i, s in enumerate(sets) if not s), len(sets)) - 1
+    behaviors = d.behaviors[:runnable]
+    attention = d.attention if d.attends_to == "triplets" else []
+    path = most_likely_path(graph, start, behaviors, attention, triplets) or [start]
+    warnings = []
+    if runnable < len(d.behaviors):
+        here = ", ".join(sorted(sets[runnable]))
+        warnings.append(f"the plan cannot run on map {graph.id!r}: step {runnable + 1} "
+                        f"({d.behaviors[runnable]!r}) is not possible from {here}; the path "
+                        "stops before it")
+    if len(graph.paths(start, behaviors, limit=2)) > 1:
+        how = ("the one whose edges the decoder attended to most" if attention
+               else "the first in alphabetical order")
+        warnings.append("the behaviors fit several node paths on this place-level map; "
+                        f"the path shown is {how}")
+    return path, warnings
+
+
 class Translator:
     """A loaded model, ready to plan. Thread-safe for concurrent ``plan`` calls."""
 
     name: str
     version: str
 
+    def __init__(self, model: torch.nn.Module, featurizer: Featurizer, stored: StoredModel):
+        self.model = model.eval()
+        self.featurizer = featurizer
+        self.stored = stored
+        self.name = stored.name
+        self.version = stored.version
+        self.config: dict[str, Any] = stored.config
+        self._graph_cache = _LRU(GRAPH_CACHE)
+        self._cacheable = hasattr(model, "encode_graph") and stored.model_config.use_graph
+
     @classmethod
     def load(cls, directory: str | Path) -> Translator:
-        raise NotImplementedError("Translator.load: see issue 3 (translator)")
+        model, featurizer, stored = load_model(directory)
+        return cls(model, featurizer, stored)
 
     def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
              ) -> PlanResult:
-        raise NotImplementedError("Translator.plan: see issue 3 (translator)")
+        return self.plan_batch([PlanRequest(navmap, start, instruction, beam_size)])[0]
 
     def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
-        raise NotImplementedError("Translator.plan_batch: see issue 3 (translator)")
+        """Plan every request; requests with the same beam size share one forward pass."""
+        for i, r in enumerate(requests):
+            if not isinstance(r.beam_size, int) or not 1 <= r.beam_size <= MAX_BEAM:
+                raise TranslatorInputError(f"request {i}: beam_size must be 1..{MAX_BEAM}, "
+                                           f"got {r.beam_size!r}")
+            if r.start not in r.map.node_index():
+                raise UnknownStart(r.start, r.map.id)
+            if not isinstance(r.instruction, str) or not r.instruction.strip():
+                raise EmptyInstruction(f"request {i}: the instruction is empty")
+        out: list[PlanResult | None] = [None] * len(requests)
+        for beam in sorted({r.beam_size for r in requests}):
+            idx = [i for i, r in enumerate(requests) if r.beam_size == beam]
+            batch = self.featurizer.batch([(requests[i].map, requests[i].start,
+                                            requests[i].instruction) for i in idx])
+            with torch.inference_mode():
+                decoded = self._decode(batch, beam)
+            for row, (i, d) in enumerate(zip(idx, decoded, strict=True)):
+                out[i] = self._result(batch, row, d)
+        return [r for r in out if r is not None]
+
+    def _decode(self, batch: Batch, beam: int) -> list[Decoded]:
+        model: Any = self.model
+        if not self._cacheable:
+            decoded: list[Decoded] = model.decode(batch, beam_size=beam)
+            return decoded
+        keys = [(map_fingerprint(g.map), s, self.featurizer.ordered)
+                for g, s in zip(batch.graphs, batch.starts, strict=True)]
+        hits = [self._graph_cache.get(k) for k in keys]
+        if any(h is None for h in hits):
+            fresh = model.encode_graph(batch)  # (B, L, D)
+            for row, k in enumerate(keys):
+                if hits[row] is None:
+                    hits[row] = fresh[row, : int(batch.triplet_lengths[row])].clone()
+                    self._graph_cache.put(k, hits[row])
+        length = batch.triplets.shape[1]
+        enc = torch.zeros(batch.size, length, hits[0].shape[-1])  # (B, L, D)
+        for row, h in enumerate(hits):
+            enc[row, : h.shape[0]] = h
+        decoded = model.decode(batch, beam_size=beam, graph_encoding=enc)
+        return decoded
+
+    def _result(self, batch: Batch, row: int, d: Decoded, *, top: bool = True) -> PlanResult:
+        graph, start, enc = batch.graphs[row], batch.starts[row], batch.encodings[row]
+        triplets = [t.tokens for t in enc.triplets]
+        path, warnings = _node_path(graph, start, d, [
+            (t.edge.source, t.edge.behavior, t.edge.target) for t in enc.triplets])
+        if top:
+            warnings = [*batch.warnings[row], *warnings]
+        attention = d.attention if d.attends_to == "triplets" else []
+        if top and d.attends_to != "triplets":
+            warnings.append("this model attends to the instruction's words, not to the map; "
+                            "attention over triplets is empty")
+        alternatives = ([self._result(batch, row, a, top=False) for a in d.alternatives]
+                        if top else [])
+        return PlanResult(behaviors=list(d.behaviors), path=path, goal=path[-1],
+                          score=float(d.score), triplets=[" ".join(t) for t in triplets],
+                          attention=attention, alternatives=alternatives, warnings=warnings,
+                          decode_steps=len(d.attention))

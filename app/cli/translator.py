@@ -1,0 +1,173 @@
+"""``navplan train | evaluate | plan | table3``: the translator's commands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from app.data.dataset import DEFAULT_DATA_DIR, DatasetError
+from app.maps.validate import MapInvalid
+
+__all__ = ["evaluate", "plan", "register", "table3", "train"]
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _fail(message: str, code: int = 1) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _errors() -> tuple[type[Exception], ...]:
+    from app.text.embeddings import EmbeddingError
+    from app.translator.config import ConfigError
+    from app.translator.errors import TranslatorError
+    return (TranslatorError, DatasetError, MapInvalid, ConfigError, EmbeddingError, OSError)
+
+
+def train(
+    row: Annotated[str, typer.Option(help="Table 3 row: baseline, ablation, ablation-mask, "
+                                     "ours-nomask, ours-mask, ours-nomask-ordered, "
+                                     "ours-mask-ordered")],
+    out: Annotated[Path, typer.Option(help="model folder to write (model_store layout)")],
+    data: Annotated[Path, typer.Option(help="dataset folder")] = DEFAULT_DATA_DIR,
+    train_split: Annotated[str, typer.Option(help="split to train on")] = "train",
+    dev_split: Annotated[str, typer.Option(help="split for early stopping")] = "dev",
+    maps: Annotated[Path | None, typer.Option(help="maps folder (default DATA/maps)")] = None,
+    seed: Annotated[int, typer.Option(help="seed of everything random")] = 0,
+    epochs: Annotated[int | None, typer.Option(help="at most this many epochs")] = None,
+    embeddings: Annotated[str | None, typer.Option(
+        help="GloVe-format vector file, or 'wordpiece' (packaged MiniLM table)")] = None,
+    run_dir: Annotated[Path | None, typer.Option(
+        help="checkpoint folder (default runs/train/<row>-s<seed>); rerun to resume")] = None,
+) -> None:
+    """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
+    from dataclasses import replace
+
+    from app.data.dataset import load_split
+    from app.translator.config import TrainConfig, row_config
+    from app.translator.evaluate import evaluate_items
+    from app.translator.store import save_model
+    from app.translator.table3 import model_card
+    from app.translator.train import train_run
+
+    try:
+        mc = row_config(row)
+        tc = TrainConfig(seed=seed)
+        if epochs is not None:
+            tc = replace(tc, max_epochs=epochs, min_epochs=min(tc.min_epochs, epochs))
+        tr = load_split(data, train_split, maps_dir=maps)
+        dv = load_split(data, dev_split, maps_dir=maps)
+        folder = run_dir or ROOT / "runs" / "train" / f"{row}-s{seed}"
+        result = train_run(folder, mc, tc, tr, dv, embeddings=embeddings)
+        scores, _ = evaluate_items(result.model, result.featurizer.items(*dv))
+        metrics = {dev_split: scores.headline() | {"invalid": scores.invalid},
+                   "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds}
+        save_model(out, result.model, result.featurizer, mc, tc, name=out.name,
+                   metrics=metrics, card=model_card(row, mc, metrics, trained_on=train_split))
+    except _errors() as err:
+        _fail(str(err))
+    typer.echo(f"{row}: best epoch {result.best_epoch}, {dev_split} EM {scores.em:.2f} "
+               f"F1 {scores.f1:.2f} ED {scores.ed:.2f} GM {scores.gm:.2f}; "
+               f"{result.wall_seconds / 60:.1f} min; saved to {out}")
+
+
+def evaluate(
+    model: Annotated[Path, typer.Option(help="model folder (or model_store/default)")],
+    data: Annotated[Path, typer.Option(help="any folder in the dataset layout")],
+    split: Annotated[str, typer.Option(help="split name: reads SPLIT.instruction etc.")],
+    maps: Annotated[Path | None, typer.Option(help="maps folder (default DATA/maps)")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write all scores here")
+                        ] = None,
+    beam: Annotated[int, typer.Option(help="beam size")] = 1,
+) -> None:
+    """Print EM, F1, ED, GM, the share of invalid plans and accuracy by plan length."""
+    from app.data.dataset import load_split
+    from app.translator.evaluate import evaluate_items
+    from app.translator.store import load_model
+
+    try:
+        net, featurizer, stored = load_model(model)
+        examples, split_maps = load_split(data, split, maps_dir=maps)
+        if not examples:
+            _fail(f"split {split!r} in {data} has no examples")
+        scores, _ = evaluate_items(net, featurizer.items(examples, split_maps), beam_size=beam)
+    except _errors() as err:
+        _fail(str(err))
+    typer.echo(f"model {stored.name}@{stored.version} on {data}/{split} ({scores.n} examples)")
+    typer.echo(f"EM {scores.em:.2f}  F1 {scores.f1:.2f}  ED {scores.ed:.3f}  GM {scores.gm:.2f}"
+               f"  invalid {scores.invalid:.2f}%")
+    typer.echo("accuracy (EM) by plan length:")
+    for r in scores.by_length:
+        typer.echo(f"  {r['length']:>3} behaviors: {r['em']:6.2f}%  (n={r['n']})")
+    if json_out is not None:
+        doc = {"model": stored.name, "version": stored.version, "data": str(data),
+               "split": split, "beam_size": beam, **scores.to_dict()}
+        json_out.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+
+
+def plan(
+    instruction: Annotated[str, typer.Argument(help="the navigation instruction")],
+    model: Annotated[Path, typer.Option(help="model folder (or model_store/default)")],
+    map_file: Annotated[Path, typer.Option("--map", help="map JSON file")],
+    start: Annotated[str, typer.Option(help="start node id")],
+    beam: Annotated[int, typer.Option(help="beam size (alternatives when > 1)")] = 1,
+    top: Annotated[int, typer.Option(help="attended triplets shown per step")] = 3,
+) -> None:
+    """Plan one instruction: behaviors, node path, and the top attended triplets per step."""
+    from app.maps.validate import load_map
+    from app.translator.api import Translator
+
+    try:
+        translator = Translator.load(model)
+        result = translator.plan(load_map(map_file), start, instruction, beam_size=beam)
+    except _errors() as err:
+        _fail(str(err))
+    typer.echo(f"plan: {' '.join(result.behaviors) or '(empty)'}   (log-prob {result.score:.3f})")
+    typer.echo(f"path: {' -> '.join(result.path)}   goal: {result.goal}")
+    for t, row in enumerate(result.attention):
+        label = result.behaviors[t] if t < len(result.behaviors) else "<stop>"
+        best = sorted(range(len(row)), key=lambda j: -row[j])[:top]
+        shown = ", ".join(f"{result.triplets[j]} ({row[j]:.2f})" for j in best)
+        typer.echo(f"  {t + 1:>2}. {label:<6} {shown}")
+    for i, alt in enumerate(result.alternatives, 2):
+        typer.echo(f"#{i}: {' '.join(alt.behaviors)}   (log-prob {alt.score:.3f})")
+    for w in result.warnings:
+        typer.echo(f"warning: {w}", err=True)
+
+
+def table3(
+    seeds: Annotated[list[int] | None, typer.Option("--seeds", help="seeds (repeatable)")
+                     ] = None,
+    rows: Annotated[list[str] | None, typer.Option("--rows", help="rows (repeatable)")] = None,
+    data: Annotated[Path, typer.Option(help="dataset folder")] = DEFAULT_DATA_DIR,
+    runs: Annotated[Path, typer.Option(help="cache of runs")] = ROOT / "runs",
+    out: Annotated[Path, typer.Option(help="the report")] = ROOT / "docs" / "results.md",
+    store: Annotated[Path, typer.Option(help="final models")] = ROOT / "model_store" / "table3",
+    epochs: Annotated[int | None, typer.Option(help="cap on epochs per run")] = None,
+    report_only: Annotated[bool, typer.Option(help="only rewrite the report from cached runs")
+                           ] = False,
+) -> None:
+    """Train and evaluate every Table 3 row (cached runs are skipped) and write the report."""
+    from app.translator.config import ROWS
+    from app.translator.table3 import Table3, run_table3
+
+    chosen = tuple(rows) if rows else tuple(ROWS)
+    plan_ = Table3(data_dir=data, runs_dir=runs, results=out, store_dir=store,
+                   rows=chosen, seeds=tuple(seeds) if seeds else (0,), max_epochs=epochs)
+    try:
+        path = run_table3(plan_, train=not report_only, log=typer.echo)
+    except _errors() as err:
+        _fail(str(err))
+    typer.echo(f"wrote {path}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the translator commands to the root ``navplan`` app."""
+    app.command("train")(train)
+    app.command("evaluate")(evaluate)
+    app.command("plan")(plan)
+    app.command("table3")(table3)

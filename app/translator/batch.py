@@ -1,0 +1,123 @@
+"""Examples → tensors: the :class:`Batch` every translator model reads.
+
+Conventions that models rely on (the pointer decoder included):
+
+- ``words (B, T)`` word ids, 0 = ``<pad>``; ``word_lengths (B,)`` for packed sequences.
+- ``triplets (B, L, 3)`` ids in the graph-token vocabulary of the three triplet
+  components (source node id, ``behavior[attr]`` token, target node id), 0 = pad.
+  An embedding over that vocabulary is the paper's one-hot encoding times a
+  learned matrix.
+- ``gt`` holds the same edges IN THE SAME ORDER as each row's triplets: edge ``e``
+  of row ``b`` is triplet ``e`` of row ``b`` (``batch.encodings[b].triplets[e]``).
+- ``target_behaviors (B, S)``: :data:`app.graph.mask.OUTPUT_VOCAB` ids, ending with
+  stop, padded with -100. ``target_edges (B, S)``: 1 + index of the gold edge in
+  the row's triplets, 0 for stop, -100 for padding (and for an edge the
+  truncation dropped). Both are None in inference batches.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import torch
+
+from app.data.dataset import Example
+from app.graph.behavioral import BehavioralGraph
+from app.graph.mask import BEHAVIOR_INDEX, STOP, GraphTensors
+from app.graph.triplets import TripletEncoding
+
+__all__ = ["IGNORE", "Batch", "Item", "collate"]
+
+IGNORE = -100  # the padding target, ignored by cross-entropy
+
+
+@dataclass(frozen=True)
+class Item:
+    """One featurized example or request, before batching."""
+
+    word_ids: list[int]
+    encoding: TripletEncoding
+    triplet_ids: list[tuple[int, int, int]]
+    graph: BehavioralGraph
+    start: str
+    start_id: int  # the start node's graph-token id
+    words: list[str]  # the preprocessed tokens (for attention pictures)
+    warnings: tuple[str, ...] = ()
+    example: Example | None = None
+
+
+@dataclass
+class Batch:
+    words: torch.Tensor  # (B, T) long
+    word_lengths: torch.Tensor  # (B,) long
+    triplets: torch.Tensor  # (B, L, 3) long
+    triplet_lengths: torch.Tensor  # (B,) long
+    start_ids: torch.Tensor  # (B,) long, graph-token id of each start node
+    encodings: list[TripletEncoding]
+    graphs: list[BehavioralGraph]
+    starts: list[str]
+    gt: GraphTensors  # edges in triplet order
+    target_behaviors: torch.Tensor | None = None  # (B, S) long
+    target_edges: torch.Tensor | None = None  # (B, S) long
+    gold: list[Example] | None = None
+    tokens: list[list[str]] = field(default_factory=list)
+    warnings: list[tuple[str, ...]] = field(default_factory=list)
+
+    @property
+    def size(self) -> int:
+        return int(self.words.shape[0])
+
+
+def gold_edge_targets(encoding: TripletEncoding, example: Example) -> list[int]:
+    """1 + the triplet index of each gold step's edge, then 0 for stop (-100 if dropped)."""
+    index: dict[tuple[str, str, str], int] = {}
+    for i, t in enumerate(encoding.triplets):
+        index.setdefault((t.edge.source, t.edge.behavior, t.edge.target), i)
+    here = example.start
+    out = []
+    for step in example.plan:
+        col = index.get((here, step.behavior, step.target))
+        out.append(IGNORE if col is None else col + 1)
+        here = step.target
+    return [*out, STOP]
+
+
+def _pad(rows: Sequence[Sequence[int]], fill: int) -> torch.Tensor:
+    width = max((len(r) for r in rows), default=0) or 1
+    out = torch.full((len(rows), width), fill, dtype=torch.long)
+    for i, r in enumerate(rows):
+        if r:
+            out[i, : len(r)] = torch.tensor(list(r), dtype=torch.long)
+    return out
+
+
+def collate(items: Sequence[Item]) -> Batch:
+    """Pad and stack items; targets only when every item carries its gold example."""
+    if not items:
+        raise ValueError("cannot build a batch from no items")
+    words = _pad([it.word_ids for it in items], 0)  # (B, T)
+    lengths = torch.tensor([len(it.word_ids) for it in items], dtype=torch.long)
+    l_max = max(len(it.triplet_ids) for it in items) or 1
+    triplets = torch.zeros(len(items), l_max, 3, dtype=torch.long)  # (B, L, 3)
+    for i, it in enumerate(items):
+        if it.triplet_ids:
+            triplets[i, : len(it.triplet_ids)] = torch.tensor(it.triplet_ids, dtype=torch.long)
+    t_lengths = torch.tensor([len(it.triplet_ids) for it in items], dtype=torch.long)
+    graphs = [it.graph for it in items]
+    encodings = [it.encoding for it in items]
+    gt = GraphTensors.from_graphs(graphs, edges=[[t.edge for t in e.triplets] for e in encodings])
+    batch = Batch(words, lengths, triplets, t_lengths,
+                  torch.tensor([it.start_id for it in items], dtype=torch.long),
+                  encodings, graphs, [it.start for it in items], gt,
+                  tokens=[it.words for it in items], warnings=[it.warnings for it in items])
+    golds = [it.example for it in items]
+    if all(g is not None for g in golds):
+        examples = [g for g in golds if g is not None]
+        batch.gold = examples
+        batch.target_behaviors = _pad(
+            [[BEHAVIOR_INDEX[b] for b in ex.behaviors] + [STOP] for ex in examples], IGNORE)
+        batch.target_edges = _pad(
+            [gold_edge_targets(enc, ex) for enc, ex in zip(encodings, examples, strict=True)],
+            IGNORE)
+    return batch

@@ -1,0 +1,171 @@
+"""The translator's configuration: one frozen dataclass for the model, one for training.
+
+The seven rows of the paper's Table 3 are named presets of :class:`ModelConfig`
+(:data:`ROWS`), so that they are one model class with switches, not seven copies.
+
+>>> ROWS["ours-mask-ordered"].mask, ROWS["ours-mask-ordered"].ordered_triplets
+(True, True)
+>>> ModelConfig.from_dict(ROWS["baseline"].to_dict()) == ROWS["baseline"]
+True
+>>> ModelConfig.from_dict({"hiden": 3})
+Traceback (most recent call last):
+...
+app.translator.config.ConfigError: unknown ModelConfig field(s): hiden
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any, Literal, TypeVar
+
+__all__ = ["ROWS", "ROW_TITLES", "ConfigError", "ModelConfig", "TrainConfig", "row_config"]
+
+
+class ConfigError(ValueError):
+    """A configuration value or a saved configuration cannot be used."""
+
+
+C = TypeVar("C", "ModelConfig", "TrainConfig")
+
+
+def _from_dict(cls: type[C], data: Mapping[str, Any]) -> C:
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{cls.__name__} must be a mapping, got {type(data).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"unknown {cls.__name__} field(s): {', '.join(unknown)}")
+    try:
+        return cls(**dict(data))
+    except TypeError as err:
+        raise ConfigError(f"{cls.__name__}: {err}") from err
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Architecture switches and sizes (Sec. 4 and 6.3 of the paper)."""
+
+    decoder: Literal["behavior", "edge"] = "behavior"  # behavior: the paper's; edge: pointer model
+    use_graph: bool = True  # False gives the Ablation rows: the instruction is the only input
+    mask: bool = True  # the output mask of Eq. 8, in training and in decoding
+    ordered_triplets: bool = False  # the start node's triplets first (the "ordered" rows)
+    verify_dfs: bool = False  # Baseline: DFS path verification changing up to 3 behaviors
+    verify_max_changes: int = 3  # how many behaviors the verification may change
+    scheduled_sampling: bool = True  # the paper uses it for every row except the baseline
+    word_dim: int = 100  # GloVe-sized word vectors (Sec. 4, embed layer)
+    graph_dim: int = 100  # per triplet component; an embedding is one-hot times a matrix
+    hidden: int = 128  # H, the hidden size of every GRU (Sec. 6.3)
+    dropout: float = 0.5  # after the encoders and after the FC layer (Sec. 6.3)
+    max_words: int = 150  # instructions are truncated to this many tokens (Sec. 6.3)
+    max_triplets: int = 300  # maps are truncated to this many triplets (Sec. 6.3)
+    max_decode_steps: int = 30  # decoding stops here if no stop symbol came (longest plan: 22)
+    freeze_embeddings: bool = False  # keep loaded GloVe vectors fixed instead of fine-tuning
+
+    def __post_init__(self) -> None:
+        if self.decoder not in ("behavior", "edge"):
+            raise ConfigError(f"decoder must be 'behavior' or 'edge', got {self.decoder!r}")
+        for name in ("word_dim", "graph_dim", "hidden", "max_words", "max_triplets",
+                     "max_decode_steps"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ConfigError(f"ModelConfig.{name} must be a positive integer, got {value!r}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ConfigError(f"ModelConfig.dropout must be in [0, 1), got {self.dropout!r}")
+        if not 0 <= self.verify_max_changes <= 5:
+            raise ConfigError("ModelConfig.verify_max_changes must be 0..5, "
+                              f"got {self.verify_max_changes!r}")
+        if self.decoder == "edge" and not self.use_graph:
+            raise ConfigError("an edge-pointing decoder needs the graph (use_graph=True)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ModelConfig:
+        return _from_dict(cls, data)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation settings; everything random derives from ``seed``."""
+
+    batch_size: int = 256  # the paper's best batch size (Sec. 6.3)
+    lr: float = 2e-3  # Adam learning rate; 1e-3 learned too slowly for the CPU budget
+    weight_decay: float = 0.0  # L2 penalty of Adam
+    grad_clip: float = 5.0  # clip the gradient norm: GRUs on long inputs can blow up
+    max_epochs: int = 40  # upper bound; early stopping usually ends the run before
+    patience: int = 6  # stop after this many epochs without a better dev EM
+    min_epochs: int = 5  # never stop before this many epochs (scheduled sampling warms up)
+    scheduled_sampling: bool = True  # Bengio et al. 2015; a row can switch it off
+    ss_max: float = 0.25  # the largest probability of feeding the model its own prediction
+    ss_ramp_epochs: int = 10  # the probability rises linearly from 0 to ss_max over these
+    seed: int = 0  # parameter init, dropout, batch order and sampling all derive from it
+    num_threads: int = 1  # torch.set_num_threads; 2 threads on 2 shared cores ran far slower
+    bucket: int = 8  # sort chunks of this many batches by length: less padding, same epoch
+    eval_batch_size: int = 512  # dev decoding batch (no gradients, so larger is fine)
+    min_word_count: int = 1  # words seen fewer times in train map to <unk>
+
+    def __post_init__(self) -> None:
+        for name in ("batch_size", "max_epochs", "min_epochs", "num_threads",
+                     "eval_batch_size", "ss_ramp_epochs", "min_word_count", "bucket"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ConfigError(f"TrainConfig.{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.patience, int) or self.patience < 0:
+            raise ConfigError(f"TrainConfig.patience must be >= 0, got {self.patience!r}")
+        if self.lr <= 0:
+            raise ConfigError(f"TrainConfig.lr must be positive, got {self.lr!r}")
+        if not 0.0 <= self.ss_max <= 1.0:
+            raise ConfigError(f"TrainConfig.ss_max must be in [0, 1], got {self.ss_max!r}")
+
+    def sampling_prob(self, epoch: int, model: ModelConfig) -> float:
+        """Scheduled sampling: linear ramp over epochs, 0 when either config switches it off.
+
+        >>> TrainConfig(ss_max=0.2, ss_ramp_epochs=4).sampling_prob(2, ModelConfig())
+        0.1
+        >>> TrainConfig().sampling_prob(9, ROWS["baseline"])
+        0.0
+        """
+        if not (self.scheduled_sampling and model.scheduled_sampling):
+            return 0.0
+        return round(self.ss_max * min(1.0, epoch / self.ss_ramp_epochs), 6)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> TrainConfig:
+        return _from_dict(cls, data)
+
+
+_PAPER = ModelConfig()
+ROWS: dict[str, ModelConfig] = {
+    "baseline": replace(_PAPER, use_graph=False, mask=False, verify_dfs=True,
+                        scheduled_sampling=False),
+    "ablation": replace(_PAPER, use_graph=False, mask=False),
+    "ablation-mask": replace(_PAPER, use_graph=False, mask=True),
+    "ours-nomask": replace(_PAPER, mask=False),
+    "ours-mask": replace(_PAPER, mask=True),
+    "ours-nomask-ordered": replace(_PAPER, mask=False, ordered_triplets=True),
+    "ours-mask-ordered": replace(_PAPER, mask=True, ordered_triplets=True),
+}
+"""Table 3 of the paper, one preset per row."""
+
+ROW_TITLES: dict[str, str] = {
+    "baseline": "Baseline (seq2seq + DFS path verification)",
+    "ablation": "Ablation (instruction only)",
+    "ablation-mask": "Ablation with mask",
+    "ours-nomask": "Ours without mask",
+    "ours-mask": "Ours with mask",
+    "ours-nomask-ordered": "Ours without mask, ordered triplets",
+    "ours-mask-ordered": "Ours with mask, ordered triplets",
+}
+
+
+def row_config(name: str) -> ModelConfig:
+    """The preset for a Table 3 row, with an error that lists the known rows."""
+    try:
+        return ROWS[name]
+    except KeyError:
+        raise ConfigError(f"unknown row {name!r} (known: {', '.join(ROWS)})") from None

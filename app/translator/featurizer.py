@@ -1,0 +1,171 @@
+"""The featurizer: preprocessing, the word and graph-token vocabularies, cached triplets.
+
+It turns examples, or (map, start, instruction) requests, into :class:`Item`
+objects and batches (:func:`app.translator.batch.collate`). Triplet encodings
+are cached per (map, start, ordered); graphs per map. It is saved with a model
+(:meth:`Featurizer.to_dict`) so that a loaded model reads input exactly as it
+did in training.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+from app.data.dataset import Example
+from app.graph.behavioral import BehavioralGraph
+from app.graph.triplets import TripletEncoding, encode_triplets
+from app.maps.schema import BEHAVIORS, NavMap
+from app.text.preprocess import PreprocessConfig, Preprocessor, build_protected_vocab
+from app.text.vocab import Vocab
+from app.translator.batch import Batch, Item, collate
+from app.translator.errors import EmptyInstruction, TranslatorError, UnknownStart
+
+__all__ = ["Featurizer", "map_fingerprint"]
+
+CACHE_SIZE = 4096
+
+
+def map_fingerprint(navmap: NavMap) -> tuple[str, int]:
+    """Id plus a hash of the edges: a replaced map with the same id gets new cache entries."""
+    edges = tuple((e.source, e.attr_token(), e.target) for e in navmap.edges)
+    nodes = tuple(n.id for n in navmap.nodes)
+    return navmap.id, hash((nodes, edges))
+
+
+class _LRU:
+    """A small thread-safe least-recently-used cache."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self._data: OrderedDict[Any, Any] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: Any) -> Any:
+        with self._lock:
+            if key in self._data:
+                self._data.move_to_end(key)
+                return self._data[key]
+        return None
+
+    def put(self, key: Any, value: Any) -> None:
+        with self._lock:
+            self._data[key] = value
+            self._data.move_to_end(key)
+            while len(self._data) > self.size:
+                self._data.popitem(last=False)
+
+
+class Featurizer:
+    def __init__(self, preprocessor: Preprocessor, words: Vocab, graph_tokens: Vocab, *,
+                 ordered: bool = False, max_triplets: int = 300):
+        self.preprocessor = preprocessor
+        self.words = words
+        self.graph_tokens = graph_tokens
+        self.ordered = ordered
+        self.max_triplets = max_triplets
+        self._encodings = _LRU(CACHE_SIZE)
+        self._graphs = _LRU(256)
+
+    @classmethod
+    def build(cls, examples: Sequence[Example], maps: Mapping[str, NavMap], *,
+              ordered: bool = False, max_triplets: int = 300, max_words: int = 150,
+              min_word_count: int = 1, preprocess: PreprocessConfig | None = None
+              ) -> Featurizer:
+        """Vocabularies from the training examples and every map they use."""
+        config = preprocess or PreprocessConfig(max_words=max_words)
+        texts = [ex.instruction for ex in examples]
+        protected = build_protected_vocab(texts, config=config)
+        pre = Preprocessor(config, protected)
+        words = Vocab.build((pre.tokens(t) for t in texts), min_freq=min_word_count)
+        graph_tokens = Vocab.build(_graph_token_lists(maps.values()), specials=BEHAVIORS)
+        return cls(pre, words, graph_tokens, ordered=ordered, max_triplets=max_triplets)
+
+    def graph(self, navmap: NavMap) -> BehavioralGraph:
+        key = map_fingerprint(navmap)
+        hit = self._graphs.get(key)
+        if hit is None:
+            hit = BehavioralGraph(navmap)
+            self._graphs.put(key, hit)
+        return hit
+
+    def encoding(self, graph: BehavioralGraph, start: str) -> TripletEncoding:
+        if start not in graph:
+            raise UnknownStart(start, graph.id)
+        key = (map_fingerprint(graph.map), start, self.ordered, self.max_triplets)
+        hit = self._encodings.get(key)
+        if hit is None:
+            hit = encode_triplets(graph, start, ordered=self.ordered,
+                                  max_triplets=self.max_triplets)
+            self._encodings.put(key, hit)
+        return hit
+
+    def item(self, graph: BehavioralGraph, start: str, instruction: str,
+             example: Example | None = None) -> Item:
+        if not isinstance(instruction, str) or not instruction.strip():
+            raise EmptyInstruction("the instruction is empty")
+        enc = self.encoding(graph, start)
+        pre = self.preprocessor.process(instruction)
+        if not pre.tokens:
+            raise EmptyInstruction(f"the instruction {instruction[:40]!r} has no words")
+        warnings = []
+        if pre.truncated:
+            warnings.append(f"instruction truncated: {pre.original_length} words, only the "
+                            f"first {len(pre.tokens)} are used")
+        if enc.truncated:
+            total = len(enc.triplets) + enc.dropped
+            warnings.append(f"map {graph.id!r} truncated: {total} triplets, only "
+                            f"{len(enc.triplets)} are used (those around {start} kept)")
+        ids = [tuple(self.graph_tokens.encode(t.tokens)) for t in enc.triplets]
+        return Item(self.words.encode(pre.tokens), enc, ids,  # type: ignore[arg-type]
+                    graph, start, self.graph_tokens.id(start), pre.tokens, tuple(warnings),
+                    example)
+
+    def items(self, examples: Iterable[Example], maps: Mapping[str, NavMap]) -> list[Item]:
+        """Featurize examples once (training reuses the items every epoch)."""
+        out = []
+        for ex in examples:
+            if ex.map_id not in maps:
+                raise TranslatorError(f"example {ex.split}:{ex.line + 1} uses map "
+                                      f"{ex.map_id!r}, which was not loaded")
+            out.append(self.item(self.graph(maps[ex.map_id]), ex.start, ex.instruction, ex))
+        return out
+
+    def batch(self, requests: Sequence[tuple[NavMap, str, str]]) -> Batch:
+        """An inference batch from (map, start, instruction) requests."""
+        return collate([self.item(self.graph(m), s, text) for m, s, text in requests])
+
+    @staticmethod
+    def truncation_report(items: Sequence[Item]) -> dict[str, int]:
+        return {
+            "items": len(items),
+            "instructions_truncated": sum(any(w.startswith("instruction") for w in it.warnings)
+                                          for it in items),
+            "maps_truncated": sum(it.encoding.truncated for it in items),
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "preprocess": self.preprocessor.to_dict(),
+            "words": self.words.to_dict(),
+            "graph_tokens": self.graph_tokens.to_dict(),
+            "ordered": self.ordered,
+            "max_triplets": self.max_triplets,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Featurizer:
+        try:
+            return cls(Preprocessor.from_dict(data["preprocess"]), Vocab.from_dict(data["words"]),
+                       Vocab.from_dict(data["graph_tokens"]), ordered=bool(data["ordered"]),
+                       max_triplets=int(data["max_triplets"]))
+        except KeyError as err:
+            raise TranslatorError(f"saved featurizer lacks {err}") from err
+
+
+def _graph_token_lists(maps: Iterable[NavMap]) -> Iterable[list[str]]:
+    for m in maps:
+        for e in m.edges:
+            yield [e.source, e.attr_token(), e.target]

@@ -1,0 +1,164 @@
+"""``docs/results.md`` from the cached Table 3 runs: table, run times, figures, errors."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from app.data.dataset import Example
+from app.maps.schema import NavMap
+from app.report import ResultRow, attention_heatmap, position_accuracy_plot, results_markdown
+from app.translator.config import ROW_TITLES, ROWS
+
+if TYPE_CHECKING:
+    from app.translator.table3 import Table3
+
+__all__ = ["write_results"]
+
+Data = tuple[list[Example], dict[str, NavMap]]
+SPLITS = (("full", "dev", "dev"), ("heldout", "dev", "seen maps"),
+          ("heldout", "heldout", "unseen maps"))
+HEATMAP_ROWS = ("ours-mask-ordered", "ours-mask", "ours-nomask-ordered", "ours-nomask")
+
+
+def _uses_map(row: str) -> bool:
+    c = ROWS[row]
+    return c.use_graph or c.mask or c.verify_dfs
+
+
+def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
+    out: list[ResultRow] = []
+    for row in rows:
+        for kind, split, label in SPLITS:
+            runs = [d["splits"][split]["headline"] for d in docs
+                    if d["row"] == row and d["kind"] == kind and split in d["splits"]]
+            if runs:
+                out.append(ResultRow(ROW_TITLES[row], label, runs,
+                                     paper=row.replace("-", "_"), uses_map=_uses_map(row)))
+    return results_markdown(out) if out else "_No finished runs yet._\n"
+
+
+def _times(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
+    lines = ["| row | run | seed | epochs | best epoch | wall time (min) | s / epoch |",
+             "|---|---|---|---|---|---|---|"]
+    for row in rows:
+        for d in sorted((d for d in docs if d["row"] == row), key=lambda d: (d["kind"], d["seed"])):
+            per = d["epoch_seconds"]
+            lines.append(f"| {row} | {d['kind']} | {d['seed']} | {d['epochs']} | "
+                         f"{d['best_epoch']} | {d['wall_seconds'] / 60:.1f} | "
+                         f"{sum(per) / max(len(per), 1):.0f} |")
+    return lines
+
+
+def _errors(docs: Sequence[dict[str, Any]], rows: Sequence[str], figure: Path | None
+            ) -> list[str]:
+    full = {d["row"]: d["splits"]["dev"] for d in docs if d["kind"] == "full" and d["seed"] == 0}
+    present = [r for r in rows if r in full]
+    if not present:
+        return ["_No finished full run yet._"]
+    positions = range(8)
+    lines = ["Behavior accuracy (%) at each position of the gold plan (dev, seed 0):", "",
+             "| row | " + " | ".join(str(p + 1) for p in positions) + " |",
+             "|---|" + "---|" * len(positions)]
+    for r in present:
+        by = {p["position"]: p["accuracy"] for p in full[r]["by_position"]}
+        lines.append(f"| {r} | " + " | ".join(f"{by.get(p, 0.0):.1f}" for p in positions) + " |")
+    if figure is not None:
+        lines += ["", f"![accuracy by position]({figure.name})"]
+    for r in present:
+        conf = full[r]["confusions"][:6]
+        if conf:
+            shown = ", ".join(f"{c['gold']}→{c['pred']} ({c['count']})" for c in conf)
+            missed = ", ".join(f"{k} {v}" for k, v in list(full[r]["missed"].items())[:4])
+            extra = ", ".join(f"{k} {v}" for k, v in list(full[r]["extra"].items())[:4])
+            lines += ["", f"- **{r}**: most confused (gold→predicted): {shown}. "
+                      f"Missed: {missed or '–'}. Extra: {extra or '–'}."]
+    return lines
+
+
+def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
+    """Attention of the best available graph row on a correctly planned dev example."""
+    from app.translator.evaluate import decode_items
+    from app.translator.store import load_model
+
+    row = next((r for r in HEATMAP_ROWS if (plan.store_dir / r / "SHA256SUMS").exists()), None)
+    if row is None:
+        return None
+    model, featurizer, _ = load_model(plan.store_dir / row)
+    examples, maps = full["dev"]
+    pool = [e for e in examples if 5 <= len(e.plan) <= 8][:300]
+    items = featurizer.items(pool, maps)
+    decoded = decode_items(model, items)
+    pick = next((i for i, d in enumerate(decoded)
+                 if d.behaviors == pool[i].behaviors and len(items[i].triplet_ids) >= 30), 0)
+    d, it = decoded[pick], items[pick]
+    triplets = [str(t) for t in it.encoding.triplets]
+    labels = [*d.behaviors, "<stop>"][: len(d.attention)]
+    attention_heatmap(triplets, labels, d.attention, out_png,
+                      title=f"{row}: decoder attention, dev line {pool[pick].line + 1} "
+                            f"({pool[pick].map_id}, {len(triplets)} triplets)")
+    return (f"![decoder attention]({out_png.name})\n\nDecoder attention (Eq. 6) of "
+            f"`{row}` (seed 0, full run) on dev line {pool[pick].line + 1}, "
+            f"map {pool[pick].map_id}, planned correctly: "
+            f"`{' '.join(d.behaviors)}`. Rows are decoding steps, columns the most "
+            "attended triplets.")
+
+
+def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
+                  full: dict[str, Data]) -> Path:
+    out = plan.results
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = [r for r in ROWS if r in plan.rows]
+    missing = [r for r in rows if not any(d["row"] == r for d in docs)]
+    fig_pos = out.parent / "position_accuracy.png"
+    full_dev = {d["row"]: d["splits"]["dev"]["by_position"] for d in docs
+                if d["kind"] == "full" and d["seed"] == 0}
+    if full_dev:
+        position_accuracy_plot(full_dev, fig_pos)
+    heat = _heatmap(plan, full, out.parent / "attention.png") if full_dev else None
+    seeds = ", ".join(str(s) for s in plan.seeds)
+    text = [
+        "# Table 3 reproduction", "",
+        f"Produced by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
+        f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU. Runs are cached under "
+        f"`{plan.runs_dir}/table3/`; rerunning the command skips finished runs and "
+        "completes the rest.", "",
+        f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
+        f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
+        f"`{plan.store_dir}/<row>/`.",
+        f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
+        f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
+        "without them; *seen maps* is that dev, *unseen maps* every train and dev example "
+        "of the held-out maps (our stand-in for test-new).",
+        f"- Seeds: {seeds}. Where one seed is listed, the cells carry no ± (no spread "
+        "measured): the CPU budget allowed one seed per run.",
+        "- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
+        "end at (a behavior plan that fits several places on these place-level maps scores 0).",
+        "",
+        _table(docs, rows), ]
+    if missing:
+        text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
+    invalid = [f"| {d['row']} | {d['kind']} | " + " | ".join(
+        f"{d['splits'][s]['invalid']:.2f}" if s in d["splits"] else "–"
+        for s in ("dev", "heldout")) + " |" for d in docs if d["seed"] == 0]
+    text += ["## Share of plans that cannot run on their map (%)", "",
+             "| row | run | dev | held-out maps |", "|---|---|---|---|", *sorted(invalid), "",
+             "## Run times", "", *_times(docs, rows), "",
+             "## Decoder attention", "", heat or "_No graph row finished yet._", "",
+             "## Error analysis", "", *_errors(docs, rows, fig_pos if full_dev else None), ""]
+    out.write_text("\n".join(text), encoding="utf-8")
+    return out
+
+
+def _command(plan: Table3) -> list[str]:
+    cmd = ["navplan", "table3"]
+    for s in plan.seeds:
+        cmd += ["--seeds", str(s)]
+    if tuple(plan.rows) != tuple(ROWS):
+        for r in plan.rows:
+            cmd += ["--rows", r]
+    if plan.max_epochs is not None:
+        cmd += ["--epochs", str(plan.max_epochs)]
+    return cmd

@@ -1,0 +1,171 @@
+"""``make table3``: every row of the paper's Table 3, trained, evaluated and reported.
+
+For each row and seed, two runs (cached under ``runs/table3/``, resumable):
+
+(a) ``heldout``: trained on train minus ~10 held-out maps (a fixed, seeded
+    choice), early-stopped on dev minus those maps. Scored on that dev
+    (seen-map estimate) and on every train and dev example of the held-out maps
+    (unseen-map estimate, standing in for test-new).
+(b) ``full``: trained on all of train, early-stopped on dev, scored on dev.
+    Seed 0's model is saved compactly to ``model_store/table3/<row>/``.
+
+``docs/results.md`` is rewritten after every finished run, so a partial table
+is always there; rerunning the same command completes it.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from app.data.dataset import Example, load_split, write_split
+from app.maps.schema import NavMap
+from app.translator.config import ROW_TITLES, ROWS, ModelConfig, TrainConfig, row_config
+from app.translator.evaluate import evaluate_items
+from app.translator.store import save_model
+from app.translator.train import train_run
+
+__all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
+
+PAPER_KEYS = {name: name.replace("-", "_") for name in ROWS}
+# Order of work: the paper's best row and the map-free rows first, so that a
+# partial table already answers the main comparisons.
+ROW_ORDER = ("ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
+             "ours-nomask-ordered", "ours-nomask", "baseline")
+COMMAND = "make table3   # = navplan table3 --seeds 0"
+
+
+@dataclass(frozen=True)
+class Table3:
+    data_dir: Path
+    runs_dir: Path = Path("runs")
+    results: Path = Path("docs/results.md")
+    store_dir: Path = Path("model_store/table3")
+    rows: tuple[str, ...] = tuple(ROWS)
+    seeds: tuple[int, ...] = (0,)
+    heldout_maps: int = 10  # of the 88 training maps
+    heldout_seed: int = 0
+    max_epochs: int | None = None
+    train_config: TrainConfig = field(default_factory=TrainConfig)
+
+
+Data = tuple[list[Example], dict[str, NavMap]]
+
+
+def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int = 0
+                  ) -> tuple[list[str], dict[str, Data]]:
+    """Write ``train``/``dev``/``heldout`` splits without/with ``count`` held-out maps."""
+    train, train_maps = load_split(data_dir, "train")
+    dev, dev_maps = load_split(data_dir, "dev")
+    held = sorted(random.Random(seed).sample(sorted(train_maps), count))
+    keep = set(held)
+    maps = {**dev_maps, **train_maps}
+    splits = {
+        "train": [e for e in train if e.map_id not in keep],
+        "dev": [e for e in dev if e.map_id not in keep],
+        "heldout": [e for e in train + dev if e.map_id in keep],
+    }
+    marker = out_dir / "heldout_maps.json"
+    if not marker.exists() or json.loads(marker.read_text("utf-8")) != held:
+        for name, examples in splits.items():
+            write_split(out_dir, name, examples, maps)
+        marker.write_text(json.dumps(held) + "\n", encoding="utf-8")
+    return held, {name: load_split(out_dir, name) for name in splits}
+
+
+def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str) -> str:
+    lines = [f"# {row}: {ROW_TITLES.get(row, row)}", "",
+             "Translator of the paper's Table 3 (Zang et al. 2018), trained by navplan.", "",
+             f"- Data: behavioral-navigation dataset, split `{trained_on}`; early stopping "
+             "on dev exact match.",
+             f"- Model: graph input {mc.use_graph}, mask {mc.mask}, ordered triplets "
+             f"{mc.ordered_triplets}, DFS verification {mc.verify_dfs}; H={mc.hidden}, "
+             f"word dim {mc.word_dim}, dropout {mc.dropout}.",
+             "- Figures (EM/F1/GM in %, ED mean count):"]
+    for split, vals in metrics.items():
+        if isinstance(vals, dict):
+            lines.append(f"  - {split}: " + ", ".join(f"{k} {v:.2f}" for k, v in vals.items()))
+    lines += ["- Limits: maps are the dataset's reconstruction (place-level, no landmark "
+              "attributes); instructions over 150 words and maps over 300 triplets are "
+              "truncated; on place-level maps a behavior plan can fit several node paths.",
+              "- Weights are stored in float16.", ""]
+    return "\n".join(lines)
+
+
+def _scores(model: Any, featurizer: Any, data: Data) -> dict[str, Any]:
+    scores, decoded = evaluate_items(model, featurizer.items(*data))
+    out = scores.to_dict()
+    out["headline"] = scores.headline()
+    return out
+
+
+def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data],
+             log: Callable[[str], None]) -> dict[str, Any]:
+    folder = plan.runs_dir / "table3" / row / f"s{seed}" / kind
+    eval_path = folder / "eval.json"
+    if eval_path.exists():
+        cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
+        return cached
+    mc = row_config(row)
+    tc = replace(plan.train_config, seed=seed)
+    if plan.max_epochs is not None:
+        tc = replace(tc, max_epochs=plan.max_epochs,
+                     min_epochs=min(tc.min_epochs, plan.max_epochs))
+    log(f"[{time.strftime('%H:%M:%S')}] {row} seed {seed} {kind}: training in {folder}")
+    result = train_run(folder, mc, tc, data["train"], data["dev"],
+                       on_epoch=lambda r: log(f"  epoch {r['epoch']}: loss {r['loss']:.3f} "
+                                              f"dev EM {r['dev_em']:.2f} ({r['seconds']:.0f}s)"))
+    doc: dict[str, Any] = {"row": row, "seed": seed, "kind": kind,
+                           "best_epoch": result.best_epoch, "epochs": len(result.history),
+                           "wall_seconds": result.wall_seconds,
+                           "epoch_seconds": [h["seconds"] for h in result.history],
+                           "splits": {}}
+    for split in ("dev", "heldout"):
+        if split in data:
+            doc["splits"][split] = _scores(result.model, result.featurizer, data[split])
+    if kind == "full" and seed == 0:
+        metrics = {"dev": doc["splits"]["dev"]["headline"], "best_epoch": result.best_epoch,
+                   "wall_seconds": result.wall_seconds}
+        save_model(plan.store_dir / row, result.model, result.featurizer, mc, tc, name=row,
+                   metrics=metrics, card=model_card(row, mc, metrics, trained_on="train"))
+    eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    log(f"  {row} {kind}: " + ", ".join(
+        f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
+    return doc
+
+
+def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] = print
+               ) -> Path:
+    """Train what is missing (unless ``train`` is False), then write the report."""
+    from app.translator.results import write_results
+
+    for row in plan.rows:
+        row_config(row)
+    held, carved = carve_heldout(plan.data_dir, plan.runs_dir / "data" / "heldout",
+                                 count=plan.heldout_maps, seed=plan.heldout_seed)
+    full = {"train": load_split(plan.data_dir, "train"), "dev": load_split(plan.data_dir, "dev")}
+    order = [r for r in ROW_ORDER if r in plan.rows]
+    docs: list[dict[str, Any]] = _cached(plan)
+    if train:
+        for row in order:
+            for seed in plan.seeds:
+                for kind, data in (("full", full), ("heldout", carved)):
+                    docs = [d for d in docs if (d["row"], d["seed"], d["kind"])
+                            != (row, seed, kind)]
+                    docs.append(_run_row(plan, row, seed, kind, data, log))
+                    write_results(plan, docs, held, full)
+    return write_results(plan, docs, held, full)
+
+
+def _cached(plan: Table3) -> list[dict[str, Any]]:
+    out = []
+    for path in sorted((plan.runs_dir / "table3").glob("*/s*/*/eval.json")):
+        doc = json.loads(path.read_text("utf-8"))
+        if doc["row"] in plan.rows:
+            out.append(doc)
+    return out
