@@ -27,6 +27,7 @@ from app.service.inference import ModelNotReady, StartNotInMap
 from app.service.logging import get_logger
 from app.service.schemas import ErrorProblem, ErrorResponse
 from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStoreError
+from app.translator import errors as translator_errors
 
 __all__ = ["ERROR_STATUS", "error_body", "install_error_handlers", "validation_problems"]
 
@@ -44,7 +45,11 @@ ERROR_STATUS: list[tuple[type[Exception], int, str]] = [
     (UnknownNode, 422, "unknown_node"),
     (PlanError, 422, "invalid_plan"),
     (render.RenderError, 422, "invalid_drawing"),
+    (translator_errors.UnknownStart, 422, "unknown_start"),
+    (translator_errors.EmptyInstruction, 422, "empty_instruction"),
+    (translator_errors.TranslatorInputError, 422, "invalid_plan_request"),
     (ModelNotReady, 503, "model_not_ready"),
+    (translator_errors.ModelStoreError, 503, "model_not_ready"),
 ]
 
 HTTP_CODES = {400: "bad_request", 401: "unauthorized", 403: "forbidden", 404: "not_found",
@@ -55,7 +60,7 @@ def _problems(exc: BaseException) -> list[ErrorProblem]:
     if isinstance(exc, MapInvalid):
         return [ErrorProblem(location=p.location, message=p.message, severity=p.severity)
                 for p in exc.problems]
-    if isinstance(exc, StartNotInMap):
+    if isinstance(exc, StartNotInMap | translator_errors.UnknownStart):
         return [ErrorProblem(location="body.start", message=str(exc))]
     if isinstance(exc, render.UnknownStart):
         return [ErrorProblem(location="query.start", message=str(exc))]

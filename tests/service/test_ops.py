@@ -142,3 +142,23 @@ def test_unexpected_errors_are_500_without_a_traceback(make_app: Callable[..., F
     assert r.json() == {"error": "internal_error", "detail": "internal error; see the logs",
                         "problems": []}
     assert "boom" not in r.text and "Traceback" not in r.text
+
+
+def test_translator_input_errors_are_422_not_500(make_app: Callable[..., FastAPI]) -> None:
+    from app.translator.errors import EmptyInstruction, UnknownStart
+
+    class Picky(FirstValidPlannerDouble):
+        def plan(self, navmap, start, instruction, *, beam_size=1):  # type: ignore[no-untyped-def]
+            if instruction == "empty after preprocessing":
+                raise EmptyInstruction("the instruction has no words the model knows")
+            if beam_size == 3:
+                raise UnknownStart(start, navmap.id)
+            return super().plan(navmap, start, instruction, beam_size=beam_size)
+
+    with TestClient(make_app(Picky())) as c:
+        wait_ready(c)
+        body = {"map_id": "test-floor", "start": "O-1", "instruction": "empty after preprocessing"}
+        r = c.post("/plan", json=body)
+        assert r.status_code == 422 and r.json()["error"] == "empty_instruction"
+        r = c.post("/plan", json={**body, "instruction": "go", "beam_size": 3})
+        assert r.status_code == 422 and r.json()["problems"][0]["location"] == "body.start"
