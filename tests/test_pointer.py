@@ -95,3 +95,17 @@ def test_beam_alternatives_are_distinct_and_sorted(setup) -> None:
     assert len(set(plans)) == len(plans)
     scores = [d.score] + [a.score for a in d.alternatives]
     assert scores == sorted(scores, reverse=True)
+
+
+def test_map_memory_knows_only_the_maps_it_trained_on(setup) -> None:
+    model, featurizer, examples, maps = setup
+    batch = collate(featurizer.items(examples, maps))
+    graph = batch.graphs[0]
+    assert not model.knows_map(graph)
+    model.train()
+    model(batch)
+    assert model.knows_map(graph)
+    doc = place_level_doc()
+    doc["edges"] = doc["edges"][:-1]
+    other = BehavioralGraph(NavMap.model_validate(doc))
+    assert not model.knows_map(other)

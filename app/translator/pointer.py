@@ -9,7 +9,12 @@ This is navplan's own model, built on the paper's future-work ideas:
   their name (the word "3" for ``O-3``, embedded with the instruction's words) and
   whether the robot starts there, plus an optional map-specific id embedding;
 - a graph encoder (rounds of message passing along the edges) gives each node
-  the context of its neighbourhood before the edges are scored.
+  the context of its neighbourhood before the edges are scored;
+- a map memory: each node of a map seen in training gets a learned vector of its
+  own (hashed from the map's structure and the node id), so the model can learn
+  how far apart places are on a known map (how many ``cf`` steps). A map it has
+  not seen gets none, and training drops the memory for a share of the examples
+  so that the model also plans without it.
 
 Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttention``
 → ``EdgePointerModel``.
@@ -17,13 +22,16 @@ Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttentio
 
 from __future__ import annotations
 
+import zlib
 from typing import Any
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from app.graph.behavioral import BehavioralGraph
 from app.graph.mask import NEG_INF, STOP, edge_mask
+from app.maps.notation import format_triplets
 from app.maps.schema import NODE_TYPES
 from app.translator.batch import IGNORE, Batch
 from app.translator.config import ModelConfig
@@ -36,6 +44,17 @@ __all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
 
 TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
 N_BEHAVIORS = 13  # OUTPUT_VOCAB: stop + 12 behaviors
+MEMORY_BUCKETS = 8192  # hashed (map, node) slots; 0 is "no memory"
+MAX_SEEN_MAPS = 4096  # how many training maps the memory can know
+
+
+def map_key(graph: BehavioralGraph) -> int:
+    """A stable 31-bit key of the map's structure: the same triplets, the same key."""
+    return zlib.crc32(format_triplets(graph.map).encode()) & 0x7FFFFFFF
+
+
+def memory_slot(key: int, node: str) -> int:
+    return 1 + zlib.crc32(node.encode(), key) % (MEMORY_BUCKETS - 1)
 
 
 class NodeFeatures:
@@ -43,37 +62,39 @@ class NodeFeatures:
 
     def __init__(self, featurizer: Featurizer):
         self.featurizer = featurizer
-        self._cache: dict[tuple[int, str], tuple[list[int], list[int], list[int]]] = {}
+        self._cache: dict[tuple[int, str], tuple[int, list[list[int]]]] = {}
 
-    def _graph_ids(self, batch: Batch, row: int) -> tuple[list[int], list[int], list[int]]:
-        graph = batch.graphs[row]
-        key = (id(graph), graph.id)
-        hit = self._cache.get(key)
+    def _graph_ids(self, graph: BehavioralGraph) -> tuple[int, list[list[int]]]:
+        cache_key = (id(graph), graph.id)
+        hit = self._cache.get(cache_key)
         if hit is None:
             words, tokens = self.featurizer.words, self.featurizer.graph_tokens
-            types = [TYPE_INDEX[graph.nodes[n].type] for n in graph.node_ids]
-            numbers = [words.encode([n.rsplit("-", 1)[-1]])[0] if "-" in n else 1
-                       for n in graph.node_ids]
-            ids = tokens.encode(list(graph.node_ids))
-            hit = (types, numbers, ids)
+            key = map_key(graph)
+            rows = [
+                [TYPE_INDEX[graph.nodes[n].type] for n in graph.node_ids],
+                [words.encode([n.rsplit("-", 1)[-1]])[0] if "-" in n else 1
+                 for n in graph.node_ids],
+                tokens.encode(list(graph.node_ids)),
+                [memory_slot(key, n) for n in graph.node_ids],
+            ]
+            hit = (key, rows)
             if len(self._cache) > 1024:
                 self._cache.clear()
-            self._cache[key] = hit
+            self._cache[cache_key] = hit
         return hit
 
     def __call__(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """Long tensors ``(B, N)`` named type, number, id, memory, start; ``keys (B,)``."""
         b, n = batch.size, batch.gt.num_nodes
-        out = {k: torch.zeros(b, n, dtype=torch.long) for k in ("type", "number", "id", "start")}
-        mask = torch.zeros(b, n, dtype=torch.bool)
+        names = ("type", "number", "id", "memory")
+        out = {k: torch.zeros(b, n, dtype=torch.long) for k in (*names, "start")}
+        keys = torch.zeros(b, dtype=torch.long)
         for row in range(b):
-            types, numbers, ids = self._graph_ids(batch, row)
-            k = len(types)
-            out["type"][row, :k] = torch.tensor(types)
-            out["number"][row, :k] = torch.tensor(numbers)
-            out["id"][row, :k] = torch.tensor(ids)
+            keys[row], rows = self._graph_ids(batch.graphs[row])
+            for name, values in zip(names, rows, strict=True):
+                out[name][row, : len(values)] = torch.tensor(values)
             out["start"][row, batch.gt.node_index[row][batch.starts[row]]] = 1
-            mask[row, :k] = True
-        out["mask"] = mask
+        out["keys"] = keys
         return out
 
 
@@ -81,7 +102,7 @@ class GraphEncoder(nn.Module):
     """Node states from their features, refined by message passing; then one vector per edge."""
 
     def __init__(self, config: ModelConfig, word_embed: nn.Embedding, n_graph_tokens: int,
-                 rounds: int = 2, use_ids: bool = True):
+                 rounds: int = 2, use_ids: bool = False):
         super().__init__()
         h = config.hidden
         self.word_embed = word_embed
@@ -89,6 +110,7 @@ class GraphEncoder(nn.Module):
         self.start_embed = nn.Embedding(2, h)
         self.number_proj = nn.Linear(config.word_dim, h)
         self.id_embed = nn.Embedding(n_graph_tokens, h) if use_ids else None
+        self.memory_embed = nn.Embedding(MEMORY_BUCKETS, h, padding_idx=0)
         self.behavior_embed = nn.Embedding(N_BEHAVIORS, h)
         self.messages = nn.ModuleList([nn.Linear(3 * h, h) for _ in range(rounds)])
         self.updates = nn.ModuleList([nn.GRUCell(h, h) for _ in range(rounds)])
@@ -101,6 +123,7 @@ class GraphEncoder(nn.Module):
                 + self.number_proj(self.word_embed(feats["number"])))  # (B, N, H)
         if self.id_embed is not None:
             node = node + self.id_embed(feats["id"])
+        node = node + self.memory_embed(feats["memory"])
         b, n, h = node.shape
         edge_ok = (gt.beh >= 0)[..., None].float()  # (B, E, 1)
         behavior = self.behavior_embed(gt.beh.clamp(min=0))  # (B, E, H)
@@ -136,9 +159,11 @@ class WordAttention(nn.Module):
 class EdgePointerModel(nn.Module):
     """Instruction BiGRU + graph encoder + a GRU decoder that scores outgoing edges."""
 
+    seen_maps: torch.Tensor
+
     def __init__(self, config: ModelConfig, featurizer: Featurizer,
                  embeddings: torch.Tensor | None = None, *, rounds: int = 2,
-                 use_ids: bool = True):
+                 use_ids: bool = False, memory_dropout: float = 0.25):
         super().__init__()
         self.config = config
         h, d = config.hidden, config.word_dim
@@ -157,18 +182,43 @@ class EdgePointerModel(nn.Module):
         self.candidate = nn.Linear(h, h)
         self.stop = nn.Sequential(nn.Linear(4 * h, h), nn.Tanh(), nn.Linear(h, 1))
         self.go = nn.Parameter(torch.zeros(h))
+        self.memory_dropout = memory_dropout
+        # Structure keys of the maps seen in training (-1: empty); saved with the weights.
+        self.register_buffer("seen_maps", torch.full((MAX_SEEN_MAPS,), -1, dtype=torch.long))
         self.dropout = nn.Dropout(config.dropout)
 
-    def encode_graph(self, batch: Batch) -> torch.Tensor:
-        """Edge encodings ``(B, L, H)``: they depend on the map and start, not the words."""
-        return self.graph(self.features(batch), batch)
+    def _remember(self, keys: torch.Tensor) -> None:
+        seen = self.seen_maps
+        new = torch.unique(keys[~torch.isin(keys, seen)])  # (K,)
+        free = (seen < 0).nonzero().flatten()
+        if len(new) > len(free):
+            raise ValueError(f"the map memory holds {MAX_SEEN_MAPS} maps; training saw more")
+        seen[free[: len(new)]] = new
 
-    def _start(self, batch: Batch, graph_encoding: torch.Tensor | None) -> State:
+    def encode_graph(self, batch: Batch, generator: torch.Generator | None = None
+                     ) -> torch.Tensor:
+        """Edge encodings ``(B, L, H)``: they depend on the map and start, not the words."""
+        feats = self.features(batch)
+        if self.training:
+            self._remember(feats["keys"])
+            keep = torch.rand(batch.size, generator=generator) >= self.memory_dropout  # (B,)
+        else:
+            keep = torch.isin(feats["keys"], self.seen_maps)  # (B,) unseen maps: no memory
+        feats["memory"] = feats["memory"] * keep[:, None]
+        return self.graph(feats, batch)
+
+    def knows_map(self, graph: BehavioralGraph) -> bool:
+        """Whether the map memory holds this map (it was seen in training)."""
+        return bool(torch.isin(torch.tensor([map_key(graph)]), self.seen_maps))
+
+    def _start(self, batch: Batch, graph_encoding: torch.Tensor | None,
+               generator: torch.Generator | None = None) -> State:
         words = self.dropout(self.word_embed(batch.words))  # (B, T, D)
         enc, final = self.instruction(words, batch.word_lengths)  # (B, T, 2H), (B, 2H)
         enc = self.dropout(enc)
         wmask = batch.words != 0  # (B, T)
-        edges = graph_encoding if graph_encoding is not None else self.encode_graph(batch)
+        edges = (graph_encoding if graph_encoding is not None
+                 else self.encode_graph(batch, generator))
         mean = (enc * wmask[..., None]).sum(1) / wmask.sum(1, keepdim=True).clamp(min=1)
         return {
             "h": torch.tanh(self.init(final)),  # (B, H)
@@ -203,10 +253,10 @@ class EdgePointerModel(nn.Module):
         Scheduled sampling does not apply: once a sampled edge leaves the gold
         path, the gold edge no longer leaves the current node.
         """
-        del sampling_prob, generator
+        del sampling_prob
         if batch.target_edges is None:
             raise ValueError("forward needs a batch with gold plans (target_edges)")
-        state = self._start(batch, None)
+        state = self._start(batch, None, generator)
         gt, targets = batch.gt, batch.target_edges
         current = torch.tensor([gt.node_index[r][s] for r, s in enumerate(batch.starts)])
         prev = torch.zeros(batch.size, dtype=torch.long)
