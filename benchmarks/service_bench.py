@@ -83,15 +83,16 @@ def free_port() -> int:
 
 
 @contextmanager
-def service(inference: str, workers: int) -> Iterator[str]:
+def service(inference: str, workers: int, model_dir: Path, threads: int) -> Iterator[str]:
     """``navplan serve`` on a free loopback port with a throwaway database."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
         env.update(NAVPLAN_INFERENCE=inference, NAVPLAN_WORKER_THREADS=str(workers),
-                   NAVPLAN_LOG_LEVEL="warning")
+                   NAVPLAN_TORCH_THREADS=str(threads), NAVPLAN_LOG_LEVEL="warning")
         cmd = [sys.executable, "-c", "from app.cli import main; main()", "serve",
-               "--port", str(port), "--db", str(Path(tmp) / "bench.sqlite3")]
+               "--port", str(port), "--db", str(Path(tmp) / "bench.sqlite3"),
+               "--model-dir", str(model_dir)]
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
         url = f"http://127.0.0.1:{port}"
@@ -122,18 +123,23 @@ def service(inference: str, workers: int) -> Iterator[str]:
 
 async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
                     max_requests: int, max_seconds: float) -> Level:
+    """``concurrency`` workers, each with its own keep-alive connection (one client each:
+    a shared httpx pool spends more CPU than the server at 32 connections)."""
     latencies: list[float] = []
     errors = 0
     sent = 0
-    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
-    async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30) as client:
-        for start, text in pairs[:concurrency]:  # warm the connections
+    async with httpx.AsyncClient(base_url=url, timeout=30) as client:
+        for start, text in pairs:  # warm the per-start caches
             await client.post("/plan", json={"map_id": MAP_ID, "start": start,
                                              "instruction": text})
-        t_end = time.perf_counter() + max_seconds
+    t_end = time.perf_counter() + max_seconds
 
-        async def worker() -> None:
-            nonlocal sent, errors
+    async def worker() -> None:
+        nonlocal sent, errors
+        limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
+        async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30) as client:
+            await client.get("/healthz")
+            await ready.wait()
             while sent < max_requests and time.perf_counter() < t_end:
                 start, text = pairs[sent % len(pairs)]
                 sent += 1
@@ -145,23 +151,35 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
                 else:
                     errors += 1
 
-        t0 = time.perf_counter()
-        await asyncio.gather(*(worker() for _ in range(concurrency)))
-        elapsed = time.perf_counter() - t0
+    ready = asyncio.Event()
+    tasks = [asyncio.create_task(worker()) for _ in range(concurrency)]
+    await asyncio.sleep(0.5)  # every worker connected
+    t0 = time.perf_counter()
+    ready.set()
+    await asyncio.gather(*tasks)
+    elapsed = time.perf_counter() - t0
     return Level(concurrency, sent, elapsed, latencies, errors)
 
 
-def in_process(pairs: list[tuple[str, str]], repeats: int) -> tuple[list[float], float, str]:
-    """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32)."""
+def model_folder(given: Path | None) -> Path:
     from app.service.inference import resolve_model_dir
     from app.service.settings import Settings
-    from app.translator.api import PlanRequest, Translator
 
     s = Settings()
-    directory = resolve_model_dir(s.model_dir, s.model_store)
+    return resolve_model_dir(given or s.model_dir, s.model_store)
+
+
+def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, threads: int
+               ) -> tuple[list[float], float, str]:
+    """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32)."""
+    import torch
+
+    from app.translator.api import PlanRequest, Translator
+
+    torch.set_num_threads(threads)
     translator = Translator.load(directory)
     navmap = load_map(DEFAULT_DATA_DIR / "maps" / f"{MAP_ID}.json")
-    for start, text in pairs[:8]:
+    for start, text in pairs:  # the same warm pass as the service gets
         translator.plan(navmap, start, text)
     lat = []
     for i in range(repeats):
@@ -206,15 +224,19 @@ def main() -> None:
     ap.add_argument("--inference", default="threads,batch",
                     help="modes to compare when starting the service (comma-separated)")
     ap.add_argument("--worker-threads", type=int, default=2)
+    ap.add_argument("--torch-threads", type=int, default=1)
     ap.add_argument("--concurrency", default="1,8,32")
     ap.add_argument("--requests", type=int, default=400, help="most requests per level")
     ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
+    ap.add_argument("--model-dir", type=Path, help="default: the one model_store/default names")
     args = ap.parse_args()
     pairs = workload(args.data, 2000)
     levels = [int(c) for c in args.concurrency.split(",")]
 
-    lat, batch_rate, model = in_process(pairs, min(args.requests, 300))
+    directory = model_folder(args.model_dir)
+    lat, batch_rate, model = in_process(pairs, min(args.requests, 300), directory,
+                                        args.torch_threads)
     base = statistics.median(lat)
     print(f"model {model}; {len(pairs)} (start, instruction) pairs on {MAP_ID}")
     print(f"in-process translator.plan: p50 {base:.2f} ms, p99 {pct(lat, 99):.2f} ms "
@@ -224,14 +246,15 @@ def main() -> None:
     targets = [("given service", args.url)] if args.url else \
         [(mode, None) for mode in args.inference.split(",")]
     for mode, url in targets:
-        ctx = service(mode, args.worker_threads) if url is None else _given(url)
+        ctx = (service(mode, args.worker_threads, directory, args.torch_threads)
+               if url is None else _given(url))
         with ctx as live:
             upload(live, token)
             results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
                        for c in levels]
-        label = mode if url else url
-        report(f"HTTP /plan, inference={label}, {args.worker_threads} worker threads", results,
-               base)
+        label = mode if url is None else url
+        report(f"HTTP /plan, inference={label}, {args.worker_threads} worker threads, "
+               f"{args.torch_threads} torch threads", results, base)
 
 
 @contextmanager

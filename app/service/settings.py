@@ -40,6 +40,8 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(default=2 * 1024 * 1024, ge=1024,
                                 description="larger request bodies get 413")
     worker_threads: int = Field(default=2, ge=1, le=64, description="inference threads")
+    torch_threads: int = Field(default=1, ge=1, le=64,
+                               description="torch intra-op threads (parallelism is the workers)")
     inference: Literal["threads", "batch"] = Field(
         default="batch", description="a thread pool of single plans, or micro-batches")
     max_batch_size: int = Field(default=32, ge=1, le=256,

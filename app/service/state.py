@@ -63,6 +63,9 @@ class ServiceState:
 
     def _load_model(self) -> Planner:
         s = self.settings
+        import torch  # only here: the rest of the service does not need it
+
+        torch.set_num_threads(s.torch_threads)
         directory = resolve_model_dir(s.model_dir, s.model_store)
         t0 = time.perf_counter()
         translator = self.factory(directory)
