@@ -138,7 +138,8 @@ class Translator:
         if not self._cacheable:
             decoded: list[Decoded] = model.decode(batch, beam_size=beam)
             return decoded
-        keys = [(map_fingerprint(g.map), s, self.featurizer.ordered)
+        fz = self.featurizer
+        keys = [(map_fingerprint(g.map), s, fz.ordered, fz.max_triplets)
                 for g, s in zip(batch.graphs, batch.starts, strict=True)]
         hits = [self._graph_cache.get(k) for k in keys]
         if any(h is None for h in hits):

@@ -108,7 +108,7 @@ class Featurizer:
             raise EmptyInstruction("the instruction is empty")
         enc = self.encoding(graph, start)
         pre = self.preprocessor.process(instruction)
-        if not pre.tokens:
+        if not any(any(c.isalnum() for c in t) for t in pre.tokens):
             raise EmptyInstruction(f"the instruction {instruction[:40]!r} has no words")
         warnings = []
         if pre.truncated:

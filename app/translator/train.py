@@ -220,7 +220,7 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
 def _epoch(model: torch.nn.Module, optim: torch.optim.Optimizer, items: Sequence[Item],
            dev_items: Sequence[Item], tc: TrainConfig, mc: ModelConfig, epoch: int,
            progress: bool) -> dict[str, Any]:
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     seed = tc.seed * 100_003 + epoch
     rng = random.Random(seed)
     gen = torch.Generator().manual_seed(seed)
@@ -249,7 +249,8 @@ def _epoch(model: torch.nn.Module, optim: torch.optim.Optimizer, items: Sequence
     return {"epoch": epoch + 1, "loss": round(total / max(count, 1), 5), "sampling_prob": p,
             "dev_em": round(scores.em, 3), "dev_gm": round(scores.gm, 3),
             "dev_invalid": round(scores.invalid, 3), "train_seconds": round(train_s, 1),
-            "seconds": round(time.perf_counter() - t0, 1)}
+            "seconds": round(time.perf_counter() - t0, 1),
+            "cpu_seconds": round(time.process_time() - cpu0, 1)}
 
 
 def _load_finished(run_dir: Path, model: torch.nn.Module, featurizer: Featurizer,

@@ -1,0 +1,74 @@
+"""The pipeline end to end on a fixture folder: navplan train, evaluate and plan."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from translator_fixture import write_fixture_dataset
+from typer.testing import CliRunner
+
+from app.cli import app
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    root = tmp_path_factory.mktemp("cli")
+    data = write_fixture_dataset(root / "data")
+    out = root / "model"
+    result = runner.invoke(app, ["train", "--row", "ours-mask", "--data", str(data),
+                                 "--out", str(out), "--epochs", "2",
+                                 "--run-dir", str(root / "run")])
+    assert result.exit_code == 0, result.output
+    assert "saved to" in result.output
+    return data, out
+
+
+def test_evaluate_prints_the_metrics_and_writes_json(trained: tuple[Path, Path],
+                                                     tmp_path: Path) -> None:
+    data, model = trained
+    out = tmp_path / "scores.json"
+    result = runner.invoke(app, ["evaluate", "--model", str(model), "--data", str(data),
+                                 "--split", "dev", "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    for word in ("EM", "F1", "ED", "GM", "invalid", "by plan length"):
+        assert word in result.output
+    doc = json.loads(out.read_text())
+    assert doc["n"] == 5 and {"em", "f1", "ed", "gm", "invalid", "by_length"} <= set(doc)
+
+
+def test_evaluate_reads_maps_from_another_folder(trained: tuple[Path, Path],
+                                                 tmp_path: Path) -> None:
+    data, model = trained
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    for suffix in ("instruction", "answer", "map"):  # no .graph lines, no maps/ folder
+        (other / f"dev.{suffix}").write_bytes((data / f"dev.{suffix}").read_bytes())
+    args = ["evaluate", "--model", str(model), "--data", str(other), "--split", "dev"]
+    missing = runner.invoke(app, args)
+    assert missing.exit_code == 1 and "two-halls" in missing.output
+    result = runner.invoke(app, [*args, "--maps", str(data / "maps")])
+    assert result.exit_code == 0, result.output
+
+
+def test_evaluate_names_a_missing_split(trained: tuple[Path, Path]) -> None:
+    data, model = trained
+    result = runner.invoke(app, ["evaluate", "--model", str(model), "--data", str(data),
+                                 "--split", "nosuch"])
+    assert result.exit_code == 1 and "nosuch" in result.output
+
+
+def test_plan_prints_plan_path_and_attention(trained: tuple[Path, Path]) -> None:
+    data, model = trained
+    result = runner.invoke(app, ["plan", "--model", str(model), "--map",
+                                 str(data / "maps" / "two-halls.json"), "--start", "O-1",
+                                 "leave to the right and turn left, room 1 on the right"])
+    assert result.exit_code == 0, result.output
+    assert "plan:" in result.output and "path: O-1" in result.output
+    assert "(0." in result.output or "(1." in result.output  # attention weights per step
+    bad = runner.invoke(app, ["plan", "--model", str(model), "--map",
+                              str(data / "maps" / "two-halls.json"), "--start", "Z-9", "go"])
+    assert bad.exit_code == 1 and "Z-9" in bad.output

@@ -1,0 +1,85 @@
+"""Configs, Table 3 presets, pretrained embeddings and the held-out split."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from translator_fixture import featurized, small
+
+from app.data.dataset import Example, load_split, write_split
+from app.graph.behavioral import Step
+from app.maps.schema import NavMap
+from app.translator.config import ROWS, ConfigError, ModelConfig, TrainConfig, row_config
+from app.translator.table3 import carve_heldout
+from app.translator.train import load_embeddings
+
+
+def test_rows_are_one_model_with_switches() -> None:
+    assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
+                          "ours-nomask-ordered", "ours-mask-ordered"]
+    assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in ROWS.values()} == {
+        (False, False, False, True), (False, False, False, False), (False, True, False, False),
+        (True, False, False, False), (True, True, False, False), (True, False, True, False),
+        (True, True, True, False)}
+    assert TrainConfig().sampling_prob(5, ROWS["baseline"]) == 0.0
+    assert TrainConfig().sampling_prob(5, ROWS["ablation"]) > 0.0
+    with pytest.raises(ConfigError, match="unknown row 'best'"):
+        row_config("best")
+
+
+def test_config_round_trip_and_checks() -> None:
+    tc = TrainConfig(seed=3)
+    assert TrainConfig.from_dict(json.loads(json.dumps(tc.to_dict()))) == tc
+    with pytest.raises(ConfigError, match="dropout"):
+        ModelConfig(dropout=1.5)
+    with pytest.raises(ConfigError, match="needs the graph"):
+        ModelConfig(decoder="edge", use_graph=False)
+    with pytest.raises(ConfigError, match="batch_size"):
+        TrainConfig(batch_size=0)
+
+
+def test_glove_file_feeds_the_word_embeddings(tmp_path: Path) -> None:
+    config = small("ablation")
+    fz, _ = featurized(config)
+    vec = tmp_path / "tiny.txt"
+    vec.write_text("left " + " ".join(["0.5"] * config.word_dim) + "\n"
+                   "office " + " ".join(["-1"] * config.word_dim) + "\n")
+    vectors, info = load_embeddings(str(vec), fz, config.word_dim, seed=0)
+    assert vectors is not None and vectors.shape == (len(fz.words), config.word_dim)
+    assert vectors[fz.words.id("left")].tolist() == [0.5] * config.word_dim
+    assert 0 < info["embedding_coverage"] < 1
+    assert load_embeddings(None, fz, config.word_dim, seed=0)[0] is None
+
+
+def _two_map_data(root: Path) -> Path:
+    from translator_fixture import fixture_examples, fixture_map
+    base = fixture_map()
+    maps: dict[str, NavMap] = {}
+    examples: list[Example] = []
+    for k in range(4):
+        m = base.model_copy(update={"id": f"map{k}"})
+        maps[m.id] = m
+        examples += [replace(e, map_id=m.id, line=len(examples) + i)
+                     for i, e in enumerate(fixture_examples())]
+    write_split(root, "train", examples, maps)
+    write_split(root, "dev", [replace(e, split="dev") for e in examples[::3]], maps)
+    return root
+
+
+def test_heldout_split_keeps_maps_apart(tmp_path: Path) -> None:
+    data = _two_map_data(tmp_path / "data")
+    held, splits = carve_heldout(data, tmp_path / "carved", count=1, seed=0)
+    assert len(held) == 1
+    train_maps = {e.map_id for e in splits["train"][0]}
+    assert held[0] not in train_maps and held[0] not in {e.map_id for e in splits["dev"][0]}
+    assert {e.map_id for e in splits["heldout"][0]} == set(held)
+    full_train, _ = load_split(data, "train")
+    full_dev, _ = load_split(data, "dev")
+    assert len(splits["train"][0]) + len(splits["dev"][0]) + len(splits["heldout"][0]) == len(
+        full_train) + len(full_dev)
+    again, _ = carve_heldout(data, tmp_path / "carved", count=1, seed=0)
+    assert again == held
+    assert all(s.plan and isinstance(s.plan[0], Step) for s in splits["heldout"][0])

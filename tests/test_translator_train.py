@@ -1,0 +1,85 @@
+"""Training: seeded, resumable after an interruption (kill -9 included), cached when done."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+from translator_fixture import TINY_TRAIN, fixture_data, small
+
+from app.translator.train import RunMismatch, train_run
+
+HERE = Path(__file__).resolve().parent
+
+
+def _weights(folder: Path) -> dict[str, torch.Tensor]:
+    return torch.load(folder / "checkpoint.pt", weights_only=False)["model"]
+
+
+def test_resumed_run_equals_uninterrupted_run(tmp_path: Path) -> None:
+    config, data = small(), fixture_data()
+    tc = replace(TINY_TRAIN, max_epochs=3, patience=5)
+    whole = train_run(tmp_path / "whole", config, tc, data, data, progress=False)
+    part = train_run(tmp_path / "part", config, tc, data, data, progress=False,
+                     max_epochs_this_sitting=1)
+    assert len(part.history) == 1 and not (tmp_path / "part" / "done.json").exists()
+    seen: list[int] = []
+    rest = train_run(tmp_path / "part", config, tc, data, data, progress=False,
+                     on_epoch=lambda r: seen.append(r["epoch"]))
+    assert seen == [2, 3]
+    assert [h["loss"] for h in rest.history] == [h["loss"] for h in whole.history]
+    a, b = _weights(tmp_path / "whole"), _weights(tmp_path / "part")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_finished_run_is_cached_and_other_settings_refused(tmp_path: Path) -> None:
+    config, data = small("ablation-mask"), fixture_data()
+    tc = replace(TINY_TRAIN, max_epochs=2)
+    first = train_run(tmp_path / "r", config, tc, data, data, progress=False)
+    assert not first.cached and first.wall_seconds > 0
+    again = train_run(tmp_path / "r", config, tc, data, data, progress=False,
+                      on_epoch=lambda r: pytest.fail("a finished run must not train again"))
+    assert again.cached and again.best_epoch == first.best_epoch
+    with pytest.raises(RunMismatch, match="other settings"):
+        train_run(tmp_path / "r", config, replace(tc, lr=0.5), data, data, progress=False)
+
+
+SCRIPT = """
+import sys
+from dataclasses import replace
+from translator_fixture import TINY_TRAIN, fixture_data, small
+from app.translator.train import train_run
+data = fixture_data()
+train_run(sys.argv[1], small(), replace(TINY_TRAIN, max_epochs=500, patience=500), data, data,
+          progress=False)
+"""
+
+
+@pytest.mark.skipif(os.name != "posix", reason="needs SIGKILL")
+def test_kill_9_mid_run_then_rerun_continues(tmp_path: Path) -> None:
+    run = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), str(HERE.parent)])}
+    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(run)], env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while not (run / "checkpoint.pt").exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint written"
+            time.sleep(0.05)
+        time.sleep(0.3)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    done = torch.load(run / "checkpoint.pt", weights_only=False)["state"]["epoch"]
+    assert done >= 1 and not (run / "done.json").exists()
+    seen: list[int] = []
+    data = fixture_data()
+    train_run(run, small(), replace(TINY_TRAIN, max_epochs=500, patience=500), data, data,
+              progress=False, max_epochs_this_sitting=1, on_epoch=lambda r: seen.append(r["epoch"]))
+    assert seen == [done + 1]

@@ -1,0 +1,76 @@
+"""A tiny hand-built dataset for the translator tests: made-up sentences on the two-hall map."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from map_factory import place_level_doc
+
+from app.data.dataset import Example, write_split
+from app.graph.behavioral import BehavioralGraph, Step
+from app.maps.schema import NavMap
+from app.translator.batch import Item
+from app.translator.config import ROWS, ModelConfig, TrainConfig
+from app.translator.featurizer import Featurizer
+
+SMALL = dict(hidden=16, word_dim=8, graph_dim=8, dropout=0.0, max_decode_steps=8)
+TINY_TRAIN = TrainConfig(batch_size=4, lr=1e-2, max_epochs=3, min_epochs=1, patience=2,
+                         num_threads=1, eval_batch_size=8, ss_ramp_epochs=2)
+
+PLANS = [
+    ("exit to the left and enter the first office on your left",
+     "O-1", [("ool", "C-1"), ("iol", "O-2")]),
+    ("go out right, walk past the vase and take the second office on the left",
+     "O-1", [("oor", "C-1"), ("cf", "C-1"), ("iol", "O-3")]),
+    ("leave, turn left at the end and go into room 1 on the right",
+     "O-1", [("oor", "C-1"), ("lt", "C-2"), ("ior", "R-1")]),
+    ("step out of the kitchen to the right and enter room 1 on your right",
+     "K-1", [("oor", "C-2"), ("ior", "R-1")]),
+    ("leave the kitchen, go right, turn right and enter office 2 on the left",
+     "K-1", [("oor", "C-2"), ("rt", "C-1"), ("iol", "O-2")]),
+    ("from room 1 go out left, keep going, then enter the kitchen on the left",
+     "R-1", [("ool", "C-2"), ("cf", "C-2"), ("iol", "K-1")]),
+    ("exit office 2 to the right and turn into office 1 on the right",
+     "O-2", [("oor", "C-1"), ("ior", "O-1")]),
+    ("out of office 3 on the left, down the hall, left turn, room on the right",
+     "O-3", [("ool", "C-1"), ("cf", "C-1"), ("lt", "C-2"), ("ior", "R-1")]),
+]
+
+
+def fixture_map() -> NavMap:
+    return NavMap.model_validate(place_level_doc())
+
+
+def fixture_examples(split: str = "train") -> list[Example]:
+    navmap = fixture_map()
+    graph = BehavioralGraph(navmap)
+    out = []
+    for i, (text, start, steps) in enumerate(PLANS):
+        plan = tuple(Step(b, t) for b, t in steps)
+        graph.execute(start, plan)
+        out.append(Example(split, i, navmap.id, start, text, plan))
+    return out
+
+
+def fixture_data(split: str = "train") -> tuple[list[Example], dict[str, NavMap]]:
+    navmap = fixture_map()
+    return fixture_examples(split), {navmap.id: navmap}
+
+
+def write_fixture_dataset(root: Path) -> Path:
+    """train and dev splits of the fixture in the dataset layout (with maps/)."""
+    examples, maps = fixture_data()
+    write_split(root, "train", examples, maps)
+    write_split(root, "dev", [replace(e, split="dev") for e in examples[:5]], maps)
+    return root
+
+
+def small(row: str = "ours-mask-ordered", **changes: object) -> ModelConfig:
+    return replace(ROWS[row], **{**SMALL, **changes})  # type: ignore[arg-type]
+
+
+def featurized(config: ModelConfig) -> tuple[Featurizer, list[Item]]:
+    examples, maps = fixture_data()
+    fz = Featurizer.build(examples, maps, ordered=config.ordered_triplets)
+    return fz, fz.items(examples, maps)
