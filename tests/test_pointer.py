@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 import torch
 from map_factory import place_level_doc
@@ -35,21 +37,24 @@ def _examples(navmap: NavMap) -> list[Example]:
     return out
 
 
-@pytest.fixture()
-def setup() -> tuple[torch.nn.Module, Featurizer, list[Example], dict[str, NavMap]]:
+@pytest.fixture(params=[False, True], ids=["edges", "cf-runs"])
+def setup(request: pytest.FixtureRequest
+          ) -> tuple[torch.nn.Module, Featurizer, list[Example], dict[str, NavMap]]:
     navmap = NavMap.model_validate(place_level_doc())
     maps = {navmap.id: navmap}
     examples = _examples(navmap)
     featurizer = Featurizer.build(examples, maps, max_triplets=300)
     torch.manual_seed(0)
-    return build_model(CONFIG, featurizer), featurizer, examples, maps
+    config = replace(CONFIG, cf_runs=request.param)
+    return build_model(config, featurizer), featurizer, examples, maps
 
 
 def test_forward_gives_logits_over_stop_and_every_triplet(setup) -> None:
     model, featurizer, examples, maps = setup
     batch = collate(featurizer.items(examples, maps))
     logits, loss = model(batch)
-    assert logits.shape == (3, 4, 1 + batch.triplets.shape[1])
+    per_edge = 6 if model.config.cf_runs else 1  # cf-run tokens: 0..5 loops, then the edge
+    assert logits.shape == (3, 4, 1 + per_edge * batch.triplets.shape[1])
     assert torch.isfinite(loss) and loss.item() > 0
 
 

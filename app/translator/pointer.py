@@ -34,6 +34,7 @@ from app.graph.mask import NEG_INF, STOP, edge_mask
 from app.maps.notation import format_triplets
 from app.maps.schema import NODE_TYPES
 from app.translator.batch import IGNORE, Batch
+from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
 from app.translator.config import ModelConfig
 from app.translator.decode import Decoded, EdgeConstraint, State, make_search
 from app.translator.featurizer import Featurizer
@@ -182,6 +183,12 @@ class EdgePointerModel(nn.Module):
         self.candidate = nn.Linear(h, h)
         self.stop = nn.Sequential(nn.Linear(4 * h, h), nn.Tanh(), nn.Linear(h, 1))
         self.go = nn.Parameter(torch.zeros(h))
+        self.runs = config.cf_runs
+        if self.runs:  # the count of cf loops before each chosen edge (app.translator.cfruns)
+            self.run_embed = nn.Embedding(RUN_CHOICES, h)
+            self.run_z = nn.Linear(4 * h, h)
+            self.run_e = nn.Linear(h, h, bias=False)
+            self.run_out = nn.Linear(h, RUN_CHOICES)
         self.memory_dropout = memory_dropout
         # Structure keys of the maps seen in training (-1: empty); saved with the weights.
         self.register_buffer("seen_maps", torch.full((MAX_SEEN_MAPS,), -1, dtype=torch.long))
@@ -234,14 +241,22 @@ class EdgePointerModel(nn.Module):
         """One decoding step: ``prev`` (R,) is 0 (start or stop) or 1 + an edge index."""
         edges = state["edges"]
         col = (prev - 1).clamp(min=0)
+        if self.runs:
+            col, run = col // RUN_CHOICES, col % RUN_CHOICES
         picked = edges.gather(1, col[:, None, None].expand(-1, 1, edges.shape[2])).squeeze(1)
         x = torch.where((prev > 0)[:, None], picked, self.go.expand_as(picked))  # (R, H)
+        if self.runs:
+            x = x + self.run_embed(run) * (prev > 0)[:, None]
         h = self.cell(torch.cat([x, state["ctx"]], -1), state["h"])  # (R, H)
         ctx, _ = self.words_att(h, state["enc_keys"], state["enc"], state["wmask"])  # (R, 2H)
         gctx, gatt = self.graph_att(h, state["edge_keys"], edges, state["emask"])  # (R, H)
         z = torch.cat([h, ctx, gctx], -1)  # (R, 4H)
         scores = torch.bmm(state["edge_cands"], self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
-        logits = torch.cat([self.stop(z), scores], -1)  # (R, 1 + L)
+        if self.runs:
+            runs = self.run_out(torch.tanh(self.run_z(z)[:, None] + self.run_e(edges)))  # (R,L,K)
+            pairs = scores[:, :, None] + torch.log_softmax(runs, dim=-1)  # (R, L, K)
+            scores = pairs.reshape(pairs.shape[0], -1)  # (R, L*K)
+        logits = torch.cat([self.stop(z), scores], -1)  # (R, 1 + L) or (R, 1 + L*K)
         new_state = dict(state, h=h, ctx=ctx)
         return logits, gatt, new_state
 
@@ -258,16 +273,22 @@ class EdgePointerModel(nn.Module):
             raise ValueError("forward needs a batch with gold plans (target_edges)")
         state = self._start(batch, None, generator)
         gt, targets = batch.gt, batch.target_edges
+        constraint = RunConstraint.start(gt, batch.starts) if self.runs else None
+        if self.runs:
+            targets = run_targets(targets, self_loops(gt)[0])  # (B, S')
         current = torch.tensor([gt.node_index[r][s] for r, s in enumerate(batch.starts)])
         prev = torch.zeros(batch.size, dtype=torch.long)
         steps = []
         for t in range(targets.shape[1]):
             logits, _, state = self.step(state, prev)
-            allowed = edge_mask(gt, current)  # (B, 1 + L)
+            allowed = constraint.allowed() if constraint else edge_mask(gt, current)  # (B, V)
             steps.append(logits.masked_fill(~allowed, NEG_INF))
             gold = targets[:, t]
             choice = torch.where(gold == IGNORE, torch.full_like(gold, STOP), gold)
-            current = gt.follow(current, choice)
+            if constraint:
+                constraint = constraint.advance(choice)
+            else:
+                current = gt.follow(current, choice)
             prev = choice
         logits = torch.stack(steps, 1)  # (B, S, 1 + L)
         loss = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), targets.reshape(-1),
@@ -278,10 +299,12 @@ class EdgePointerModel(nn.Module):
     def decode(self, batch: Batch, *, beam_size: int = 1,
                graph_encoding: torch.Tensor | None = None) -> list[Decoded]:
         state = self._start(batch, graph_encoding)
+        start = RunConstraint.start if self.runs else EdgeConstraint.start
         hyps = make_search(beam_size).search(
-            self.step, state, EdgeConstraint.start(batch.gt, batch.starts), rows=batch.size,
+            self.step, state, start(batch.gt, batch.starts), rows=batch.size,
             max_steps=self.config.max_decode_steps, start_token=STOP)
-        return [edge_decoded(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
+        to_plan = runs_decoded if self.runs else edge_decoded
+        return [to_plan(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
 
     def extra_state(self) -> dict[str, Any]:
         return {"rounds": len(self.graph.messages), "use_ids": self.graph.id_embed is not None}
