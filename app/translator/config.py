@@ -61,6 +61,7 @@ class ModelConfig:
     max_triplets: int = 300  # maps are truncated to this many triplets (Sec. 6.3)
     max_decode_steps: int = 30  # decoding stops here if no stop symbol came (longest plan: 22)
     freeze_embeddings: bool = False  # keep loaded GloVe vectors fixed instead of fine-tuning
+    cf_runs: bool = False  # edge decoder: pick each run of cf loops with the edge that ends it
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
