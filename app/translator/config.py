@@ -95,12 +95,12 @@ class TrainConfig:
     lr: float = 2e-3  # Adam learning rate; 1e-3 learned too slowly for the CPU budget
     weight_decay: float = 0.0  # L2 penalty of Adam
     grad_clip: float = 5.0  # clip the gradient norm: GRUs on long inputs can blow up
-    max_epochs: int = 40  # upper bound; early stopping usually ends the run before
-    patience: int = 6  # stop after this many epochs without a better dev EM
+    max_epochs: int = 20  # upper bound, set by the CPU budget (about a minute of CPU an epoch)
+    patience: int = 4  # stop after this many epochs without a better dev EM
     min_epochs: int = 5  # never stop before this many epochs (scheduled sampling warms up)
     scheduled_sampling: bool = True  # Bengio et al. 2015; a row can switch it off
     ss_max: float = 0.25  # the largest probability of feeding the model its own prediction
-    ss_ramp_epochs: int = 10  # the probability rises linearly from 0 to ss_max over these
+    ss_ramp_epochs: int = 8  # the probability rises linearly from 0 to ss_max over these
     seed: int = 0  # parameter init, dropout, batch order and sampling all derive from it
     num_threads: int = 1  # torch.set_num_threads; 2 threads on 2 shared cores ran far slower
     bucket: int = 8  # sort chunks of this many batches by length: less padding, same epoch

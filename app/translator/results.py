@@ -9,7 +9,13 @@ from typing import TYPE_CHECKING, Any
 
 from app.data.dataset import Example
 from app.maps.schema import NavMap
-from app.report import ResultRow, attention_heatmap, position_accuracy_plot, results_markdown
+from app.report import (
+    ReportError,
+    ResultRow,
+    attention_heatmap,
+    position_accuracy_plot,
+    results_markdown,
+)
 from app.translator.config import ROW_TITLES, ROWS
 
 if TYPE_CHECKING:
@@ -88,11 +94,14 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
         return None
     model, featurizer, _ = load_model(plan.store_dir / row)
     examples, maps = full["dev"]
-    pool = [e for e in examples if 5 <= len(e.plan) <= 8][:300]
+    pool = [e for e in examples if 5 <= len(e.plan) <= 8][:300] or examples[:300]
+    if not pool:
+        return None
     items = featurizer.items(pool, maps)
     decoded = decode_items(model, items)
-    pick = next((i for i, d in enumerate(decoded)
-                 if d.behaviors == pool[i].behaviors and len(items[i].triplet_ids) >= 30), 0)
+    right = [i for i, d in enumerate(decoded) if d.behaviors == pool[i].behaviors]
+    pick = next((i for i in right if len(items[i].triplet_ids) >= 30), right[0] if right else 0)
+    correct = "planned correctly" if pick in right else "planned wrongly"
     d, it = decoded[pick], items[pick]
     triplets = [str(t) for t in it.encoding.triplets]
     labels = [*d.behaviors, "<stop>"][: len(d.attention)]
@@ -101,13 +110,14 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
                             f"({pool[pick].map_id}, {len(triplets)} triplets)")
     return (f"![decoder attention]({out_png.name})\n\nDecoder attention (Eq. 6) of "
             f"`{row}` (seed 0, full run) on dev line {pool[pick].line + 1}, "
-            f"map {pool[pick].map_id}, planned correctly: "
+            f"map {pool[pick].map_id}, {correct}: "
             f"`{' '.join(d.behaviors)}`. Rows are decoding steps, columns the most "
             "attended triplets.")
 
 
 def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
-                  full: dict[str, Data]) -> Path:
+                  full: dict[str, Data], *, figures: bool = True) -> Path:
+    """Rewrite the report; ``figures`` False keeps the PNGs from the last call."""
     out = plan.results
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = [r for r in ROWS if r in plan.rows]
@@ -115,9 +125,18 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
     fig_pos = out.parent / "position_accuracy.png"
     full_dev = {d["row"]: d["splits"]["dev"]["by_position"] for d in docs
                 if d["kind"] == "full" and d["seed"] == 0}
-    if full_dev:
-        position_accuracy_plot(full_dev, fig_pos)
-    heat = _heatmap(plan, full, out.parent / "attention.png") if full_dev else None
+    drawn = fig_pos.exists() and not figures
+    if full_dev and figures:
+        try:
+            small_dev = len(full["dev"][0]) < 200
+            position_accuracy_plot(full_dev, fig_pos, min_count=1 if small_dev else 20)
+            drawn = True
+        except ReportError:  # too few plans per position (tiny data sets)
+            pass
+    heat_png = out.parent / "attention.png"
+    heat = _heatmap(plan, full, heat_png) if full_dev and figures else None
+    if heat is None and not figures and heat_png.exists():
+        heat = f"![decoder attention]({heat_png.name})"
     seeds = ", ".join(str(s) for s in plan.seeds)
     text = [
         "# Table 3 reproduction", "",
@@ -147,7 +166,7 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
              "| row | run | dev | held-out maps |", "|---|---|---|---|", *sorted(invalid), "",
              "## Run times", "", *_times(docs, rows), "",
              "## Decoder attention", "", heat or "_No graph row finished yet._", "",
-             "## Error analysis", "", *_errors(docs, rows, fig_pos if full_dev else None), ""]
+             "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
     out.write_text("\n".join(text), encoding="utf-8")
     return out
 

@@ -1,6 +1,7 @@
 """``make table3``: every row of the paper's Table 3, trained, evaluated and reported.
 
-For each row and seed, two runs (cached under ``runs/table3/``, resumable):
+For each row and seed, two runs (cached under ``runs/table3/``, resumable; every
+row's ``full`` run comes first, then the ``heldout`` runs):
 
 (a) ``heldout``: trained on train minus ~10 held-out maps (a fixed, seeded
     choice), early-stopped on dev minus those maps. Scored on that dev
@@ -52,6 +53,7 @@ class Table3:
     heldout_seed: int = 0
     max_epochs: int | None = None
     train_config: TrainConfig = field(default_factory=TrainConfig)
+    model_changes: tuple[tuple[str, Any], ...] = ()  # e.g. small sizes for tests
 
 
 Data = tuple[list[Example], dict[str, NavMap]]
@@ -111,7 +113,7 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
     if eval_path.exists():
         cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
         return cached
-    mc = row_config(row)
+    mc = replace(row_config(row), **dict(plan.model_changes))
     tc = replace(plan.train_config, seed=seed)
     if plan.max_epochs is not None:
         tc = replace(tc, max_epochs=plan.max_epochs,
@@ -151,14 +153,14 @@ def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] =
     full = {"train": load_split(plan.data_dir, "train"), "dev": load_split(plan.data_dir, "dev")}
     order = [r for r in ROW_ORDER if r in plan.rows]
     docs: list[dict[str, Any]] = _cached(plan)
-    if train:
-        for row in order:
+    if train:  # every row's final model first, then the held-out-map runs
+        for kind, data in (("full", full), ("heldout", carved)):
             for seed in plan.seeds:
-                for kind, data in (("full", full), ("heldout", carved)):
+                for row in order:
                     docs = [d for d in docs if (d["row"], d["seed"], d["kind"])
                             != (row, seed, kind)]
                     docs.append(_run_row(plan, row, seed, kind, data, log))
-                    write_results(plan, docs, held, full)
+                    write_results(plan, docs, held, full, figures=kind == "full")
     return write_results(plan, docs, held, full)
 
 

@@ -1,0 +1,36 @@
+"""``navplan table3`` end to end on a four-map fixture: runs, cache, store, report, figures."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from test_translator_config import _two_map_data
+from translator_fixture import SMALL, TINY_TRAIN
+
+from app.translator.store import load_model
+from app.translator.table3 import Table3, run_table3
+
+
+def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:
+    data = _two_map_data(tmp_path / "data")
+    plan = Table3(data_dir=data, runs_dir=tmp_path / "runs", results=tmp_path / "docs" / "r.md",
+                  store_dir=tmp_path / "store", rows=("ours-mask-ordered", "ablation"),
+                  heldout_maps=1, max_epochs=1,
+                  train_config=replace(TINY_TRAIN, batch_size=16),
+                  model_changes=tuple(SMALL.items()))
+    lines: list[str] = []
+    report = run_table3(plan, log=lines.append)
+    text = report.read_text()
+    assert "Ours with mask, ordered triplets †" in text and "Ablation (instruction only) |" in text
+    assert "61.17 / 93.54 / 0.75 / 61.36" in text  # the paper's figures beside ours
+    assert "## Run times" in text and "## Error analysis" in text and "navplan table3" in text
+    assert (tmp_path / "docs" / "attention.png").stat().st_size > 1000
+    assert (tmp_path / "docs" / "position_accuracy.png").exists()
+    for row in plan.rows:
+        assert load_model(plan.store_dir / row)[2].name == row
+    trained = sum("training in" in line for line in lines)
+    assert trained == 4  # 2 rows x (full, heldout)
+    lines.clear()
+    run_table3(plan, log=lines.append)
+    assert not any("training in" in line for line in lines)  # all cached
