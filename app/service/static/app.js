@@ -11,7 +11,7 @@ const BEHAVIOR_WORDS = {
 const HEAT = ["#fbfaf7", "#f8cfdd", "#ec7fa5", "#d6336c", "#8f1d46", "#4a0d24"];
 const TOP_TRIPLETS = 14;
 
-const state = { maps: [], mapId: null, doc: null, start: null, result: null, shown: null };
+const state = { maps: [], mapId: null, doc: null, start: null, result: null, choices: [] };
 const $ = (id) => document.getElementById(id);
 
 async function api(path, options = {}) {
@@ -90,7 +90,6 @@ async function selectMap(id) {
   state.mapId = id;
   state.start = null;
   state.result = null;
-  state.shown = null;
   for (const b of document.querySelectorAll("#map-list button")) {
     b.setAttribute("aria-current", String(b.dataset.mapId === id));
   }
@@ -159,7 +158,6 @@ async function plan(event) {
                              beam_size: Number($("beam").value), attention: true }),
     });
     state.result = result;
-    state.shown = 0;
     showResult(result);
     await draw(result.behaviors, result.path);
   } catch (err) {
@@ -187,17 +185,24 @@ function showResult(result) {
   $("route").replaceChildren(...steps);
   $("route-meta").textContent = `${result.behaviors.length} steps · goal ${result.goal} · log p ${result.score.toFixed(2)}`;
   $("warnings").replaceChildren(...(result.warnings || []).map((w) => el("li", {}, w)));
-  const alts = result.alternatives || [];
-  $("alternatives").replaceChildren(...(alts.length > 1 ? [el("h2", {}, "Alternatives"), ...alts.map((a, i) =>
+  // The plan shown first, then the other n-best plans (whether or not the list repeats it).
+  const others = (result.alternatives || []).filter((a) => a.behaviors.join(" ") !== result.behaviors.join(" "));
+  state.choices = others.length ? [result, ...others] : [];
+  $("alternatives").replaceChildren(...(state.choices.length ? [el("h2", {}, "Alternatives"), ...state.choices.map((a, i) =>
     el("button", { type: "button", "aria-pressed": String(i === 0), onclick: (e) => showAlternative(i, e.currentTarget) },
-      el("span", { class: "seq" }, a.behaviors.join(" ") || "(stop)"), el("span", { class: "meta" }, a.score.toFixed(2))))] : []));
+      el("span", { class: "seq" }, shorten(a.behaviors)), el("span", { class: "meta" }, a.score.toFixed(2))))] : []));
   drawHeatmap();
+}
+
+function shorten(behaviors) {
+  if (!behaviors.length) return "(stop at once)";
+  return behaviors.length > 12 ? behaviors.slice(0, 12).join(" ") + ` … (+${behaviors.length - 12})` : behaviors.join(" ");
 }
 
 async function showAlternative(i, button) {
   for (const b of document.querySelectorAll("#alternatives button")) b.setAttribute("aria-pressed", "false");
   button.setAttribute("aria-pressed", "true");
-  const alt = state.result.alternatives[i];
+  const alt = state.choices[i];
   await draw(alt.behaviors, alt.path);
 }
 
