@@ -12,15 +12,25 @@ from translator_fixture import featurized, small
 from app.data.dataset import Example, load_split, write_split
 from app.graph.behavioral import Step
 from app.maps.schema import NavMap
-from app.translator.config import ROWS, ConfigError, ModelConfig, TrainConfig, row_config
+from app.translator.config import (
+    ROWS,
+    ConfigError,
+    ModelConfig,
+    TrainConfig,
+    row_config,
+    row_train_config,
+)
 from app.translator.table3 import carve_heldout
 from app.translator.train import load_embeddings
 
 
 def test_rows_are_one_model_with_switches() -> None:
     assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
-                          "ours-nomask-ordered", "ours-mask-ordered"]
-    assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in ROWS.values()} == {
+                          "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer"]
+    paper = [c for name, c in ROWS.items() if name != "edge-pointer"]
+    assert {c.decoder for c in paper} == {"behavior"}
+    assert ROWS["edge-pointer"].decoder == "edge" and ROWS["edge-pointer"].cf_runs
+    assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in paper} == {
         (False, False, False, True), (False, False, False, False), (False, True, False, False),
         (True, False, False, False), (True, True, False, False), (True, False, True, False),
         (True, True, True, False)}
@@ -28,6 +38,8 @@ def test_rows_are_one_model_with_switches() -> None:
     assert TrainConfig().sampling_prob(5, ROWS["ablation"]) > 0.0
     with pytest.raises(ConfigError, match="unknown row 'best'"):
         row_config("best")
+    assert row_train_config("edge-pointer", seed=2).batch_size == 64
+    assert row_train_config("ours-mask", seed=2) == TrainConfig(seed=2)
 
 
 def test_config_round_trip_and_checks() -> None:

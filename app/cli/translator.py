@@ -48,7 +48,7 @@ def train(
     from dataclasses import replace
 
     from app.data.dataset import load_split
-    from app.translator.config import TrainConfig, row_config
+    from app.translator.config import row_config, row_train_config
     from app.translator.evaluate import evaluate_items
     from app.translator.store import save_model
     from app.translator.table3 import model_card
@@ -56,7 +56,7 @@ def train(
 
     try:
         mc = row_config(row)
-        tc = TrainConfig(seed=seed)
+        tc = row_train_config(row, seed=seed)
         if epochs is not None:
             tc = replace(tc, max_epochs=epochs, min_epochs=min(tc.min_epochs, epochs))
         tr = load_split(data, train_split, maps_dir=maps)

@@ -19,7 +19,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Literal, TypeVar
 
-__all__ = ["ROWS", "ROW_TITLES", "ConfigError", "ModelConfig", "TrainConfig", "row_config"]
+__all__ = ["ROWS", "ROW_TITLES", "ROW_TRAIN", "ConfigError", "ModelConfig", "TrainConfig",
+           "row_config", "row_train_config"]
 
 
 class ConfigError(ValueError):
@@ -151,7 +152,16 @@ ROWS: dict[str, ModelConfig] = {
     "ours-nomask-ordered": replace(_PAPER, mask=False, ordered_triplets=True),
     "ours-mask-ordered": replace(_PAPER, mask=True, ordered_triplets=True),
 }
-"""Table 3 of the paper, one preset per row."""
+"""Table 3 of the paper, one preset per row, and navplan's own model (``edge-pointer``)."""
+
+ROWS["edge-pointer"] = replace(_PAPER, decoder="edge", scheduled_sampling=False, dropout=0.3,
+                               cf_runs=True)
+
+# Training settings that differ from TrainConfig's defaults, per row. The edge pointer
+# takes more, smaller steps: its loss is over a few candidate edges per step.
+ROW_TRAIN: dict[str, dict[str, Any]] = {
+    "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
+}
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
@@ -161,7 +171,15 @@ ROW_TITLES: dict[str, str] = {
     "ours-mask": "Ours with mask",
     "ours-nomask-ordered": "Ours without mask, ordered triplets",
     "ours-mask-ordered": "Ours with mask, ordered triplets",
+    "edge-pointer": "navplan edge pointer (cf runs, map memory)",
 }
+
+
+def row_train_config(name: str, *, seed: int = 0, base: TrainConfig | None = None
+                     ) -> TrainConfig:
+    """The training settings of a row: ``base`` (defaults) with the row's own changes."""
+    row_config(name)
+    return replace(base or TrainConfig(), seed=seed, **ROW_TRAIN.get(name, {}))
 
 
 def row_config(name: str) -> ModelConfig:

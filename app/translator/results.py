@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 from app.data.dataset import Example
 from app.maps.schema import NavMap
 from app.report import (
+    PAPER_TABLE3,
     ReportError,
     ResultRow,
     attention_heatmap,
@@ -29,6 +30,12 @@ SPLITS = (("full", "dev", "dev"), ("heldout", "dev", "seen maps"),
 HEATMAP_ROWS = ("ours-mask-ordered", "ours-mask", "ours-nomask-ordered", "ours-nomask")
 
 
+def _paper_key(row: str) -> str | None:
+    """The paper's name of a row; None for rows of navplan's own."""
+    key = row.replace("-", "_")
+    return key if key in PAPER_TABLE3 else None
+
+
 def _uses_map(row: str) -> bool:
     c = ROWS[row]
     return c.use_graph or c.mask or c.verify_dfs
@@ -42,7 +49,7 @@ def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
                     if d["row"] == row and d["kind"] == kind and split in d["splits"]]
             if runs:
                 out.append(ResultRow(ROW_TITLES[row], label, runs,
-                                     paper=row.replace("-", "_"), uses_map=_uses_map(row)))
+                                     paper=_paper_key(row), uses_map=_uses_map(row)))
     return results_markdown(out) if out else "_No finished runs yet._\n"
 
 

@@ -26,17 +26,24 @@ from typing import Any
 
 from app.data.dataset import Example, load_split, write_split
 from app.maps.schema import NavMap
-from app.translator.config import ROW_TITLES, ROWS, ModelConfig, TrainConfig, row_config
+from app.translator.config import (
+    ROW_TITLES,
+    ROWS,
+    ModelConfig,
+    TrainConfig,
+    row_config,
+    row_train_config,
+)
 from app.translator.evaluate import evaluate_items
 from app.translator.store import save_model
 from app.translator.train import train_run
 
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
 
-PAPER_KEYS = {name: name.replace("-", "_") for name in ROWS}
+PAPER_KEYS = {name: name.replace("-", "_") for name in ROWS if name != "edge-pointer"}
 # Order of work: the paper's best row and the map-free rows first, so that a
 # partial table already answers the main comparisons.
-ROW_ORDER = ("ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
+ROW_ORDER = ("edge-pointer", "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
              "ours-nomask-ordered", "ours-nomask", "baseline")
 COMMAND = "make table3   # = navplan table3 --seeds 0"
 
@@ -114,7 +121,7 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
         cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
         return cached
     mc = replace(row_config(row), **dict(plan.model_changes))
-    tc = replace(plan.train_config, seed=seed)
+    tc = row_train_config(row, seed=seed, base=plan.train_config)
     if plan.max_epochs is not None:
         tc = replace(tc, max_epochs=plan.max_epochs,
                      min_epochs=min(tc.min_epochs, plan.max_epochs))

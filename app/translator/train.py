@@ -212,7 +212,7 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
         if on_epoch is not None:
             on_epoch(record)
     _write_json(done_path, {"best_epoch": state["best_epoch"], "best_dev_em": state["best_em"],
-                            "epochs": state["epoch"], "wall_seconds": round(state["wall"], 1),
+                            "epochs": state["epoch"], "wall_seconds": round(state["wall"], 3),
                             "history": state["history"], "info": info})
     return _load_finished(run_dir, model, featurizer, mc, tc, cached=False)
 
