@@ -142,8 +142,11 @@ def test_make_serve_answers_plan_for_a_bundled_map() -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
     env["NAVPLAN_DB_PATH"] = str(Path(os.environ.get("TMPDIR", "/tmp")) /
                                  f"navplan-make-serve-{os.getpid()}.sqlite3")
-    proc = subprocess.Popen(["make", "-s", "serve"], cwd=ROOT, env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # ``-o`` takes the set-up step as done (``make test`` has just done it) so that a test
+    # run never reinstalls the environment; the recipe itself runs as written.
+    proc = subprocess.Popen(["make", "-s", "-o", ".venv/.installed-stamp", "serve"], cwd=ROOT,
+                            env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120
         while True:
