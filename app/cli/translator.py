@@ -31,7 +31,7 @@ def _errors() -> tuple[type[Exception], ...]:
 def train(
     row: Annotated[str, typer.Option(help="Table 3 row: baseline, ablation, ablation-mask, "
                                      "ours-nomask, ours-mask, ours-nomask-ordered, "
-                                     "ours-mask-ordered")],
+                                     "ours-mask-ordered, or edge-pointer (navplan's own)")],
     out: Annotated[Path, typer.Option(help="model folder to write (model_store layout)")],
     data: Annotated[Path, typer.Option(help="dataset folder")] = DEFAULT_DATA_DIR,
     train_split: Annotated[str, typer.Option(help="split to train on")] = "train",
@@ -148,6 +148,9 @@ def table3(
     out: Annotated[Path, typer.Option(help="the report")] = ROOT / "docs" / "results.md",
     store: Annotated[Path, typer.Option(help="final models")] = ROOT / "model_store" / "table3",
     epochs: Annotated[int | None, typer.Option(help="cap on epochs per run")] = None,
+    kinds: Annotated[list[str] | None, typer.Option(
+        "--kinds", help="full and/or heldout (default both; one each in two processes "
+        "uses two cores)")] = None,
     report_only: Annotated[bool, typer.Option(help="only rewrite the report from cached runs")
                            ] = False,
 ) -> None:
@@ -156,8 +159,12 @@ def table3(
     from app.translator.table3 import Table3, run_table3
 
     chosen = tuple(rows) if rows else tuple(ROWS)
+    kinds_ = tuple(kinds) if kinds else ("full", "heldout")
+    if bad := [k for k in kinds_ if k not in ("full", "heldout")]:
+        _fail(f"--kinds takes full or heldout, not {', '.join(bad)}", 2)
     plan_ = Table3(data_dir=data, runs_dir=runs, results=out, store_dir=store,
-                   rows=chosen, seeds=tuple(seeds) if seeds else (0,), max_epochs=epochs)
+                   rows=chosen, seeds=tuple(seeds) if seeds else (0,), max_epochs=epochs,
+                   kinds=kinds_)
     try:
         path = run_table3(plan_, train=not report_only, log=typer.echo)
     except _errors() as err:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -53,15 +54,41 @@ def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
     return results_markdown(out) if out else "_No finished runs yet._\n"
 
 
-def _times(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
-    lines = ["| row | run | seed | epochs | best epoch | wall time (min) | s / epoch |",
-             "|---|---|---|---|---|---|---|"]
+def _cpu_minutes(plan: Table3, d: dict[str, Any]) -> str:
+    done = plan.runs_dir / "table3" / d["row"] / f"s{d['seed']}" / d["kind"] / "done.json"
+    if not done.exists():
+        return "–"
+    hist = json.loads(done.read_text("utf-8"))["history"]
+    return f"{sum(h.get('cpu_seconds', 0.0) for h in hist) / 60:.1f}"
+
+
+def _times(plan: Table3, docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
+    lines = ["| row | run | seed | epochs | best epoch | wall time (min) | CPU time (min) "
+             "| wall s / epoch |", "|---|---|---|---|---|---|---|---|"]
     for row in rows:
         for d in sorted((d for d in docs if d["row"] == row), key=lambda d: (d["kind"], d["seed"])):
             per = d["epoch_seconds"]
             lines.append(f"| {row} | {d['kind']} | {d['seed']} | {d['epochs']} | "
                          f"{d['best_epoch']} | {d['wall_seconds'] / 60:.1f} | "
-                         f"{sum(per) / max(len(per), 1):.0f} |")
+                         f"{_cpu_minutes(plan, d)} | {sum(per) / max(len(per), 1):.0f} |")
+    return lines
+
+
+def _in_progress(plan: Table3) -> list[str]:
+    """Runs with a checkpoint but no evaluation yet (an unfinished sitting)."""
+    import torch
+
+    lines = []
+    for ckpt in sorted((plan.runs_dir / "table3").glob("*/s*/*/checkpoint.pt")):
+        if (ckpt.parent / "eval.json").exists():
+            continue
+        state = torch.load(ckpt, weights_only=False, map_location="cpu")["state"]
+        hist = state["history"]
+        row, seed, kind = ckpt.parts[-4], ckpt.parts[-3], ckpt.parts[-2]
+        lines.append(f"- {row} {seed} {kind}: {state['epoch']} epochs done, best dev EM "
+                     f"{state['best_em']:.2f} (epoch {state['best_epoch']}), "
+                     f"{state['wall'] / 60:.0f} min so far, "
+                     f"{sum(h.get('cpu_seconds', 0.0) for h in hist) / 60:.1f} CPU min")
     return lines
 
 
@@ -166,12 +193,18 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         _table(docs, rows), ]
     if missing:
         text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
+    running = _in_progress(plan)
+    if running:
+        text += ["Runs in progress (resumed by the same command):", "", *running, ""]
     invalid = [f"| {d['row']} | {d['kind']} | " + " | ".join(
         f"{d['splits'][s]['invalid']:.2f}" if s in d["splits"] else "–"
         for s in ("dev", "heldout")) + " |" for d in docs if d["seed"] == 0]
     text += ["## Share of plans that cannot run on their map (%)", "",
              "| row | run | dev | held-out maps |", "|---|---|---|---|", *sorted(invalid), "",
-             "## Run times", "", *_times(docs, rows), "",
+             "## Run times", "",
+             "Wall time on the 2-core CPU, with a row's `full` and `heldout` runs side by "
+             "side (`--kinds`), one thread each; CPU time is what the run itself used.", "",
+             *_times(plan, docs, rows), "",
              "## Decoder attention", "", heat or "_No graph row finished yet._", "",
              "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
     out.write_text("\n".join(text), encoding="utf-8")

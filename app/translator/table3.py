@@ -17,7 +17,9 @@ is always there; rerunning the same command completes it.
 from __future__ import annotations
 
 import json
+import os
 import random
+import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -59,6 +61,7 @@ class Table3:
     heldout_maps: int = 10  # of the 88 training maps
     heldout_seed: int = 0
     max_epochs: int | None = None
+    kinds: tuple[str, ...] = ("full", "heldout")  # one per process to use both cores
     train_config: TrainConfig = field(default_factory=TrainConfig)
     model_changes: tuple[tuple[str, Any], ...] = ()  # e.g. small sizes for tests
 
@@ -81,9 +84,18 @@ def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int =
     }
     marker = out_dir / "heldout_maps.json"
     if not marker.exists() or json.loads(marker.read_text("utf-8")) != held:
+        # Written aside and renamed into place: two table3 processes may start together.
+        tmp = out_dir.with_name(f"{out_dir.name}.tmp-{os.getpid()}")
+        shutil.rmtree(tmp, ignore_errors=True)
         for name, examples in splits.items():
-            write_split(out_dir, name, examples, maps)
-        marker.write_text(json.dumps(held) + "\n", encoding="utf-8")
+            write_split(tmp, name, examples, maps)
+        (tmp / marker.name).write_text(json.dumps(held) + "\n", encoding="utf-8")
+        shutil.rmtree(out_dir, ignore_errors=True)
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            tmp.rename(out_dir)
+        except OSError:  # the other process got there first with the same splits
+            shutil.rmtree(tmp, ignore_errors=True)
     return held, {name: load_split(out_dir, name) for name in splits}
 
 
@@ -162,6 +174,8 @@ def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] =
     docs: list[dict[str, Any]] = _cached(plan)
     if train:  # every row's final model first, then the held-out-map runs
         for kind, data in (("full", full), ("heldout", carved)):
+            if kind not in plan.kinds:
+                continue
             for seed in plan.seeds:
                 for row in order:
                     docs = [d for d in docs if (d["row"], d["seed"], d["kind"])
