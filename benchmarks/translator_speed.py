@@ -6,8 +6,8 @@
 It plans on the dataset's largest map (map20, 132 triplets) and on a generated
 place-level map of 300 triplets, at batch 1 (one ``translator.plan`` call per
 instruction) and batch 32 (``plan_batch``), first with a cold graph-encoding
-cache (every start new) and then warm (the same starts again). The instructions
-are written for the benchmark; the dataset is only read for the map.
+cache (cleared before every call) and then warm (every start encoded before
+timing). The instructions are written for the benchmark; the dataset is only read for the map.
 """
 
 from __future__ import annotations
@@ -80,14 +80,14 @@ def measure(translator: Translator, navmap: NavMap, batch: int, repeats: int,
     starts = sorted(n.id for n in navmap.nodes if n.type != "corridor")
     requests = [PlanRequest(navmap, starts[i % len(starts)], INSTRUCTIONS[i % len(INSTRUCTIONS)])
                 for i in range(batch * repeats)]
-    if warm:
+    if warm:  # every (map, start) encoding cached before timing
         translator.plan_batch(requests[: min(len(requests), 64)])
-    else:
-        translator._graph_cache = type(translator._graph_cache)(translator._graph_cache.size)
     latencies = []
     t_all = time.perf_counter()
     for i in range(0, len(requests), batch):
         chunk = requests[i: i + batch]
+        if not warm:  # every call encodes its graph afresh
+            translator.clear_cache()
         t0 = time.perf_counter()
         if batch == 1:
             translator.plan(chunk[0].map, chunk[0].start, chunk[0].instruction)

@@ -108,6 +108,10 @@ class Translator:
         model, featurizer, stored = load_model(directory)
         return cls(model, featurizer, stored)
 
+    def clear_cache(self) -> None:
+        """Forget every cached graph encoding (keys are map contents, so edits never hit)."""
+        self._graph_cache = _LRU(GRAPH_CACHE)
+
     def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
              ) -> PlanResult:
         return self.plan_batch([PlanRequest(navmap, start, instruction, beam_size)])[0]
