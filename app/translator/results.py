@@ -28,7 +28,8 @@ __all__ = ["write_results"]
 Data = tuple[list[Example], dict[str, NavMap]]
 SPLITS = (("full", "dev", "dev"), ("heldout", "dev", "seen maps"),
           ("heldout", "heldout", "unseen maps"))
-HEATMAP_ROWS = ("ours-mask-ordered", "ours-mask", "ours-nomask-ordered", "ours-nomask")
+HEATMAP_ROWS = ("ours-mask-ordered", "ours-mask", "ours-nomask-ordered", "ours-nomask",
+                "edge-pointer")
 
 
 def _paper_key(row: str) -> str | None:
@@ -123,10 +124,10 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
     from app.translator.evaluate import decode_items
     from app.translator.store import load_model
 
-    row = next((r for r in HEATMAP_ROWS if (plan.store_dir / r / "SHA256SUMS").exists()), None)
+    row = next((r for r in HEATMAP_ROWS if (plan.model_dir(r) / "SHA256SUMS").exists()), None)
     if row is None:
         return None
-    model, featurizer, _ = load_model(plan.store_dir / row)
+    model, featurizer, _ = load_model(plan.model_dir(row))
     examples, maps = full["dev"]
     pool = [e for e in examples if 5 <= len(e.plan) <= 8][:300] or examples[:300]
     if not pool:
@@ -180,7 +181,7 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         "completes the rest.", "",
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
         f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
-        f"`{plan.store_dir}/<row>/`.",
+        f"`{plan.store_dir}/<row>/` (navplan's own in `{plan.model_dir('edge-pointer')}/`).",
         f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "

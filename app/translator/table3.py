@@ -65,6 +65,11 @@ class Table3:
     train_config: TrainConfig = field(default_factory=TrainConfig)
     model_changes: tuple[tuple[str, Any], ...] = ()  # e.g. small sizes for tests
 
+    def model_dir(self, row: str) -> Path:
+        """Where a row's final model goes: the paper's rows under ``store_dir``; navplan's
+        own model (over the 3 MB of a paper row, for its map memory) beside that folder."""
+        return self.store_dir / row if row in PAPER_KEYS else self.store_dir.parent / row
+
 
 Data = tuple[list[Example], dict[str, NavMap]]
 
@@ -152,7 +157,7 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
     if kind == "full" and seed == 0:
         metrics = {"dev": doc["splits"]["dev"]["headline"], "best_epoch": result.best_epoch,
                    "wall_seconds": result.wall_seconds}
-        save_model(plan.store_dir / row, result.model, result.featurizer, mc, tc, name=row,
+        save_model(plan.model_dir(row), result.model, result.featurizer, mc, tc, name=row,
                    metrics=metrics, card=model_card(row, mc, metrics, trained_on="train"))
     eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     log(f"  {row} {kind}: " + ", ".join(
