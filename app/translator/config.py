@@ -63,6 +63,8 @@ class ModelConfig:
     max_decode_steps: int = 30  # decoding stops here if no stop symbol came (longest plan: 22)
     freeze_embeddings: bool = False  # keep loaded GloVe vectors fixed instead of fine-tuning
     cf_runs: bool = False  # edge decoder: pick each run of cf loops with the edge that ends it
+    memory_dropout: float = 0.25  # edge decoder: share of training examples without the map
+    # memory; 1.0 turns the memory off (the model then plans every map as a new one)
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
@@ -74,6 +76,9 @@ class ModelConfig:
                 raise ConfigError(f"ModelConfig.{name} must be a positive integer, got {value!r}")
         if not 0.0 <= self.dropout < 1.0:
             raise ConfigError(f"ModelConfig.dropout must be in [0, 1), got {self.dropout!r}")
+        if not 0.0 <= self.memory_dropout <= 1.0:
+            raise ConfigError("ModelConfig.memory_dropout must be in [0, 1], "
+                              f"got {self.memory_dropout!r}")
         if not 0 <= self.verify_max_changes <= 5:
             raise ConfigError("ModelConfig.verify_max_changes must be 0..5, "
                               f"got {self.verify_max_changes!r}")
@@ -156,12 +161,15 @@ ROWS: dict[str, ModelConfig] = {
 
 ROWS["edge-pointer"] = replace(_PAPER, decoder="edge", scheduled_sampling=False, dropout=0.3,
                                cf_runs=True)
+# The same without the map memory: what the memory buys on seen maps, and costs on new ones.
+ROWS["edge-pointer-nomemory"] = replace(ROWS["edge-pointer"], memory_dropout=1.0)
 
 # Training settings that differ from TrainConfig's defaults, per row. The edge pointer
 # takes more, smaller steps: its loss is over a few candidate edges per step.
 ROW_TRAIN: dict[str, dict[str, Any]] = {
     "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
 }
+ROW_TRAIN["edge-pointer-nomemory"] = ROW_TRAIN["edge-pointer"]
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
@@ -172,6 +180,7 @@ ROW_TITLES: dict[str, str] = {
     "ours-nomask-ordered": "Ours without mask, ordered triplets",
     "ours-mask-ordered": "Ours with mask, ordered triplets",
     "edge-pointer": "navplan edge pointer (cf runs, map memory)",
+    "edge-pointer-nomemory": "navplan edge pointer without the map memory",
 }
 
 

@@ -164,7 +164,7 @@ class EdgePointerModel(nn.Module):
 
     def __init__(self, config: ModelConfig, featurizer: Featurizer,
                  embeddings: torch.Tensor | None = None, *, rounds: int = 2,
-                 use_ids: bool = False, memory_dropout: float = 0.25):
+                 use_ids: bool = False):
         super().__init__()
         self.config = config
         h, d = config.hidden, config.word_dim
@@ -189,7 +189,7 @@ class EdgePointerModel(nn.Module):
             self.run_z = nn.Linear(4 * h, h)
             self.run_e = nn.Linear(h, h, bias=False)
             self.run_out = nn.Linear(h, RUN_CHOICES)
-        self.memory_dropout = memory_dropout
+        self.memory_dropout = config.memory_dropout
         # Structure keys of the maps seen in training (-1: empty); saved with the weights.
         self.register_buffer("seen_maps", torch.full((MAX_SEEN_MAPS,), -1, dtype=torch.long))
         self.dropout = nn.Dropout(config.dropout)
@@ -211,6 +211,7 @@ class EdgePointerModel(nn.Module):
             keep = torch.rand(batch.size, generator=generator) >= self.memory_dropout  # (B,)
         else:
             keep = torch.isin(feats["keys"], self.seen_maps)  # (B,) unseen maps: no memory
+            keep &= self.memory_dropout < 1.0
         feats["memory"] = feats["memory"] * keep[:, None]
         return self.graph(feats, batch)
 

@@ -42,10 +42,11 @@ from app.translator.train import train_run
 
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
 
-PAPER_KEYS = {name: name.replace("-", "_") for name in ROWS if name != "edge-pointer"}
+PAPER_KEYS = {name: name.replace("-", "_") for name in ROWS if not name.startswith("edge")}
 # Order of work: the paper's best row and the map-free rows first, so that a
 # partial table already answers the main comparisons.
-ROW_ORDER = ("edge-pointer", "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
+ROW_ORDER = ("edge-pointer", "edge-pointer-nomemory", "ours-mask-ordered", "ablation-mask",
+             "ours-mask", "ablation",
              "ours-nomask-ordered", "ours-nomask", "baseline")
 COMMAND = "make table3   # = navplan table3 --seeds 0"
 
