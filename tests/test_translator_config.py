@@ -26,10 +26,12 @@ from app.translator.train import load_embeddings
 
 def test_rows_are_one_model_with_switches() -> None:
     assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
-                          "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer"]
-    paper = [c for name, c in ROWS.items() if name != "edge-pointer"]
+                          "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
+                          "edge-pointer-nomemory"]
+    paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
     assert {c.decoder for c in paper} == {"behavior"}
     assert ROWS["edge-pointer"].decoder == "edge" and ROWS["edge-pointer"].cf_runs
+    assert ROWS["edge-pointer-nomemory"].memory_dropout == 1.0
     assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in paper} == {
         (False, False, False, True), (False, False, False, False), (False, True, False, False),
         (True, False, False, False), (True, True, False, False), (True, False, True, False),
@@ -39,7 +41,7 @@ def test_rows_are_one_model_with_switches() -> None:
     with pytest.raises(ConfigError, match="unknown row 'best'"):
         row_config("best")
     assert row_train_config("edge-pointer", seed=2).batch_size == 64
-    assert row_train_config("ours-mask", seed=2) == TrainConfig(seed=2)
+    assert row_train_config("ours-mask", seed=2) == TrainConfig(seed=2, batch_size=64)
 
 
 def test_config_round_trip_and_checks() -> None:

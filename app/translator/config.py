@@ -97,7 +97,7 @@ class ModelConfig:
 class TrainConfig:
     """Optimisation settings; everything random derives from ``seed``."""
 
-    batch_size: int = 256  # the paper's best batch size (Sec. 6.3)
+    batch_size: int = 256  # the paper's best batch size (Sec. 6.3); see ROW_TRAIN
     lr: float = 2e-3  # Adam learning rate; 1e-3 learned too slowly for the CPU budget
     weight_decay: float = 0.0  # L2 penalty of Adam
     grad_clip: float = 5.0  # clip the gradient norm: GRUs on long inputs can blow up
@@ -169,6 +169,13 @@ ROWS["edge-pointer-nomemory"] = replace(ROWS["edge-pointer"], memory_dropout=1.0
 ROW_TRAIN: dict[str, dict[str, Any]] = {
     "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
 }
+# The paper's rows also train with batch 64. With the paper's 256, ours-mask-ordered made
+# 29 updates an epoch and reached only 8.4% dev EM after 6 epochs (best of epochs 1-6:
+# 0.0, 3.4, 8.4, 6.3, 6.5, 4.3), so early stopping ended it far from the paper's figures;
+# a budget of ~20 CPU epochs needs the smaller batch's four times as many updates.
+for _row in ("baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
+             "ours-nomask-ordered", "ours-mask-ordered"):
+    ROW_TRAIN[_row] = {"batch_size": 64}
 ROW_TRAIN["edge-pointer-nomemory"] = ROW_TRAIN["edge-pointer"]
 
 ROW_TITLES: dict[str, str] = {
