@@ -114,3 +114,20 @@ def test_map_memory_knows_only_the_maps_it_trained_on(setup) -> None:
     doc["edges"] = doc["edges"][:-1]
     other = BehavioralGraph(NavMap.model_validate(doc))
     assert not model.knows_map(other)
+
+
+def test_memory_changes_encodings_of_seen_maps_unless_it_is_off(setup) -> None:
+    model, featurizer, examples, maps = setup
+    batch = collate(featurizer.items(examples, maps))
+    model.train()
+    model(batch)  # the map is now seen
+    model.eval()
+    table = next(m for m in model.modules() if hasattr(m, "memory_embed")).memory_embed
+    with torch.no_grad():
+        table.weight[1:].normal_()  # slot 0 is "no memory"
+        with_memory = model.encode_graph(batch)
+        model.memory_dropout = 1.0
+        without = model.encode_graph(batch)
+        table.weight[1:].normal_()
+        assert torch.equal(without, model.encode_graph(batch))  # the table is not read
+    assert not torch.allclose(with_memory, without)
