@@ -150,6 +150,14 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
             "attended triplets.")
 
 
+def _shown(path: Path) -> str:
+    """A path as the report shows it: relative to the working directory when inside it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
                   full: dict[str, Data], *, figures: bool = True) -> Path:
     """Rewrite the report; ``figures`` False keeps the PNGs from the last call."""
@@ -177,11 +185,12 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         "# Table 3 reproduction", "",
         f"Produced by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
         f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU. Runs are cached under "
-        f"`{plan.runs_dir}/table3/`; rerunning the command skips finished runs and "
+        f"`{_shown(plan.runs_dir)}/table3/`; rerunning the command skips finished runs and "
         "completes the rest.", "",
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
         f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
-        f"`{plan.store_dir}/<row>/` (navplan's own in `{plan.model_dir('edge-pointer')}/`).",
+        f"`{_shown(plan.store_dir)}/<row>/` (navplan's own in "
+        f"`{_shown(plan.model_dir('edge-pointer'))}/`).",
         f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "
