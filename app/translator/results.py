@@ -212,8 +212,9 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
     text += ["## Share of plans that cannot run on their map (%)", "",
              "| row | run | dev | held-out maps |", "|---|---|---|---|", *sorted(invalid), "",
              "## Run times", "",
-             "Wall time on the 2-core CPU, with a row's `full` and `heldout` runs side by "
-             "side (`--kinds`), one thread each; CPU time is what the run itself used.", "",
+             "Wall time on the 2-core CPU, where two to four runs (`--kinds`, `--rows`) "
+             "shared the two cores, one thread each; CPU time is what the run itself "
+             "used.", "",
              *_times(plan, docs, rows), "",
              "## Decoder attention", "", heat or "_No graph row finished yet._", "",
              "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
