@@ -7,7 +7,8 @@ It plans on the dataset's largest map (map20, 132 triplets) and on a generated
 place-level map of 300 triplets, at batch 1 (one ``translator.plan`` call per
 instruction) and batch 32 (``plan_batch``), first with a cold graph-encoding
 cache (cleared before every call) and then warm (every start encoded before
-timing). The instructions are written for the benchmark; the dataset is only read for the map.
+timing). The instructions are written for the benchmark; the dataset is only
+read for the map.
 """
 
 from __future__ import annotations

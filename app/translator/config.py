@@ -173,10 +173,10 @@ ROW_TRAIN: dict[str, dict[str, Any]] = {
 # 29 updates an epoch and reached only 8.4% dev EM after 6 epochs (best of epochs 1-6:
 # 0.0, 3.4, 8.4, 6.3, 6.5, 4.3), so early stopping ended it far from the paper's figures;
 # a budget of ~20 CPU epochs needs the smaller batch's four times as many updates.
-for _row in ("baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
-             "ours-nomask-ordered", "ours-mask-ordered"):
-    ROW_TRAIN[_row] = {"batch_size": 64}
-ROW_TRAIN["edge-pointer-nomemory"] = ROW_TRAIN["edge-pointer"]
+for _row, _config in ROWS.items():
+    if _config.decoder == "behavior":
+        ROW_TRAIN[_row] = {"batch_size": 64}
+ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",

@@ -55,12 +55,15 @@ def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
     return results_markdown(out) if out else "_No finished runs yet._\n"
 
 
+def _cpu_min(history: Sequence[dict[str, Any]]) -> float:
+    return sum(h.get("cpu_seconds", 0.0) for h in history) / 60
+
+
 def _cpu_minutes(plan: Table3, d: dict[str, Any]) -> str:
-    done = plan.runs_dir / "table3" / d["row"] / f"s{d['seed']}" / d["kind"] / "done.json"
+    done = plan.run_dir(d["row"], d["seed"], d["kind"]) / "done.json"
     if not done.exists():
         return "–"
-    hist = json.loads(done.read_text("utf-8"))["history"]
-    return f"{sum(h.get('cpu_seconds', 0.0) for h in hist) / 60:.1f}"
+    return f"{_cpu_min(json.loads(done.read_text('utf-8'))['history']):.1f}"
 
 
 def _times(plan: Table3, docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
@@ -84,12 +87,11 @@ def _in_progress(plan: Table3) -> list[str]:
         if (ckpt.parent / "eval.json").exists():
             continue
         state = torch.load(ckpt, weights_only=False, map_location="cpu")["state"]
-        hist = state["history"]
         row, seed, kind = ckpt.parts[-4], ckpt.parts[-3], ckpt.parts[-2]
         lines.append(f"- {row} {seed} {kind}: {state['epoch']} epochs done, best dev EM "
                      f"{state['best_em']:.2f} (epoch {state['best_epoch']}), "
                      f"{state['wall'] / 60:.0f} min so far, "
-                     f"{sum(h.get('cpu_seconds', 0.0) for h in hist) / 60:.1f} CPU min")
+                     f"{_cpu_min(state['history']):.1f} CPU min")
     return lines
 
 

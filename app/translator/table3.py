@@ -42,7 +42,7 @@ from app.translator.train import train_run
 
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
 
-PAPER_KEYS = {name: name.replace("-", "_") for name in ROWS if not name.startswith("edge")}
+PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.decoder == "behavior"}
 # Order of work: the paper's best row and the map-free rows first, so that a
 # partial table already answers the main comparisons.
 ROW_ORDER = ("edge-pointer", "edge-pointer-nomemory", "ours-mask-ordered", "ablation-mask",
@@ -65,6 +65,10 @@ class Table3:
     kinds: tuple[str, ...] = ("full", "heldout")  # one per process to use both cores
     train_config: TrainConfig = field(default_factory=TrainConfig)
     model_changes: tuple[tuple[str, Any], ...] = ()  # e.g. small sizes for tests
+
+    def run_dir(self, row: str, seed: int, kind: str) -> Path:
+        """The cache folder of one training run (checkpoint, ``done.json``, ``eval.json``)."""
+        return self.runs_dir / "table3" / row / f"s{seed}" / kind
 
     def model_dir(self, row: str) -> Path:
         """Where a row's final model goes: the paper's rows under ``store_dir``; navplan's
@@ -133,7 +137,7 @@ def _scores(model: Any, featurizer: Any, data: Data) -> dict[str, Any]:
 
 def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data],
              log: Callable[[str], None]) -> dict[str, Any]:
-    folder = plan.runs_dir / "table3" / row / f"s{seed}" / kind
+    folder = plan.run_dir(row, seed, kind)
     eval_path = folder / "eval.json"
     if eval_path.exists():
         cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
