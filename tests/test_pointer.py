@@ -37,7 +37,7 @@ def _examples(navmap: NavMap) -> list[Example]:
     return out
 
 
-@pytest.fixture(params=[False, True], ids=["edges", "cf-runs"])
+@pytest.fixture(params=["edges", "cf-runs", "routes"])
 def setup(request: pytest.FixtureRequest
           ) -> tuple[torch.nn.Module, Featurizer, list[Example], dict[str, NavMap]]:
     navmap = NavMap.model_validate(place_level_doc())
@@ -45,8 +45,12 @@ def setup(request: pytest.FixtureRequest
     examples = _examples(navmap)
     featurizer = Featurizer.build(examples, maps, max_triplets=300)
     torch.manual_seed(0)
-    config = replace(CONFIG, cf_runs=request.param)
-    return build_model(config, featurizer), featurizer, examples, maps
+    config = replace(CONFIG, cf_runs=request.param != "edges",
+                     route_memory=request.param == "routes")
+    model = build_model(config, featurizer)
+    if config.route_memory:  # each route twice: leaving one out still leaves it known
+        model.learn_routes(examples * 2, maps)
+    return model, featurizer, examples, maps
 
 
 def test_forward_gives_logits_over_stop_and_every_triplet(setup) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -34,3 +36,16 @@ def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:
     lines.clear()
     run_table3(plan, log=lines.append)
     assert not any("training in" in line for line in lines)  # all cached
+    # Without the run folders, a full run's record is rebuilt from its committed model.
+    first = (plan.runs_dir / "table3" / "ablation" / "s0" / "full" / "eval.json").read_text()
+    for row in plan.rows:
+        shutil.rmtree(plan.runs_dir / "table3" / row / "s0" / "full")
+    lines.clear()
+    text = run_table3(plan, log=lines.append).read_text()
+    assert not any("training in" in line for line in lines)
+    assert sum("scoring the stored model" in line for line in lines) == 2
+    rebuilt = json.loads((plan.runs_dir / "table3" / "ablation" / "s0" / "full"
+                          / "eval.json").read_text())
+    assert rebuilt["source"] and rebuilt["epochs"] is None
+    assert rebuilt["splits"]["dev"]["em"] == json.loads(first)["splits"]["dev"]["em"]
+    assert "Records rebuilt from the committed final model" in text

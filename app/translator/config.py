@@ -65,6 +65,8 @@ class ModelConfig:
     cf_runs: bool = False  # edge decoder: pick each run of cf loops with the edge that ends it
     memory_dropout: float = 0.25  # edge decoder: share of training examples without the map
     # memory; 1.0 turns the memory off (the model then plans every map as a new one)
+    route_memory: bool = False  # edge decoder with cf_runs: cf counts between the entry and
+    # exit edges of a corridor, remembered from training routes (app.translator.routes)
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
@@ -82,6 +84,8 @@ class ModelConfig:
         if not 0 <= self.verify_max_changes <= 5:
             raise ConfigError("ModelConfig.verify_max_changes must be 0..5, "
                               f"got {self.verify_max_changes!r}")
+        if self.route_memory and not (self.decoder == "edge" and self.cf_runs):
+            raise ConfigError("route_memory needs the edge decoder with cf_runs")
         if self.decoder == "edge" and not self.use_graph:
             raise ConfigError("an edge-pointing decoder needs the graph (use_graph=True)")
 
@@ -166,6 +170,8 @@ ROWS["edge-pointer-nomemory"] = replace(ROWS["edge-pointer"], memory_dropout=1.0
 
 # Training settings that differ from TrainConfig's defaults, per row. The edge pointer
 # takes more, smaller steps: its loss is over a few candidate edges per step.
+ROWS["edge-pointer-routes"] = replace(ROWS["edge-pointer"], route_memory=True)
+
 ROW_TRAIN: dict[str, dict[str, Any]] = {
     "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
 }
@@ -177,6 +183,7 @@ for _row, _config in ROWS.items():
     if _config.decoder == "behavior":
         ROW_TRAIN[_row] = {"batch_size": 64}
 ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
+ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
@@ -188,6 +195,7 @@ ROW_TITLES: dict[str, str] = {
     "ours-mask-ordered": "Ours with mask, ordered triplets",
     "edge-pointer": "navplan edge pointer (cf runs, map memory)",
     "edge-pointer-nomemory": "navplan edge pointer without the map memory",
+    "edge-pointer-routes": "navplan edge pointer with the route memory",
 }
 
 

@@ -14,7 +14,10 @@ This is navplan's own model, built on the paper's future-work ideas:
   own (hashed from the map's structure and the node id), so the model can learn
   how far apart places are on a known map (how many ``cf`` steps). A map it has
   not seen gets none, and training drops the memory for a share of the examples
-  so that the model also plans without it.
+  so that the model also plans without it;
+- a route memory (``route_memory``, :mod:`app.translator.routes`): the cf counts
+  between entry and exit edges that training routes showed on a known map, read
+  as a feature of each candidate exit and as the count once the exit is chosen.
 
 Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttention``
 → ``EdgePointerModel``.
@@ -29,10 +32,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.graph.mask import NEG_INF, STOP, edge_mask
 from app.maps.notation import format_triplets
-from app.maps.schema import NODE_TYPES
+from app.maps.schema import NODE_TYPES, NavMap
 from app.translator.batch import IGNORE, Batch
 from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
 from app.translator.config import ModelConfig
@@ -40,6 +44,7 @@ from app.translator.decode import Decoded, EdgeConstraint, State, make_search
 from app.translator.featurizer import Featurizer
 from app.translator.model import BiGRU
 from app.translator.paths import edge_decoded
+from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
 
 __all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
 
@@ -84,6 +89,10 @@ class NodeFeatures:
             self._cache[cache_key] = hit
         return hit
 
+    def key(self, graph: BehavioralGraph) -> int:
+        """The map's structure key (:func:`map_key`), cached."""
+        return self._graph_ids(graph)[0]
+
     def __call__(self, batch: Batch) -> dict[str, torch.Tensor]:
         """Long tensors ``(B, N)`` named type, number, id, memory, start; ``keys (B,)``."""
         b, n = batch.size, batch.gt.num_nodes
@@ -97,6 +106,10 @@ class NodeFeatures:
             out["start"][row, batch.gt.node_index[row][batch.starts[row]]] = 1
         out["keys"] = keys
         return out
+
+    def keys(self, batch: Batch) -> torch.Tensor:
+        """Each row's map structure key ``(B,)``."""
+        return torch.tensor([self.key(g) for g in batch.graphs], dtype=torch.long)
 
 
 class GraphEncoder(nn.Module):
@@ -161,6 +174,9 @@ class EdgePointerModel(nn.Module):
     """Instruction BiGRU + graph encoder + a GRU decoder that scores outgoing edges."""
 
     seen_maps: torch.Tensor
+    route_keys: torch.Tensor
+    route_counts: torch.Tensor
+    route_support: torch.Tensor
 
     def __init__(self, config: ModelConfig, featurizer: Featurizer,
                  embeddings: torch.Tensor | None = None, *, rounds: int = 2,
@@ -190,6 +206,17 @@ class EdgePointerModel(nn.Module):
             self.run_e = nn.Linear(h, h, bias=False)
             self.run_out = nn.Linear(h, RUN_CHOICES)
         self.memory_dropout = config.memory_dropout
+        self.route_memory = config.route_memory
+        if self.route_memory:  # app.translator.routes: 0 unknown, 1 + k a known count k
+            self.known_embed = nn.Embedding(RUN_CHOICES + 1, h, padding_idx=0)
+            self.run_k = nn.Linear(h, h, bias=False)
+            keys, counts, support = RouteTable().to_tensors()
+            self.register_buffer("route_keys", keys)
+            self.register_buffer("route_counts", counts)
+            self.register_buffer("route_support", support)
+            self._routes: RouteTable | None = None
+            self._known_cache: dict[tuple[int, str], KnownCounts] = {}
+            self.register_load_state_dict_post_hook(lambda module, _: module.forget_routes())
         # Structure keys of the maps seen in training (-1: empty); saved with the weights.
         self.register_buffer("seen_maps", torch.full((MAX_SEEN_MAPS,), -1, dtype=torch.long))
         self.dropout = nn.Dropout(config.dropout)
@@ -202,16 +229,67 @@ class EdgePointerModel(nn.Module):
             raise ValueError(f"the map memory holds {MAX_SEEN_MAPS} maps; training saw more")
         seen[free[: len(new)]] = new
 
-    def encode_graph(self, batch: Batch, generator: torch.Generator | None = None
-                     ) -> torch.Tensor:
+    def learn_routes(self, examples: list[Example], maps: dict[str, NavMap]) -> int:
+        """Fill the route memory from the training examples; returns how many keys it holds."""
+        graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
+        table = RouteTable.build(examples, graphs, {k: map_key(g) for k, g in graphs.items()})
+        for buffer, value in zip((self.route_keys, self.route_counts, self.route_support),
+                                 table.to_tensors(ROUTE_CAPACITY), strict=True):
+            buffer.copy_(value)
+        self.forget_routes()
+        self._routes = table
+        return len(table)
+
+    def forget_routes(self) -> None:
+        """Drop what was derived from the route buffers (they were just replaced)."""
+        self._routes = None
+        self._known_cache = {}
+
+    def _route_table(self) -> RouteTable:
+        if self._routes is None:
+            self._routes = RouteTable.from_tensors(self.route_keys, self.route_counts,
+                                                   self.route_support)
+        return self._routes
+
+    def _known(self, batch: Batch, keep: torch.Tensor) -> torch.Tensor:
+        """``(B, L + 1, L)``: known cf counts between entry and exit edges (0 unknown).
+
+        Training leaves out what only the row's own example taught the memory.
+        """
+        table = self._route_table()
+        length = batch.gt.src.shape[1]
+        out = torch.zeros(batch.size, length + 1, length, dtype=torch.long)
+        for row in range(batch.size):
+            if not keep[row]:
+                continue
+            graph, start, enc = batch.graphs[row], batch.starts[row], batch.encodings[row]
+            key = self.features.key(graph)
+            cached = self._known_cache.get((key, start))
+            if cached is None:
+                cached = table.known(graph, enc, start, key)
+                if len(self._known_cache) > 4096:
+                    self._known_cache.clear()
+                self._known_cache[(key, start)] = cached
+            known = cached.matrix
+            if self.training and batch.gold is not None:
+                known = cached.without(table.own_keys(batch.gold[row], graph, key))
+            out[row, : known.shape[0], : known.shape[1]] = known
+        return out
+
+    def _keep(self, keys: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        """Which rows read the map memory ``(B,)``: a random share in training, else seen maps."""
+        if self.training:
+            self._remember(keys)
+            return torch.rand(len(keys), generator=generator) >= self.memory_dropout
+        keep = torch.isin(keys, self.seen_maps)  # unseen maps: no memory
+        return keep & (self.memory_dropout < 1.0)
+
+    def encode_graph(self, batch: Batch, generator: torch.Generator | None = None,
+                     keep: torch.Tensor | None = None) -> torch.Tensor:
         """Edge encodings ``(B, L, H)``: they depend on the map and start, not the words."""
         feats = self.features(batch)
-        if self.training:
-            self._remember(feats["keys"])
-            keep = torch.rand(batch.size, generator=generator) >= self.memory_dropout  # (B,)
-        else:
-            keep = torch.isin(feats["keys"], self.seen_maps)  # (B,) unseen maps: no memory
-            keep &= self.memory_dropout < 1.0
+        if keep is None:
+            keep = self._keep(feats["keys"], generator)
         feats["memory"] = feats["memory"] * keep[:, None]
         return self.graph(feats, batch)
 
@@ -225,8 +303,9 @@ class EdgePointerModel(nn.Module):
         enc, final = self.instruction(words, batch.word_lengths)  # (B, T, 2H), (B, 2H)
         enc = self.dropout(enc)
         wmask = batch.words != 0  # (B, T)
+        keep = self._keep(self.features.keys(batch), generator)  # (B,)
         edges = (graph_encoding if graph_encoding is not None
-                 else self.encode_graph(batch, generator))
+                 else self.encode_graph(batch, generator, keep))
         mean = (enc * wmask[..., None]).sum(1) / wmask.sum(1, keepdim=True).clamp(min=1)
         return {
             "h": torch.tanh(self.init(final)),  # (B, H)
@@ -235,6 +314,9 @@ class EdgePointerModel(nn.Module):
             "edges": edges, "edge_keys": self.graph_att.key(edges),
             "edge_cands": self.candidate(edges),  # (B, L, H)
             "emask": batch.gt.beh >= 0,  # (B, L)
+            **({"known": self._known(batch, keep if self.training else
+                                     torch.full_like(keep, self.memory_dropout < 1.0))}
+               if self.route_memory else {}),
         }
 
     def step(self, state: State, prev: torch.Tensor
@@ -252,10 +334,25 @@ class EdgePointerModel(nn.Module):
         ctx, _ = self.words_att(h, state["enc_keys"], state["enc"], state["wmask"])  # (R, 2H)
         gctx, gatt = self.graph_att(h, state["edge_keys"], edges, state["emask"])  # (R, H)
         z = torch.cat([h, ctx, gctx], -1)  # (R, 4H)
-        scores = torch.bmm(state["edge_cands"], self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
+        cands = state["edge_cands"]
+        run_in = self.run_z(z)[:, None] + self.run_e(edges) if self.runs else None  # (R, L, H)
+        if self.route_memory and run_in is not None:  # counts known from training routes
+            entry = torch.where(prev > 0, 1 + col, torch.zeros_like(col))  # (R,)
+            known_all = state["known"]
+            known = known_all.gather(1, entry[:, None, None].expand(-1, 1, known_all.shape[2])
+                                     ).squeeze(1)  # (R, L): 0 unknown, 1 + k
+            table = self.known_embed.weight  # (K + 1, H); row 0 (unknown) is zero
+            cands = cands + F.embedding(known, table)  # (R, L, H)
+            run_in = run_in + F.embedding(known, self.run_k(table))
+        scores = torch.bmm(cands, self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
         if self.runs:
-            runs = self.run_out(torch.tanh(self.run_z(z)[:, None] + self.run_e(edges)))  # (R,L,K)
-            pairs = scores[:, :, None] + torch.log_softmax(runs, dim=-1)  # (R, L, K)
+            assert run_in is not None
+            run_logp = torch.log_softmax(self.run_out(torch.tanh(run_in)), dim=-1)  # (R, L, K)
+            if self.route_memory:  # a known count is the count
+                forced = F.one_hot((known - 1).clamp(min=0), RUN_CHOICES).bool()  # (R, L, K)
+                exact = torch.where(forced, 0.0, NEG_INF)
+                run_logp = torch.where((known > 0)[..., None], exact, run_logp)
+            pairs = scores[:, :, None] + run_logp  # (R, L, K)
             scores = pairs.reshape(pairs.shape[0], -1)  # (R, L*K)
         logits = torch.cat([self.stop(z), scores], -1)  # (R, 1 + L) or (R, 1 + L*K)
         new_state = dict(state, h=h, ctx=ctx)

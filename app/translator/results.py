@@ -72,10 +72,23 @@ def _times(plan: Table3, docs: Sequence[dict[str, Any]], rows: Sequence[str]) ->
     for row in rows:
         for d in sorted((d for d in docs if d["row"] == row), key=lambda d: (d["kind"], d["seed"])):
             per = d["epoch_seconds"]
-            lines.append(f"| {row} | {d['kind']} | {d['seed']} | {d['epochs']} | "
-                         f"{d['best_epoch']} | {d['wall_seconds'] / 60:.1f} | "
-                         f"{_cpu_minutes(plan, d)} | {sum(per) / max(len(per), 1):.0f} |")
+            wall = d.get("wall_seconds")
+            lines.append(f"| {row} | {d['kind']} | {d['seed']} | {d.get('epochs') or '–'} | "
+                         f"{d.get('best_epoch') or '–'} | "
+                         f"{'–' if wall is None else f'{wall / 60:.1f}'} | "
+                         f"{_cpu_minutes(plan, d)} | "
+                         f"{f'{sum(per) / len(per):.0f}' if per else '–'} |")
     return lines
+
+
+def _rebuilt(docs: Sequence[dict[str, Any]]) -> list[str]:
+    """A note on run records rebuilt from a committed final model (no epoch history)."""
+    rebuilt = sorted(d["row"] for d in docs if d.get("source"))
+    if not rebuilt:
+        return []
+    return [f"Records rebuilt from the committed final model, scored afresh: "
+            f"{', '.join(rebuilt)}. Their wall time and best epoch are those the model's "
+            "`metrics.json` recorded; the epoch count and CPU time were not kept.", ""]
 
 
 def _in_progress(plan: Table3) -> list[str]:
@@ -218,6 +231,7 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
              "shared the two cores, one thread each; CPU time is what the run itself "
              "used.", "",
              *_times(plan, docs, rows), "",
+             *_rebuilt(docs),
              "## Decoder attention", "", heat or "_No graph row finished yet._", "",
              "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
     out.write_text("\n".join(text), encoding="utf-8")

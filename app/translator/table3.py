@@ -37,7 +37,7 @@ from app.translator.config import (
     row_train_config,
 )
 from app.translator.evaluate import evaluate_items
-from app.translator.store import save_model
+from app.translator.store import load_model, save_model
 from app.translator.train import train_run
 
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
@@ -45,8 +45,8 @@ __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "
 PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.decoder == "behavior"}
 # Order of work: the paper's best row and the map-free rows first, so that a
 # partial table already answers the main comparisons.
-ROW_ORDER = ("edge-pointer", "edge-pointer-nomemory", "ours-mask-ordered", "ablation-mask",
-             "ours-mask", "ablation",
+ROW_ORDER = ("edge-pointer-routes", "edge-pointer", "edge-pointer-nomemory",
+             "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
              "ours-nomask-ordered", "ours-nomask", "baseline")
 COMMAND = "make table3   # = navplan table3 --seeds 0"
 
@@ -147,6 +147,12 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
     if plan.max_epochs is not None:
         tc = replace(tc, max_epochs=plan.max_epochs,
                      min_epochs=min(tc.min_epochs, plan.max_epochs))
+    if kind == "full" and seed == 0 and not (folder / "checkpoint.pt").exists():
+        stored = _from_store(plan, row, mc, tc, data, log)
+        if stored is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+            eval_path.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
+            return stored
     log(f"[{time.strftime('%H:%M:%S')}] {row} seed {seed} {kind}: training in {folder}")
     result = train_run(folder, mc, tc, data["train"], data["dev"],
                        on_epoch=lambda r: log(f"  epoch {r['epoch']}: loss {r['loss']:.3f} "
@@ -168,6 +174,25 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
     log(f"  {row} {kind}: " + ", ".join(
         f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
     return doc
+
+
+def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
+                data: dict[str, Data], log: Callable[[str], None]) -> dict[str, Any] | None:
+    """A full run's record rebuilt from its committed final model, when that model was
+    trained with exactly this row's settings: evaluated afresh, with the training time
+    and best epoch its ``metrics.json`` recorded (per-epoch history is not stored)."""
+    folder = plan.model_dir(row)
+    if not (folder / "SHA256SUMS").exists():
+        return None
+    model, featurizer, stored = load_model(folder)
+    if stored.model_config != mc or stored.train_config != tc:
+        log(f"  {row}: {folder} was trained with other settings; training afresh")
+        return None
+    log(f"[{time.strftime('%H:%M:%S')}] {row} seed 0 full: scoring the stored model {folder}")
+    return {"row": row, "seed": 0, "kind": "full", "source": str(folder),
+            "best_epoch": stored.metrics.get("best_epoch"), "epochs": None,
+            "wall_seconds": stored.metrics.get("wall_seconds"), "epoch_seconds": [],
+            "splits": {"dev": _scores(model, featurizer, data["dev"])}}
 
 
 def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] = print

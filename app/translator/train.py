@@ -172,6 +172,9 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
     vectors, emb_info = load_embeddings(embeddings, featurizer, mc.word_dim, tc.seed)
     torch.manual_seed(tc.seed)
     model = build_model(mc, featurizer, vectors)
+    learn = getattr(model, "learn_routes", None)
+    if mc.route_memory and learn is not None:
+        learn(list(train[0]), dict(train[1]))
     done_path = run_dir / "done.json"
     if done_path.exists():
         return _load_finished(run_dir, model, featurizer, mc, tc, cached=True)

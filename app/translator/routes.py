@@ -1,0 +1,196 @@
+"""Route memory: how many ``cf`` loops lie between two edges of a map seen in training.
+
+On these place-level maps a corridor is one node with a ``cf`` self-loop, so the
+map cannot say how many ``cf`` steps separate the door the robot came out of
+from the turn or door it takes next. The building can: the count depends on
+where the robot enters the corridor (the *entry* edge, or the start) and where
+it leaves it (the *exit* edge), and across all of train no (map, entry, exit)
+triple is ever followed by two different counts. So routes driven in training
+teach those counts, and the edge pointer reads them for a map it knows: as an
+input to the choice of exit edge ("the third door", "turn at the end"), and as
+the count itself once the exit is chosen.
+
+A :class:`RouteTable` holds, per hashed (map, entry, exit), the count and how
+many training runs support it. Keys whose runs disagree are dropped. Training
+leaves each example's own runs out of what it reads (a count that only this
+example supports is unknown to it), so that the model learns to plan the
+unknown pairs that a new route will bring. The table travels with the weights
+as two fixed-size buffers (:meth:`RouteTable.to_tensors`); a map the model has
+not seen, or one whose structure changed, finds no entries.
+
+>>> from app.data.dataset import Step
+>>> run_pairs("O-1", [Step("ool", "C-1"), Step("cf", "C-1"), Step("cf", "C-1"),
+...                   Step("iol", "R-2")], corridors={"C-1"})
+[('O-1 ool C-1', 'C-1 iol R-2', 2)]
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Set as AbstractSet
+from dataclasses import dataclass, field
+
+import torch
+
+from app.data.dataset import Example, Step
+from app.graph.behavioral import BehavioralGraph
+from app.graph.triplets import TripletEncoding
+
+__all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "entry_of_start", "route_key",
+           "run_pairs"]
+
+ROUTE_CAPACITY = 32768  # (map, entry, exit) keys a model can remember
+CF = "cf"
+
+
+def entry_of_start(start: str) -> str:
+    """The entry name of a run that begins at the start node (no edge came before)."""
+    return f"^ {start}"
+
+
+def _edge(source: str, behavior: str, target: str) -> str:
+    return f"{source} {behavior} {target}"
+
+
+def route_key(map_key: int, entry: str, exit_: str) -> int:
+    """A signed 64-bit hash of (map, entry, exit), stable across processes."""
+    digest = hashlib.blake2b(f"{map_key}|{entry}|{exit_}".encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "little", signed=True)
+
+
+def run_pairs(start: str, plan: Sequence[Step], *, corridors: Iterable[str]
+              ) -> list[tuple[str, str, int]]:
+    """(entry, exit, count of cf loops between them) for every exit from a corridor."""
+    corridor_set = set(corridors)
+    here, entry, run, out = start, entry_of_start(start), 0, []
+    for step in plan:
+        if step.behavior == CF and step.target == here:
+            run += 1
+            continue
+        exit_ = _edge(here, step.behavior, step.target)
+        if here in corridor_set:
+            out.append((entry, exit_, run))
+        entry, run, here = exit_, 0, step.target
+    return out
+
+
+def _corridors(graph: BehavioralGraph) -> set[str]:
+    return {e.source for e in graph.map.edges if e.behavior == CF and e.source == e.target}
+
+
+@dataclass(frozen=True)
+class KnownCounts:
+    """``matrix (L + 1, L)`` long: at [1 + entry, exit] 1 + the count, 0 where unknown.
+
+    Row 0 is the start (no entry edge yet). Only exits from a corridor with a
+    ``cf`` loop are filled, never the loop itself. ``where`` maps each key found
+    to its cells, so that :meth:`without` can leave keys out cheaply.
+    """
+
+    matrix: torch.Tensor
+    where: dict[int, list[tuple[int, int]]]
+
+    def without(self, keys: AbstractSet[int]) -> torch.Tensor:
+        """The matrix with ``keys`` unknown (a copy when any is present)."""
+        cells = [c for k in keys for c in self.where.get(k, ())]
+        if not cells:
+            return self.matrix
+        out = self.matrix.clone()
+        rows, cols = zip(*cells, strict=True)
+        out[list(rows), list(cols)] = 0
+        return out
+
+
+@dataclass
+class RouteTable:
+    """Hashed (map, entry, exit) → cf count, with the number of runs behind each."""
+
+    counts: dict[int, int] = field(default_factory=dict)
+    support: dict[int, int] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+    @classmethod
+    def build(cls, examples: Iterable[Example], graphs: Mapping[str, BehavioralGraph],
+              map_key: Mapping[str, int]) -> RouteTable:
+        """From training examples; ``map_key`` gives each map id its structure key."""
+        seen: dict[int, set[int]] = {}
+        support: dict[int, int] = {}
+        for ex in examples:
+            graph = graphs[ex.map_id]
+            for entry, exit_, run in run_pairs(ex.start, ex.plan, corridors=_corridors(graph)):
+                key = route_key(map_key[ex.map_id], entry, exit_)
+                seen.setdefault(key, set()).add(run)
+                support[key] = support.get(key, 0) + 1
+        counts = {k: next(iter(v)) for k, v in seen.items() if len(v) == 1}
+        return cls(counts, {k: support[k] for k in counts})
+
+    def own_keys(self, example: Example, graph: BehavioralGraph, map_key: int) -> set[int]:
+        """Keys that only ``example`` supports: what leaving it out makes unknown."""
+        keys = [route_key(map_key, a, b)
+                for a, b, _ in run_pairs(example.start, example.plan,
+                                         corridors=_corridors(graph))]
+        return {k for k in keys if self.support.get(k, 0) <= keys.count(k)}
+
+    def known(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str,
+              map_key: int) -> KnownCounts:
+        """The known counts between the encoding's edges (see :class:`KnownCounts`)."""
+        triplets = encoding.triplets
+        n = len(triplets)
+        out = torch.zeros(n + 1, max(n, 1), dtype=torch.long)
+        where: dict[int, list[tuple[int, int]]] = {}
+        if not self.counts:
+            return KnownCounts(out, where)
+        corridors = _corridors(graph)
+        names = [_edge(t.edge.source, t.edge.behavior, t.edge.target) for t in triplets]
+        loop = [t.edge.behavior == CF and t.edge.source == t.edge.target for t in triplets]
+        into: dict[str, list[int]] = {}
+        for i, t in enumerate(triplets):
+            if not loop[i]:
+                into.setdefault(t.edge.target, []).append(i)
+        for j, t in enumerate(triplets):
+            here = t.edge.source
+            if here not in corridors or loop[j]:
+                continue
+            entries = [(1 + i, names[i]) for i in into.get(here, [])]
+            if here == start:
+                entries.append((0, entry_of_start(start)))
+            for row, entry in entries:
+                key = route_key(map_key, entry, names[j])
+                count = self.counts.get(key)
+                if count is not None:
+                    out[row, j] = 1 + count
+                    where.setdefault(key, []).append((row, j))
+        return KnownCounts(out, where)
+
+    def to_tensors(self, capacity: int = ROUTE_CAPACITY
+                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``keys``, ``counts`` and ``support``, each ``(capacity,)``; unused slots count -1."""
+        if len(self.counts) > capacity:
+            raise ValueError(f"the route memory holds {capacity} (map, entry, exit) keys; "
+                             f"training produced {len(self.counts)}")
+        keys = torch.zeros(capacity, dtype=torch.long)
+        counts = torch.full((capacity,), -1, dtype=torch.int32)
+        support = torch.zeros(capacity, dtype=torch.int32)
+        items = sorted(self.counts.items())
+        if items:
+            n = len(items)
+            keys[:n] = torch.tensor([k for k, _ in items], dtype=torch.long)
+            counts[:n] = torch.tensor([c for _, c in items], dtype=torch.int32)
+            support[:n] = torch.tensor([self.support.get(k, 0) for k, _ in items],
+                                       dtype=torch.int32)
+        return keys, counts, support
+
+    @classmethod
+    def from_tensors(cls, keys: torch.Tensor, counts: torch.Tensor, support: torch.Tensor
+                     ) -> RouteTable:
+        used = counts >= 0
+        rows = zip(keys[used].tolist(), counts[used].tolist(), support[used].tolist(),
+                   strict=True)
+        table = cls()
+        for k, c, n in rows:
+            table.counts[int(k)] = int(c)
+            table.support[int(k)] = int(n)
+        return table
