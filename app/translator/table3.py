@@ -110,13 +110,18 @@ def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int =
 
 
 def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str) -> str:
-    lines = [f"# {row}: {ROW_TITLES.get(row, row)}", "",
-             "Translator of the paper's Table 3 (Zang et al. 2018), trained by navplan.", "",
+    origin = ("A row of the paper's Table 3 (Zang et al. 2018), reproduced and trained by "
+              "navplan." if mc.decoder == "behavior" else
+              "navplan's own translator (a decoder over the current node's outgoing edges), "
+              "compared with the rows of the paper's Table 3 (Zang et al. 2018).")
+    lines = [f"# {row}: {ROW_TITLES.get(row, row)}", "", origin, "",
              f"- Data: behavioral-navigation dataset, split `{trained_on}`; early stopping "
              "on dev exact match.",
              f"- Model: graph input {mc.use_graph}, mask {mc.mask}, ordered triplets "
              f"{mc.ordered_triplets}, DFS verification {mc.verify_dfs}; H={mc.hidden}, "
-             f"word dim {mc.word_dim}, dropout {mc.dropout}.",
+             f"word dim {mc.word_dim}, dropout {mc.dropout}"
+             + (f"; cf runs {mc.cf_runs}, map memory {mc.memory_dropout < 1.0}, route "
+                f"memory {mc.route_memory}." if mc.decoder == "edge" else "."),
              "- Figures (EM/F1/GM in %, ED mean count):"]
     for split, vals in metrics.items():
         if isinstance(vals, dict):
@@ -124,6 +129,9 @@ def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on
     lines += ["- Limits: maps are the dataset's reconstruction (place-level, no landmark "
               "attributes); instructions over 150 words and maps over 300 triplets are "
               "truncated; on place-level maps a behavior plan can fit several node paths.",
+              *(["- The map and route memories hold only the training maps, keyed by their "
+                 "structure: a new or edited map is planned without them."]
+                if mc.decoder == "edge" and mc.memory_dropout < 1.0 else []),
               "- Weights are stored in float16.", ""]
     return "\n".join(lines)
 
