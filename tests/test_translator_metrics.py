@@ -16,6 +16,7 @@ from app.translator.metrics import (
     exact_match,
     f1,
     goal_match,
+    only_cf_counts_differ,
     predicted_goals,
     score_corpus,
 )
@@ -146,3 +147,16 @@ def test_confusions_are_ranked_by_count() -> None:
 def test_empty_corpus_is_an_error() -> None:
     with pytest.raises(MetricsError, match="empty corpus"):
         score_corpus([])
+
+
+def test_cf_count_errors_are_told_apart_from_other_errors() -> None:
+    assert only_cf_counts_differ(("oor", "cf", "cf", "iol"), ("oor", "cf", "iol"))
+    assert not only_cf_counts_differ(("oor", "iol"), ("oor", "cf", "iol"))  # run missing
+    assert not only_cf_counts_differ(("oor", "cf", "ior"), ("oor", "cf", "cf", "iol"))
+    assert not only_cf_counts_differ((), ())
+    assert only_cf_counts_differ(("cf",), ("cf", "cf"))
+    rows = [CorpusItem(("oor", "cf", "iol"), ("oor", "cf", "cf", "iol"), frozenset({"O-2"}), "O-2"),
+            CorpusItem(("oor", "iol"), ("oor", "cf", "iol"), frozenset({"O-2"}), "O-2"),
+            CorpusItem(("oor", "cf"), ("oor", "cf"), frozenset({"C-1"}), "C-1"),
+            CorpusItem((), ("ool", "cf", "cf"), frozenset(), "C-1", valid=False)]
+    assert score_corpus(rows).cf_counts_only == 25.0  # 1 of 4

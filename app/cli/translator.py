@@ -99,7 +99,8 @@ def evaluate(
         _fail(str(err))
     typer.echo(f"model {stored.name}@{stored.version} on {data}/{split} ({scores.n} examples)")
     typer.echo(f"EM {scores.em:.2f}  F1 {scores.f1:.2f}  ED {scores.ed:.3f}  GM {scores.gm:.2f}"
-               f"  invalid {scores.invalid:.2f}%")
+               f"  invalid {scores.invalid:.2f}%  wrong only in cf counts "
+               f"{scores.cf_counts_only:.2f}%")
     typer.echo("accuracy (EM) by plan length:")
     for r in scores.by_length:
         typer.echo(f"  {r['length']:>3} behaviors: {r['em']:6.2f}%  (n={r['n']})")

@@ -39,6 +39,7 @@ __all__ = [
     "exact_match",
     "f1",
     "goal_match",
+    "only_cf_counts_differ",
     "predicted_goals",
     "score_corpus",
 ]
@@ -51,6 +52,24 @@ class MetricsError(ValueError):
 def exact_match(pred: Sequence[str], gold: Sequence[str]) -> float:
     """1.0 when the two behavior sequences are identical, else 0.0."""
     return 1.0 if list(pred) == list(gold) else 0.0
+
+
+def only_cf_counts_differ(pred: Sequence[str], gold: Sequence[str]) -> bool:
+    """A wrong plan that is right once every run of ``cf`` counts as one.
+
+    This error analysis separates the count of corridor steps, which these
+    place-level maps do not show, from the rest of the plan.
+
+    >>> only_cf_counts_differ(["oor", "cf", "iol"], ["oor", "cf", "cf", "iol"])
+    True
+    >>> only_cf_counts_differ(["oor", "iol"], ["oor", "cf", "iol"])  # a run missing entirely
+    False
+    >>> only_cf_counts_differ(["oor", "cf"], ["oor", "cf"])  # right plans are not counted
+    False
+    """
+    def runs(plan: Sequence[str]) -> list[str]:
+        return [b for i, b in enumerate(plan) if not (b == "cf" and i and plan[i - 1] == "cf")]
+    return list(pred) != list(gold) and runs(list(pred)) == runs(list(gold))
 
 
 def f1(pred: Sequence[str], gold: Sequence[str]) -> float:
@@ -177,6 +196,7 @@ class CorpusScores:
     ed: float  # mean edit distance
     gm: float
     invalid: float  # share of predictions that cannot execute on their map
+    cf_counts_only: float = 0.0  # share wrong only in how many cf steps a run takes
     by_length: list[dict[str, Any]] = field(default_factory=list)  # gold length -> n, em
     by_position: list[dict[str, Any]] = field(default_factory=list)  # plan index -> n, accuracy
     confusions: list[dict[str, Any]] = field(default_factory=list)  # gold -> pred substitutions
@@ -205,7 +225,7 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
     rows = list(items)
     if not rows:
         raise MetricsError("cannot score an empty corpus")
-    em = f1_sum = ed = gm = invalid = 0.0
+    em = f1_sum = ed = gm = invalid = cf_only = 0.0
     length_n: Counter[int] = Counter()
     length_em: Counter[int] = Counter()
     pos_n: Counter[int] = Counter()
@@ -220,6 +240,7 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
         ed += edit_distance(it.pred, it.gold)
         gm += goal_match(it.pred_goals, it.gold_goal) if it.is_valid else 0.0
         invalid += not it.is_valid
+        cf_only += only_cf_counts_differ(it.pred, it.gold)
         length_n[len(it.gold)] += 1
         length_em[len(it.gold)] += int(hit)
         for i, g in enumerate(it.gold):
@@ -235,7 +256,7 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
     n = len(rows)
     return CorpusScores(
         n=n, em=100 * em / n, f1=100 * f1_sum / n, ed=ed / n, gm=100 * gm / n,
-        invalid=100 * invalid / n,
+        invalid=100 * invalid / n, cf_counts_only=100 * cf_only / n,
         by_length=[{"length": k, "n": length_n[k], "em": 100 * length_em[k] / length_n[k]}
                    for k in sorted(length_n)],
         by_position=[{"position": i, "n": pos_n[i], "accuracy": 100 * pos_ok[i] / pos_n[i]}

@@ -221,11 +221,19 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
     running = _in_progress(plan)
     if running:
         text += ["Runs in progress (resumed by the same command):", "", *running, ""]
-    invalid = [f"| {d['row']} | {d['kind']} | " + " | ".join(
-        f"{d['splits'][s]['invalid']:.2f}" if s in d["splits"] else "–"
-        for s in ("dev", "heldout")) + " |" for d in docs if d["seed"] == 0]
-    text += ["## Share of plans that cannot run on their map (%)", "",
-             "| row | run | dev | held-out maps |", "|---|---|---|---|", *sorted(invalid), "",
+    def share(d: dict[str, Any], split: str, key: str) -> str:
+        value = d["splits"].get(split, {}).get(key)
+        return "–" if value is None else f"{value:.2f}"
+
+    shares = [f"| {d['row']} | {d['kind']} | " + " | ".join(
+        share(d, s, k) for k in ("invalid", "cf_counts_only") for s in ("dev", "heldout"))
+        + " |" for d in docs if d["seed"] == 0]
+    text += ["## Plans that cannot run, and plans wrong only in their cf counts (%)", "",
+             "*cf counts only*: wrong plans that are right once every run of `cf` counts as "
+             "one, that is, wrong only in how many corridor steps a run takes.", "",
+             "| row | run | cannot run: dev | cannot run: held-out maps | cf counts only: dev "
+             "| cf counts only: held-out maps |", "|---|---|---|---|---|---|", *sorted(shares),
+             "",
              "## Run times", "",
              "Wall time on the 2-core CPU, where two to four runs (`--kinds`, `--rows`) "
              "shared the two cores, one thread each; CPU time is what the run itself "
