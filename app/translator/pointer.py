@@ -270,10 +270,11 @@ class EdgePointerModel(nn.Module):
                 if len(self._known_cache) > 4096:
                     self._known_cache.clear()
                 self._known_cache[(key, start)] = cached
-            known = cached.matrix
-            if self.training and batch.gold is not None:
-                known = cached.without(table.own_keys(batch.gold[row], graph, key))
-            out[row, : known.shape[0], : known.shape[1]] = known
+            own = (table.own_keys(batch.gold[row], graph, key)
+                   if self.training and batch.gold is not None else frozenset())
+            rows, cols, values = cached.cells(own)
+            if rows:
+                out[row, rows, cols] = torch.tensor(values, dtype=torch.long)
         return out
 
     def _keep(self, keys: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:

@@ -81,25 +81,40 @@ def _corridors(graph: BehavioralGraph) -> set[str]:
 
 @dataclass(frozen=True)
 class KnownCounts:
-    """``matrix (L + 1, L)`` long: at [1 + entry, exit] 1 + the count, 0 where unknown.
+    """The known counts of one map and start, as the cells of an ``(L + 1, L)`` matrix.
 
+    The cell [1 + entry, exit] holds 1 + the count, every other cell 0 (unknown).
     Row 0 is the start (no entry edge yet). Only exits from a corridor with a
-    ``cf`` loop are filled, never the loop itself. ``where`` maps each key found
-    to its cells, so that :meth:`without` can leave keys out cheaply.
+    ``cf`` loop are filled, never the loop itself. The cells are stored sparsely,
+    each with its route key, so that :meth:`cells` can leave keys out cheaply.
     """
 
-    matrix: torch.Tensor
-    where: dict[int, list[tuple[int, int]]]
+    size: int  # L
+    rows: tuple[int, ...]
+    cols: tuple[int, ...]
+    values: tuple[int, ...]  # 1 + the count
+    keys: tuple[int, ...]  # the route key of each cell
 
-    def without(self, keys: AbstractSet[int]) -> torch.Tensor:
-        """The matrix with ``keys`` unknown (a copy when any is present)."""
-        cells = [c for k in keys for c in self.where.get(k, ())]
-        if not cells:
-            return self.matrix
-        out = self.matrix.clone()
-        rows, cols = zip(*cells, strict=True)
-        out[list(rows), list(cols)] = 0
+    def cells(self, leave_out: AbstractSet[int] = frozenset()
+              ) -> tuple[list[int], list[int], list[int]]:
+        """Rows, columns and values of the known cells whose key is not in ``leave_out``."""
+        if not leave_out:
+            return list(self.rows), list(self.cols), list(self.values)
+        keep = [i for i, k in enumerate(self.keys) if k not in leave_out]
+        return ([self.rows[i] for i in keep], [self.cols[i] for i in keep],
+                [self.values[i] for i in keep])
+
+    def without(self, leave_out: AbstractSet[int] = frozenset()) -> torch.Tensor:
+        """The dense matrix ``(L + 1, L)`` long, with the keys in ``leave_out`` unknown."""
+        out = torch.zeros(self.size + 1, max(self.size, 1), dtype=torch.long)
+        rows, cols, values = self.cells(leave_out)
+        if rows:
+            out[rows, cols] = torch.tensor(values, dtype=torch.long)
         return out
+
+    @property
+    def matrix(self) -> torch.Tensor:
+        return self.without()
 
 
 @dataclass
@@ -138,11 +153,9 @@ class RouteTable:
               map_key: int) -> KnownCounts:
         """The known counts between the encoding's edges (see :class:`KnownCounts`)."""
         triplets = encoding.triplets
-        n = len(triplets)
-        out = torch.zeros(n + 1, max(n, 1), dtype=torch.long)
-        where: dict[int, list[tuple[int, int]]] = {}
+        cells: list[tuple[int, int, int, int]] = []  # row, col, 1 + count, key
         if not self.counts:
-            return KnownCounts(out, where)
+            return KnownCounts(len(triplets), (), (), (), ())
         corridors = _corridors(graph)
         names = [_edge(t.edge.source, t.edge.behavior, t.edge.target) for t in triplets]
         loop = [t.edge.behavior == CF and t.edge.source == t.edge.target for t in triplets]
@@ -161,9 +174,9 @@ class RouteTable:
                 key = route_key(map_key, entry, names[j])
                 count = self.counts.get(key)
                 if count is not None:
-                    out[row, j] = 1 + count
-                    where.setdefault(key, []).append((row, j))
-        return KnownCounts(out, where)
+                    cells.append((row, j, 1 + count, key))
+        rows, cols, values, keys = zip(*cells, strict=True) if cells else ((), (), (), ())
+        return KnownCounts(len(triplets), rows, cols, values, keys)
 
     def to_tensors(self, capacity: int = ROUTE_CAPACITY
                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
