@@ -15,6 +15,7 @@ from app.report import (
     ReportError,
     ResultRow,
     attention_heatmap,
+    format_mean_std,
     position_accuracy_plot,
     results_markdown,
 )
@@ -53,6 +54,22 @@ def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
                 out.append(ResultRow(ROW_TITLES[row], label, runs,
                                      paper=_paper_key(row), uses_map=_uses_map(row)))
     return results_markdown(out) if out else "_No finished runs yet._\n"
+
+
+def _summary(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
+    """One line per row: EM / F1 / ED / GM on dev, seen and unseen maps (mean over seeds)."""
+    lines = ["| row | dev EM / F1 / ED / GM | seen maps EM / F1 / ED / GM "
+             "| unseen maps EM / F1 / ED / GM |", "|---|---|---|---|"]
+    for row in rows:
+        cells = []
+        for kind, split, _ in SPLITS:
+            runs = [d["splits"][split]["headline"] for d in docs
+                    if d["row"] == row and d["kind"] == kind and split in d["splits"]]
+            cells.append(" / ".join(format_mean_std([float(r[m]) for r in runs])
+                                    for m in ("EM", "F1", "ED", "GM")) if runs else "–")
+        if any(c != "–" for c in cells):
+            lines.append(f"| `{row}` | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _cpu_min(history: Sequence[dict[str, Any]]) -> float:
@@ -215,6 +232,8 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         "- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
         "end at (a behavior plan that fits several places on these place-level maps scores 0).",
         "",
+        "## Summary", "", *_summary(docs, rows), "",
+        "## Beside the paper", "",
         _table(docs, rows), ]
     if missing:
         text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
