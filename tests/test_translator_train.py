@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -49,6 +50,14 @@ def test_finished_run_is_cached_and_other_settings_refused(tmp_path: Path) -> No
     assert again.cached and again.best_epoch == first.best_epoch
     with pytest.raises(RunMismatch, match="other settings"):
         train_run(tmp_path / "r", config, replace(tc, lr=0.5), data, data, progress=False)
+    # A run saved before a config field existed still matches when the field has its default.
+    run_json = tmp_path / "r" / "run.json"
+    doc = json.loads(run_json.read_text())
+    del doc["model"]["route_memory"]
+    run_json.write_text(json.dumps(doc))
+    assert train_run(tmp_path / "r", config, tc, data, data, progress=False).cached
+    with pytest.raises(RunMismatch, match="other settings"):
+        train_run(tmp_path / "r", replace(config, dropout=0.1), tc, data, data, progress=False)
 
 
 SCRIPT = """

@@ -36,7 +36,7 @@ from tqdm import tqdm
 from app.data.dataset import Example
 from app.maps.schema import NavMap
 from app.translator.batch import Item, collate
-from app.translator.config import ModelConfig, TrainConfig
+from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.errors import TranslatorError
 from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
@@ -134,11 +134,23 @@ def _run_doc(mc: ModelConfig, tc: TrainConfig, train: Data, dev: Data,
                      "train_n": len(train[0]), "dev_n": len(dev[0])}}
 
 
+def _normalized(doc: dict[str, Any]) -> dict[str, Any]:
+    """A saved run document with the configs' fields added since filled with defaults
+    (a new field's default keeps what runs did before it existed)."""
+    out = dict(doc)
+    try:
+        out["model"] = ModelConfig.from_dict(doc["model"]).to_dict()
+        out["train"] = TrainConfig.from_dict(doc["train"]).to_dict()
+    except (KeyError, ConfigError):
+        return doc
+    return json.loads(json.dumps(out, sort_keys=True))
+
+
 def _open_run(run_dir: Path, doc: dict[str, Any]) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     path = run_dir / "run.json"
     if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
+        old = _normalized(json.loads(path.read_text(encoding="utf-8")))
         if old != json.loads(json.dumps(doc, sort_keys=True)):
             changed = sorted(k for k in doc if old.get(k) != json.loads(json.dumps(doc[k])))
             raise RunMismatch(f"run folder {run_dir} holds a run with other settings "
