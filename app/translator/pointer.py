@@ -41,7 +41,7 @@ from app.translator.batch import IGNORE, Batch
 from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
 from app.translator.config import ModelConfig
 from app.translator.decode import Decoded, EdgeConstraint, State, make_search
-from app.translator.featurizer import Featurizer
+from app.translator.featurizer import _LRU, Featurizer
 from app.translator.model import BiGRU
 from app.translator.paths import edge_decoded
 from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
@@ -52,6 +52,7 @@ TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
 N_BEHAVIORS = 13  # OUTPUT_VOCAB: stop + 12 behaviors
 MEMORY_BUCKETS = 8192  # hashed (map, node) slots; 0 is "no memory"
 MAX_SEEN_MAPS = 4096  # how many training maps the memory can know
+KNOWN_CACHE = 4096  # (map, start) pairs whose known route counts stay cached
 
 
 def map_key(graph: BehavioralGraph) -> int:
@@ -215,7 +216,7 @@ class EdgePointerModel(nn.Module):
             self.register_buffer("route_counts", counts)
             self.register_buffer("route_support", support)
             self._routes: RouteTable | None = None
-            self._known_cache: dict[tuple[int, str], KnownCounts] = {}
+            self._known_cache = _LRU(KNOWN_CACHE)  # (map key, start) -> KnownCounts
             self.register_load_state_dict_post_hook(lambda module, _: module.forget_routes())
         # Structure keys of the maps seen in training (-1: empty); saved with the weights.
         self.register_buffer("seen_maps", torch.full((MAX_SEEN_MAPS,), -1, dtype=torch.long))
@@ -243,7 +244,7 @@ class EdgePointerModel(nn.Module):
     def forget_routes(self) -> None:
         """Drop what was derived from the route buffers (they were just replaced)."""
         self._routes = None
-        self._known_cache = {}
+        self._known_cache = _LRU(KNOWN_CACHE)
 
     def _route_table(self) -> RouteTable:
         if self._routes is None:
@@ -251,25 +252,27 @@ class EdgePointerModel(nn.Module):
                                                    self.route_support)
         return self._routes
 
-    def _known(self, batch: Batch, keep: torch.Tensor) -> torch.Tensor:
+    def _known(self, batch: Batch, keep: torch.Tensor | None) -> torch.Tensor:
         """``(B, L + 1, L)``: known cf counts between entry and exit edges (0 unknown).
 
-        Training leaves out what only the row's own example taught the memory.
+        ``keep`` (training) says which rows read the memory; ``None`` means every row
+        unless the memory is off. Training leaves out what only the row's own example
+        taught the memory.
         """
         table = self._route_table()
         length = batch.gt.src.shape[1]
         out = torch.zeros(batch.size, length + 1, length, dtype=torch.long)
+        if keep is None and self.memory_dropout >= 1.0:
+            return out
         for row in range(batch.size):
-            if not keep[row]:
+            if keep is not None and not keep[row]:
                 continue
             graph, start, enc = batch.graphs[row], batch.starts[row], batch.encodings[row]
             key = self.features.key(graph)
-            cached = self._known_cache.get((key, start))
+            cached: KnownCounts | None = self._known_cache.get((key, start))
             if cached is None:
                 cached = table.known(graph, enc, start, key)
-                if len(self._known_cache) > 4096:
-                    self._known_cache.clear()
-                self._known_cache[(key, start)] = cached
+                self._known_cache.put((key, start), cached)
             own = (table.own_keys(batch.gold[row], graph, key)
                    if self.training and batch.gold is not None else frozenset())
             rows, cols, values = cached.cells(own)
@@ -304,7 +307,9 @@ class EdgePointerModel(nn.Module):
         enc, final = self.instruction(words, batch.word_lengths)  # (B, T, 2H), (B, 2H)
         enc = self.dropout(enc)
         wmask = batch.words != 0  # (B, T)
-        keep = self._keep(self.features.keys(batch), generator)  # (B,)
+        # Which rows read the memories (B,); drawn here so that both memories agree.
+        keep = (self._keep(self.features.keys(batch), generator) if graph_encoding is None
+                else None)
         edges = (graph_encoding if graph_encoding is not None
                  else self.encode_graph(batch, generator, keep))
         mean = (enc * wmask[..., None]).sum(1) / wmask.sum(1, keepdim=True).clamp(min=1)
@@ -315,8 +320,7 @@ class EdgePointerModel(nn.Module):
             "edges": edges, "edge_keys": self.graph_att.key(edges),
             "edge_cands": self.candidate(edges),  # (B, L, H)
             "emask": batch.gt.beh >= 0,  # (B, L)
-            **({"known": self._known(batch, keep if self.training else
-                                     torch.full_like(keep, self.memory_dropout < 1.0))}
+            **({"known": self._known(batch, keep if self.training else None)}
                if self.route_memory else {}),
         }
 
@@ -336,20 +340,20 @@ class EdgePointerModel(nn.Module):
         gctx, gatt = self.graph_att(h, state["edge_keys"], edges, state["emask"])  # (R, H)
         z = torch.cat([h, ctx, gctx], -1)  # (R, 4H)
         cands = state["edge_cands"]
-        run_in = self.run_z(z)[:, None] + self.run_e(edges) if self.runs else None  # (R, L, H)
-        if self.route_memory and run_in is not None:  # counts known from training routes
+        known = None
+        if self.route_memory:  # counts known from training routes, from the entry edge
             entry = torch.where(prev > 0, 1 + col, torch.zeros_like(col))  # (R,)
             known_all = state["known"]
             known = known_all.gather(1, entry[:, None, None].expand(-1, 1, known_all.shape[2])
                                      ).squeeze(1)  # (R, L): 0 unknown, 1 + k
-            table = self.known_embed.weight  # (K + 1, H); row 0 (unknown) is zero
-            cands = cands + F.embedding(known, table)  # (R, L, H)
-            run_in = run_in + F.embedding(known, self.run_k(table))
+            cands = cands + F.embedding(known, self.known_embed.weight)  # (R, L, H)
         scores = torch.bmm(cands, self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
         if self.runs:
-            assert run_in is not None
+            run_in = self.run_z(z)[:, None] + self.run_e(edges)  # (R, L, H)
+            if known is not None:  # row 0 of known_embed (unknown) is zero
+                run_in = run_in + F.embedding(known, self.run_k(self.known_embed.weight))
             run_logp = torch.log_softmax(self.run_out(torch.tanh(run_in)), dim=-1)  # (R, L, K)
-            if self.route_memory:  # a known count is the count
+            if known is not None:  # a known count is the count
                 forced = F.one_hot((known - 1).clamp(min=0), RUN_CHOICES).bool()  # (R, L, K)
                 exact = torch.where(forced, 0.0, NEG_INF)
                 run_logp = torch.where((known > 0)[..., None], exact, run_logp)

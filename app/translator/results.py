@@ -24,7 +24,7 @@ from app.translator.config import ROW_TITLES, ROWS
 if TYPE_CHECKING:
     from app.translator.table3 import Table3
 
-__all__ = ["write_results"]
+__all__ = ["shown_path", "write_results"]
 
 Data = tuple[list[Example], dict[str, NavMap]]
 SPLITS = (("full", "dev", "dev"), ("heldout", "dev", "seen maps"),
@@ -44,12 +44,18 @@ def _uses_map(row: str) -> bool:
     return c.use_graph or c.mask or c.verify_dfs
 
 
+def _headlines(docs: Sequence[dict[str, Any]], row: str, kind: str, split: str
+               ) -> list[dict[str, float]]:
+    """EM/F1/ED/GM of every seed's run of ``row`` (``kind``) on ``split``."""
+    return [d["splits"][split]["headline"] for d in docs
+            if d["row"] == row and d["kind"] == kind and split in d["splits"]]
+
+
 def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
     out: list[ResultRow] = []
     for row in rows:
         for kind, split, label in SPLITS:
-            runs = [d["splits"][split]["headline"] for d in docs
-                    if d["row"] == row and d["kind"] == kind and split in d["splits"]]
+            runs = _headlines(docs, row, kind, split)
             if runs:
                 out.append(ResultRow(ROW_TITLES[row], label, runs,
                                      paper=_paper_key(row), uses_map=_uses_map(row)))
@@ -63,8 +69,7 @@ def _summary(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
     for row in rows:
         cells = []
         for kind, split, _ in SPLITS:
-            runs = [d["splits"][split]["headline"] for d in docs
-                    if d["row"] == row and d["kind"] == kind and split in d["splits"]]
+            runs = _headlines(docs, row, kind, split)
             cells.append(" / ".join(format_mean_std([float(r[m]) for r in runs])
                                     for m in ("EM", "F1", "ED", "GM")) if runs else "–")
         if any(c != "–" for c in cells):
@@ -182,7 +187,7 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
             "attended triplets.")
 
 
-def _shown(path: Path) -> str:
+def shown_path(path: Path) -> str:
     """A path as the report shows it: relative to the working directory when inside it."""
     try:
         return str(path.resolve().relative_to(Path.cwd().resolve()))
@@ -217,12 +222,12 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         "# Table 3 reproduction", "",
         f"Produced by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
         f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU. Runs are cached under "
-        f"`{_shown(plan.runs_dir)}/table3/`; rerunning the command skips finished runs and "
+        f"`{shown_path(plan.runs_dir)}/table3/`; rerunning the command skips finished runs and "
         "completes the rest.", "",
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
         f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
-        f"`{_shown(plan.store_dir)}/<row>/` (navplan's own in "
-        f"`{_shown(plan.model_dir('edge-pointer'))}/`).",
+        f"`{shown_path(plan.store_dir)}/<row>/` (navplan's own in "
+        f"`{shown_path(plan.model_dir('edge-pointer'))}/`).",
         f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "

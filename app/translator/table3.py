@@ -196,12 +196,10 @@ def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
     if stored.model_config != mc or stored.train_config != tc:
         log(f"  {row}: {folder} was trained with other settings; training afresh")
         return None
+    from app.translator.results import shown_path
+
     log(f"[{time.strftime('%H:%M:%S')}] {row} seed 0 full: scoring the stored model {folder}")
-    try:
-        source = str(folder.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        source = str(folder)
-    return {"row": row, "seed": 0, "kind": "full", "source": source,
+    return {"row": row, "seed": 0, "kind": "full", "source": shown_path(folder),
             "best_epoch": stored.metrics.get("best_epoch"), "epochs": None,
             "wall_seconds": stored.metrics.get("wall_seconds"), "epoch_seconds": [],
             "splits": {"dev": _scores(model, featurizer, data["dev"])}}
