@@ -17,7 +17,7 @@ from app.translator.cfruns import RUN_CHOICES, token
 from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
 from app.translator.interface import build_model
-from app.translator.pointer import map_key
+from app.translator.mapkeys import map_key
 from app.translator.routes import RouteTable, entry_of_start, route_key, run_pairs
 from app.translator.store import load_model, save_model
 
@@ -88,12 +88,12 @@ def test_known_matrix_holds_one_plus_the_count_at_entry_and_exit_and_nothing_els
     assert not _table().known(GRAPH, encoding, "O-1", KEY + 1).matrix.any()  # another map
 
 
-def test_tensors_round_trip_and_capacity_is_checked() -> None:
+def test_arrays_round_trip_and_capacity_is_checked() -> None:
     table = _table()
-    back = RouteTable.from_tensors(*table.to_tensors(64))
+    back = RouteTable.from_arrays(*table.to_arrays(64))
     assert back.counts == table.counts and back.support == table.support
     with pytest.raises(ValueError, match="route memory holds 2"):
-        table.to_tensors(2)
+        table.to_arrays(2)
 
 
 def test_route_memory_needs_the_cf_run_decoder() -> None:

@@ -28,14 +28,12 @@ from dataclasses import dataclass
 import torch
 
 from app.graph.behavioral import BehavioralGraph
-from app.maps.schema import BEHAVIORS, Edge
+from app.graph.outputs import BEHAVIOR_INDEX, NEG_INF, OUTPUT_VOCAB, STOP
+from app.maps.schema import Edge
 
-__all__ = ["NEG_INF", "OUTPUT_VOCAB", "STOP", "GraphTensors", "behavior_mask", "edge_mask"]
+__all__ = ["BEHAVIOR_INDEX", "NEG_INF", "OUTPUT_VOCAB", "STOP", "GraphTensors", "behavior_mask",
+           "edge_mask"]
 
-OUTPUT_VOCAB: tuple[str, ...] = ("<stop>", *BEHAVIORS)
-STOP = 0
-BEHAVIOR_INDEX = {b: i for i, b in enumerate(OUTPUT_VOCAB)}
-NEG_INF = -1e9  # added to logits of masked choices; finite so that no softmax gives NaN
 
 
 @dataclass

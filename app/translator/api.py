@@ -14,7 +14,6 @@ mode; the only shared mutable state is the graph-encoding cache (locked).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,34 +32,13 @@ from app.translator.errors import (
 )
 from app.translator.featurizer import _LRU, Featurizer, map_fingerprint
 from app.translator.paths import most_likely_path
+from app.translator.plans import MAX_BEAM, PlanRequest, PlanResult
 from app.translator.store import StoredModel, load_model
 
 __all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
            "TranslatorError", "TranslatorInputError", "UnknownStart"]
 
-MAX_BEAM = 16
 GRAPH_CACHE = 128
-
-
-@dataclass(frozen=True)
-class PlanRequest:
-    map: NavMap
-    start: str
-    instruction: str
-    beam_size: int = 1
-
-
-@dataclass
-class PlanResult:
-    behaviors: list[str]
-    path: list[str]  # start first; one node per behavior after it
-    goal: str
-    score: float  # log-probability of the plan under the model
-    triplets: list[str]  # the triplets the model saw, in its input order ("O-3 oor C-0")
-    attention: list[list[float]]  # one row per decoding step over ``triplets``
-    alternatives: list[PlanResult] = field(default_factory=list)  # n-best, best first
-    warnings: list[str] = field(default_factory=list)  # e.g. truncated instruction or map
-    decode_steps: int = 0
 
 
 def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tuple[str, str, str]]

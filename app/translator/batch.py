@@ -26,25 +26,11 @@ from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.graph.mask import BEHAVIOR_INDEX, STOP, GraphTensors
 from app.graph.triplets import TripletEncoding
+from app.translator.item import Item
 
 __all__ = ["IGNORE", "Batch", "Item", "collate"]
 
 IGNORE = -100  # the padding target, ignored by cross-entropy
-
-
-@dataclass(frozen=True)
-class Item:
-    """One featurized example or request, before batching."""
-
-    word_ids: list[int]
-    encoding: TripletEncoding
-    triplet_ids: list[tuple[int, int, int]]
-    graph: BehavioralGraph
-    start: str
-    start_id: int  # the start node's graph-token id
-    words: list[str]  # the preprocessed tokens (for attention pictures)
-    warnings: tuple[str, ...] = ()
-    example: Example | None = None
 
 
 @dataclass

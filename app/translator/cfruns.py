@@ -7,11 +7,9 @@ a decoding step instead picks a pair (k, e): take the current node's ``cf``
 loop k times (0 to :data:`MAX_RUN`), then the edge e. So the count is chosen
 together with the door or turn that ends the run.
 
-Tokens of a row with L triplets: 0 is stop, ``1 + e * RUN_CHOICES + k`` is
-"k loops, then edge e". Self-loop ``cf`` edges are never an ``e`` themselves.
-
->>> token(edge=2, run=3), split_token(token(edge=2, run=3))
-(16, (2, 3))
+The tokens themselves are plain integers (:mod:`app.translator.runtokens`);
+self-loop ``cf`` edges are never the edge of a token. This module holds their
+tensor side: gold targets, and the mask of the tokens allowed at each node.
 """
 
 from __future__ import annotations
@@ -24,23 +22,13 @@ from app.graph.mask import BEHAVIOR_INDEX, STOP, GraphTensors
 from app.graph.triplets import TripletEncoding
 from app.translator.batch import IGNORE
 from app.translator.decode import Decoded, Hypothesis, select_graph_rows
-from app.translator.paths import edge_plan
+from app.translator.plans import edge_plan
+from app.translator.runtokens import MAX_RUN, RUN_CHOICES, expand, split_token, token
 
 __all__ = ["MAX_RUN", "RUN_CHOICES", "RunConstraint", "expand", "run_targets", "self_loops",
            "split_token", "token"]
 
-MAX_RUN = 5  # the longest run of cf in the dataset
-RUN_CHOICES = MAX_RUN + 1
 CF = BEHAVIOR_INDEX["cf"]
-
-
-def token(*, edge: int, run: int) -> int:
-    return 1 + edge * RUN_CHOICES + run
-
-
-def split_token(tok: int) -> tuple[int, int]:
-    """(edge, run) of a non-stop token."""
-    return (tok - 1) // RUN_CHOICES, (tok - 1) % RUN_CHOICES
 
 
 def self_loops(gt: GraphTensors) -> tuple[torch.Tensor, torch.Tensor]:
@@ -114,24 +102,6 @@ class RunConstraint:
                              self.current.index_select(0, index),
                              self.is_loop.index_select(0, index),
                              self.loop_of.index_select(0, index))
-
-
-def expand(tokens: list[int], encoding: TripletEncoding, start: str) -> list[int]:
-    """The triplet index of every step (loops spelled out) for a token sequence."""
-    loop_at = {t.source: i for i, t in enumerate(encoding.triplets)
-               if t.edge.behavior == "cf" and t.source == t.target}
-    here, out = start, []
-    for tok in tokens:
-        if tok <= 0:
-            break
-        edge, run = split_token(tok)
-        if edge >= len(encoding.triplets):
-            break
-        if run:
-            out.extend([loop_at[here]] * run)
-        out.append(edge)
-        here = encoding.triplets[edge].target
-    return out
 
 
 def runs_decoded(hyps: list[Hypothesis], encoding: TripletEncoding, start: str) -> Decoded:

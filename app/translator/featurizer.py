@@ -12,7 +12,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
@@ -20,8 +20,11 @@ from app.graph.triplets import TripletEncoding, encode_triplets
 from app.maps.schema import BEHAVIORS, NavMap
 from app.text.preprocess import PreprocessConfig, Preprocessor, build_protected_vocab
 from app.text.vocab import Vocab
-from app.translator.batch import Batch, Item, collate
 from app.translator.errors import EmptyInstruction, TranslatorError, UnknownStart
+from app.translator.item import Item
+
+if TYPE_CHECKING:
+    from app.translator.batch import Batch
 
 __all__ = ["Featurizer", "map_fingerprint"]
 
@@ -67,6 +70,7 @@ class Featurizer:
         self.ordered = ordered
         self.max_triplets = max_triplets
         self._encodings = _LRU(CACHE_SIZE)
+        self._triplet_ids = _LRU(CACHE_SIZE)  # id(encoding) -> (encoding, graph-token ids)
         self._graphs = _LRU(256)
 
     @classmethod
@@ -118,7 +122,11 @@ class Featurizer:
             total = len(enc.triplets) + enc.dropped
             warnings.append(f"map {graph.id!r} truncated: {total} triplets, only "
                             f"{len(enc.triplets)} are used (those around {start} kept)")
-        ids = [tuple(self.graph_tokens.encode(t.tokens)) for t in enc.triplets]
+        hit = self._triplet_ids.get(id(enc))
+        if hit is None or hit[0] is not enc:  # kept beside the encoding it belongs to
+            hit = (enc, [tuple(self.graph_tokens.encode(t.tokens)) for t in enc.triplets])
+            self._triplet_ids.put(id(enc), hit)
+        ids = hit[1]
         return Item(self.words.encode(pre.tokens), enc, ids,  # type: ignore[arg-type]
                     graph, start, self.graph_tokens.id(start), pre.tokens, tuple(warnings),
                     example)
@@ -135,6 +143,8 @@ class Featurizer:
 
     def batch(self, requests: Sequence[tuple[NavMap, str, str]]) -> Batch:
         """An inference batch from (map, start, instruction) requests."""
+        from app.translator.batch import collate  # torch; items alone stay torch-free
+
         return collate([self.item(self.graph(m), s, text) for m, s, text in requests])
 
     @staticmethod

@@ -29,8 +29,8 @@ from collections.abc import Sequence
 from app.graph.behavioral import BehavioralGraph
 from app.graph.mask import OUTPUT_VOCAB
 from app.graph.triplets import TripletEncoding
-from app.maps.schema import Edge
 from app.translator.decode import Decoded, Hypothesis
+from app.translator.plans import edge_plan
 from app.translator.verify import verify_plan
 
 __all__ = ["behavior_decoded", "edge_decoded", "edge_plan", "most_likely_path", "plan_nodes"]
@@ -46,17 +46,6 @@ def plan_nodes(graph: BehavioralGraph, start: str, behaviors: Sequence[str]
         return None, frozenset()
     paths = graph.paths(start, behaviors, limit=2)
     return (paths[0] if len(paths) == 1 else None), end
-
-
-def edge_plan(start: str, edges: Sequence[Edge]) -> tuple[list[str], list[str] | None]:
-    """Behaviors and node path of a chain of edges; the path is None if the chain breaks."""
-    behaviors: list[str] = [e.behavior for e in edges]
-    path = [start]
-    for e in edges:
-        if e.source != path[-1]:
-            return behaviors, None
-        path.append(e.target)
-    return behaviors, path
 
 
 def most_likely_path(graph: BehavioralGraph, start: str, behaviors: Sequence[str],

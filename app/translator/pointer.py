@@ -25,7 +25,6 @@ Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttentio
 
 from __future__ import annotations
 
-import zlib
 from typing import Any
 
 import torch
@@ -35,13 +34,13 @@ from torch import nn
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.graph.mask import NEG_INF, STOP, edge_mask
-from app.maps.notation import format_triplets
 from app.maps.schema import NODE_TYPES, NavMap
 from app.translator.batch import IGNORE, Batch
 from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
 from app.translator.config import ModelConfig
 from app.translator.decode import Decoded, EdgeConstraint, State, make_search
 from app.translator.featurizer import _LRU, Featurizer
+from app.translator.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
 from app.translator.model import BiGRU
 from app.translator.paths import edge_decoded
 from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
@@ -50,18 +49,8 @@ __all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
 
 TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
 N_BEHAVIORS = 13  # OUTPUT_VOCAB: stop + 12 behaviors
-MEMORY_BUCKETS = 8192  # hashed (map, node) slots; 0 is "no memory"
 MAX_SEEN_MAPS = 4096  # how many training maps the memory can know
 KNOWN_CACHE = 4096  # (map, start) pairs whose known route counts stay cached
-
-
-def map_key(graph: BehavioralGraph) -> int:
-    """A stable 31-bit key of the map's structure: the same triplets, the same key."""
-    return zlib.crc32(format_triplets(graph.map).encode()) & 0x7FFFFFFF
-
-
-def memory_slot(key: int, node: str) -> int:
-    return 1 + zlib.crc32(node.encode(), key) % (MEMORY_BUCKETS - 1)
 
 
 class NodeFeatures:
@@ -211,7 +200,7 @@ class EdgePointerModel(nn.Module):
         if self.route_memory:  # app.translator.routes: 0 unknown, 1 + k a known count k
             self.known_embed = nn.Embedding(RUN_CHOICES + 1, h, padding_idx=0)
             self.run_k = nn.Linear(h, h, bias=False)
-            keys, counts, support = RouteTable().to_tensors()
+            keys, counts, support = (torch.from_numpy(a) for a in RouteTable().to_arrays())
             self.register_buffer("route_keys", keys)
             self.register_buffer("route_counts", counts)
             self.register_buffer("route_support", support)
@@ -235,8 +224,8 @@ class EdgePointerModel(nn.Module):
         graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
         table = RouteTable.build(examples, graphs, {k: map_key(g) for k, g in graphs.items()})
         for buffer, value in zip((self.route_keys, self.route_counts, self.route_support),
-                                 table.to_tensors(ROUTE_CAPACITY), strict=True):
-            buffer.copy_(value)
+                                 table.to_arrays(ROUTE_CAPACITY), strict=True):
+            buffer.copy_(torch.from_numpy(value))
         self.forget_routes()
         self._routes = table
         return len(table)
@@ -248,8 +237,9 @@ class EdgePointerModel(nn.Module):
 
     def _route_table(self) -> RouteTable:
         if self._routes is None:
-            self._routes = RouteTable.from_tensors(self.route_keys, self.route_counts,
-                                                   self.route_support)
+            self._routes = RouteTable.from_arrays(self.route_keys.numpy(),
+                                                  self.route_counts.numpy(),
+                                                  self.route_support.numpy())
         return self._routes
 
     def _known(self, batch: Batch, keep: torch.Tensor | None) -> torch.Tensor:

@@ -31,7 +31,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 
-import torch
+import numpy as np
 
 from app.data.dataset import Example, Step
 from app.graph.behavioral import BehavioralGraph
@@ -104,16 +104,16 @@ class KnownCounts:
         return ([self.rows[i] for i in keep], [self.cols[i] for i in keep],
                 [self.values[i] for i in keep])
 
-    def without(self, leave_out: AbstractSet[int] = frozenset()) -> torch.Tensor:
-        """The dense matrix ``(L + 1, L)`` long, with the keys in ``leave_out`` unknown."""
-        out = torch.zeros(self.size + 1, max(self.size, 1), dtype=torch.long)
+    def without(self, leave_out: AbstractSet[int] = frozenset()) -> np.ndarray:
+        """The dense matrix ``(L + 1, L)`` int64, with the keys in ``leave_out`` unknown."""
+        out = np.zeros((self.size + 1, max(self.size, 1)), dtype=np.int64)
         rows, cols, values = self.cells(leave_out)
         if rows:
-            out[rows, cols] = torch.tensor(values, dtype=torch.long)
+            out[rows, cols] = values
         return out
 
     @property
-    def matrix(self) -> torch.Tensor:
+    def matrix(self) -> np.ndarray:
         return self.without()
 
 
@@ -178,30 +178,30 @@ class RouteTable:
         rows, cols, values, keys = zip(*cells, strict=True) if cells else ((), (), (), ())
         return KnownCounts(len(triplets), rows, cols, values, keys)
 
-    def to_tensors(self, capacity: int = ROUTE_CAPACITY
-                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """``keys``, ``counts`` and ``support``, each ``(capacity,)``; unused slots count -1."""
+    def to_arrays(self, capacity: int = ROUTE_CAPACITY
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``keys`` (int64), ``counts`` and ``support`` (int32), each ``(capacity,)``;
+        unused slots count -1. The model keeps them as buffers beside its weights."""
         if len(self.counts) > capacity:
             raise ValueError(f"the route memory holds {capacity} (map, entry, exit) keys; "
                              f"training produced {len(self.counts)}")
-        keys = torch.zeros(capacity, dtype=torch.long)
-        counts = torch.full((capacity,), -1, dtype=torch.int32)
-        support = torch.zeros(capacity, dtype=torch.int32)
+        keys = np.zeros(capacity, dtype=np.int64)
+        counts = np.full(capacity, -1, dtype=np.int32)
+        support = np.zeros(capacity, dtype=np.int32)
         items = sorted(self.counts.items())
-        if items:
-            n = len(items)
-            keys[:n] = torch.tensor([k for k, _ in items], dtype=torch.long)
-            counts[:n] = torch.tensor([c for _, c in items], dtype=torch.int32)
-            support[:n] = torch.tensor([self.support.get(k, 0) for k, _ in items],
-                                       dtype=torch.int32)
+        n = len(items)
+        if n:
+            keys[:n] = [k for k, _ in items]
+            counts[:n] = [c for _, c in items]
+            support[:n] = [self.support.get(k, 0) for k, _ in items]
         return keys, counts, support
 
     @classmethod
-    def from_tensors(cls, keys: torch.Tensor, counts: torch.Tensor, support: torch.Tensor
-                     ) -> RouteTable:
-        used = counts >= 0
-        rows = zip(keys[used].tolist(), counts[used].tolist(), support[used].tolist(),
-                   strict=True)
+    def from_arrays(cls, keys: np.ndarray, counts: np.ndarray, support: np.ndarray
+                    ) -> RouteTable:
+        used = np.asarray(counts) >= 0
+        rows = zip(np.asarray(keys)[used].tolist(), np.asarray(counts)[used].tolist(),
+                   np.asarray(support)[used].tolist(), strict=True)
         table = cls()
         for k, c, n in rows:
             table.counts[int(k)] = int(c)

@@ -1,0 +1,136 @@
+"""The torch-free half of the model store: find a model folder, verify it, read its files.
+
+:func:`read_model_folder` checks that every file is present and that every
+checksum matches, then parses the configuration, vocabularies and
+preprocessing settings into a :class:`ModelFolder`; each failure raises
+:class:`ModelStoreError` naming the file. Turning the weights into a network
+is left to the engine: :func:`app.translator.store.load_model` (torch) or
+:mod:`app.lite` (NumPy). The layout is described in :mod:`app.translator.store`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from app.text.preprocess import PreprocessError, Preprocessor
+from app.text.vocab import Vocab, VocabError
+from app.translator.config import ConfigError, ModelConfig, TrainConfig
+from app.translator.errors import ModelStoreError
+from app.translator.featurizer import Featurizer
+
+__all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "ModelFolder", "StoredModel",
+           "read_model_folder", "resolve_model_dir", "sha256"]
+
+FORMAT = 1
+CONTENT_FILES = ("config.json", "weights.pt", "vocab.json", "preprocess.json", "metrics.json",
+                 "MODEL_CARD.md")
+FILES = (*CONTENT_FILES, "SHA256SUMS")
+DEFAULT_POINTER = "default"
+
+
+@dataclass(frozen=True)
+class StoredModel:
+    """What a loaded model says of itself."""
+
+    directory: Path
+    name: str
+    version: str  # the first 12 hex digits of the weights' SHA-256
+    config: dict[str, Any]  # config.json as read
+    model_config: ModelConfig
+    train_config: TrainConfig
+    metrics: dict[str, Any]
+
+
+def sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def resolve_model_dir(path: str | Path) -> Path:
+    """A model folder itself, or the folder a pointer file (``model_store/default``) names."""
+    p = Path(path)
+    if p.is_dir():
+        return p
+    if p.is_file():
+        name = p.read_text(encoding="utf-8").strip()
+        target = p.parent / name
+        if not name or not target.is_dir():
+            raise ModelStoreError(f"{p} names {name!r}, which is not a folder in {p.parent}")
+        return target
+    raise ModelStoreError(f"model folder {p} does not exist")
+
+
+def _read_checked(directory: Path) -> dict[str, bytes]:
+    missing = [f for f in FILES if not (directory / f).is_file()]
+    if missing:
+        raise ModelStoreError(f"model folder {directory} lacks {', '.join(missing)}")
+    sums: dict[str, str] = {}
+    for lineno, line in enumerate((directory / "SHA256SUMS").read_text("utf-8").splitlines(), 1):
+        parts = line.split()
+        if len(parts) != 2 or len(parts[0]) != 64:
+            raise ModelStoreError(f"{directory / 'SHA256SUMS'}:{lineno}: expected "
+                                  f"'<sha256>  <file>', got {line[:80]!r}")
+        sums[parts[1]] = parts[0]
+    data: dict[str, bytes] = {}
+    for fname in CONTENT_FILES:
+        if fname not in sums:
+            raise ModelStoreError(f"{directory / 'SHA256SUMS'} has no checksum for {fname}")
+        data[fname] = (directory / fname).read_bytes()
+        if sha256(data[fname]) != sums[fname]:
+            raise ModelStoreError(f"{directory / fname} is corrupted: its SHA-256 does not "
+                                  "match SHA256SUMS")
+    return data
+
+
+def _json(directory: Path, fname: str, data: bytes) -> Any:
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ModelStoreError(f"{directory / fname} is not valid JSON: {err}") from err
+
+
+@dataclass(frozen=True)
+class ModelFolder:
+    """A verified model folder, parsed; ``weights`` is the raw ``weights.pt``."""
+
+    stored: StoredModel
+    featurizer: Featurizer
+    weights: bytes
+
+
+def read_model_folder(path: str | Path) -> ModelFolder:
+    """Verify and parse a model folder (or the folder a pointer file names)."""
+    directory = resolve_model_dir(path)
+    data = _read_checked(directory)
+    config = _json(directory, "config.json", data["config.json"])
+    vocab = _json(directory, "vocab.json", data["vocab.json"])
+    pre = _json(directory, "preprocess.json", data["preprocess.json"])
+    metrics = _json(directory, "metrics.json", data["metrics.json"])
+    if not isinstance(config, dict) or config.get("format") != FORMAT:
+        raise ModelStoreError(f"{directory / 'config.json'}: unknown format "
+                              f"{config.get('format') if isinstance(config, dict) else config!r}"
+                              f" (this code reads format {FORMAT})")
+    try:
+        mc = ModelConfig.from_dict(config["model"])
+        tc = TrainConfig.from_dict(config["train"])
+        fz_settings = config["featurizer"]
+        featurizer = Featurizer(Preprocessor.from_dict(pre), Vocab.from_dict(vocab["words"]),
+                                Vocab.from_dict(vocab["graph_tokens"]),
+                                ordered=bool(fz_settings["ordered"]),
+                                max_triplets=int(fz_settings["max_triplets"]))
+    except (KeyError, TypeError) as err:
+        raise ModelStoreError(f"{directory}: config.json or vocab.json lacks {err}") from err
+    except (ConfigError, VocabError, PreprocessError) as err:
+        raise ModelStoreError(f"{directory}: {err}") from err
+    if featurizer.ordered != mc.ordered_triplets:
+        raise ModelStoreError(f"{directory / 'config.json'}: featurizer order "
+                              f"{featurizer.ordered} does not match the model's "
+                              f"ordered_triplets={mc.ordered_triplets}")
+    version = sha256(data["weights.pt"])[:12]
+    name = str(config.get("name") or directory.name)
+    stored = StoredModel(directory, name, version, config, mc, tc,
+                         metrics if isinstance(metrics, dict) else {})
+    return ModelFolder(stored, featurizer, data["weights.pt"])
