@@ -117,6 +117,21 @@ def test_corrections_are_cached_and_saved() -> None:
     assert q._corrector is None  # answered from the saved cache, no dictionary loaded
 
 
+def test_lemmas_are_saved_and_answer_without_lemminflect(monkeypatch) -> None:
+    p = Preprocessor(PreprocessConfig(spellcheck=False))
+    assert p.tokens("walked past doors") == ["walk", "past", "door"]
+    saved = json.loads(json.dumps(p.to_dict()))
+    assert saved["lemmas"]["doors"] == "door"
+
+    def no_tables(word: str) -> str:
+        raise AssertionError(f"lemminflect asked for {word!r}")
+
+    monkeypatch.setattr("app.text.preprocess.lemmatize", no_tables)
+    assert Preprocessor.from_dict(saved).tokens("doors walked") == ["door", "walk"]
+    with pytest.raises(AssertionError, match="shelves"):
+        Preprocessor.from_dict(saved).tokens("shelves")
+
+
 def test_truncation_reports_original_length() -> None:
     p = Preprocessor(PreprocessConfig(max_words=3, spellcheck=False))
     r = p.process("go left then right now")
@@ -147,6 +162,8 @@ def test_from_dict_rejects_broken_data() -> None:
         Preprocessor.from_dict({})
     with pytest.raises(PreprocessError, match="corrections"):
         Preprocessor.from_dict({"config": {}, "corrections": {"a": 1}})
+    with pytest.raises(PreprocessError, match="lemmas"):
+        Preprocessor.from_dict({"config": {}, "lemmas": ["a"]})
     with pytest.raises(PreprocessError, match="protected"):
         Preprocessor(None, {"left": -1})
 

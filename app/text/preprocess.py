@@ -155,14 +155,17 @@ def build_protected_vocab(texts: Iterable[str], *, min_count: int = 3,
 class Preprocessor:
     """Turns an instruction into model tokens; deterministic, with cached corrections.
 
-    ``protected`` holds the frequent training tokens; with the corrections made so
-    far it is saved alongside a model (``to_dict``), so that a loaded model
-    preprocesses exactly as it did in training.
+    ``protected`` holds the frequent training tokens; with the corrections and
+    lemmas found so far it is saved alongside a model (``to_dict``), so that a
+    loaded model preprocesses exactly as it did in training. The saved lemmas are
+    only a memo of :func:`lemmatize`: with them, an instruction in known words
+    never loads lemminflect's tables (over a second on a small CPU).
     """
 
     def __init__(self, config: PreprocessConfig | None = None,
                  protected: Mapping[str, int] | Iterable[str] = (),
-                 corrections: Mapping[str, str] | None = None):
+                 corrections: Mapping[str, str] | None = None,
+                 lemmas: Mapping[str, str] | None = None):
         self.config = config or PreprocessConfig()
         counts = (dict(protected) if isinstance(protected, Mapping)
                   else dict.fromkeys(protected, 0))
@@ -174,7 +177,7 @@ class Preprocessor:
         self.protected: frozenset[str] = frozenset(self.counts)
         self._corrector: SpellingCorrector | None = None
         self._corrections: dict[str, str] = dict(corrections or {})
-        self._lemmas: dict[str, str] = {}
+        self._lemmas: dict[str, str] = dict(lemmas or {})
 
     @property
     def corrector(self) -> SpellingCorrector:
@@ -230,11 +233,13 @@ class Preprocessor:
         return self.process(text).tokens
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able: the config, the protected training tokens and the cached corrections."""
+        """JSON-able: the config, the protected training tokens, the cached corrections
+        and lemmas."""
         return {
             "config": self.config.to_dict(),
             "protected": dict(self._train_counts),
             "corrections": dict(sorted(self._corrections.items())),
+            "lemmas": dict(sorted(self._lemmas.items())),
         }
 
     @classmethod
@@ -243,11 +248,14 @@ class Preprocessor:
             config = PreprocessConfig.from_dict(data["config"])
             protected = data.get("protected", [])
             corrections = data.get("corrections", {})
+            lemmas = data.get("lemmas", {})
         except (KeyError, TypeError) as err:
             raise PreprocessError(f"saved preprocessor lacks {err}") from err
         if not isinstance(protected, list | dict):
             raise PreprocessError("saved preprocessor: 'protected' must map tokens to counts")
-        if not isinstance(corrections, dict) or not all(
-                isinstance(k, str) and isinstance(v, str) for k, v in corrections.items()):
-            raise PreprocessError("saved preprocessor: 'corrections' must map strings to strings")
-        return cls(config, protected, corrections)
+        for name, table in (("corrections", corrections), ("lemmas", lemmas)):
+            if not isinstance(table, dict) or not all(
+                    isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
+                raise PreprocessError(f"saved preprocessor: {name!r} must map strings to "
+                                      "strings")
+        return cls(config, protected, corrections, lemmas)
