@@ -16,7 +16,6 @@ from app.graph.behavioral import BehavioralGraph, PlanError
 from app.graph.trace import count_paths, parse_behaviors, trace_behaviors
 from app.graph.triplets import encode_triplets
 from app.maps.notation import format_edge
-from app.maps.render import RenderError, render_png, render_svg
 from app.maps.schema import NavMap
 from app.maps.validate import Problem, ValidationReport, validate_map
 
@@ -140,6 +139,8 @@ def render(
     plan: Annotated[str | None, typer.Option(help='behaviors, e.g. "oor cf lt"')] = None,
 ) -> None:
     """Draw a map (and a route) to SVG or PNG."""
+    from app.maps.render import RenderError, render_png, render_svg  # layout: NumPy, slow
+
     kind = output.suffix.lower()
     if kind not in (".svg", ".png"):
         raise typer.BadParameter("the output must end in .svg or .png", param_hint="-o")

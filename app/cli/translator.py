@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -26,6 +26,24 @@ def _errors() -> tuple[type[Exception], ...]:
     from app.translator.config import ConfigError
     from app.translator.errors import TranslatorError
     return (TranslatorError, DatasetError, MapInvalid, ConfigError, EmbeddingError, OSError)
+
+
+ENGINES = ("auto", "numpy", "torch")
+
+
+def _planner(model: Path, engine: str) -> Any:
+    """The translator ``navplan plan`` uses: the NumPy engine where it can run the model."""
+    if engine != "torch":
+        from app.lite.translator import LiteTranslator, LiteUnsupported
+
+        try:
+            return LiteTranslator.load(model)
+        except LiteUnsupported:
+            if engine == "numpy":
+                raise
+    from app.translator.api import Translator
+
+    return Translator.load(model)
 
 
 def train(
@@ -117,13 +135,17 @@ def plan(
     start: Annotated[str, typer.Option(help="start node id")],
     beam: Annotated[int, typer.Option(help="beam size (alternatives when > 1)")] = 1,
     top: Annotated[int, typer.Option(help="attended triplets shown per step")] = 3,
+    engine: Annotated[str, typer.Option(
+        help="auto: NumPy for edge-pointer models (no torch import, fast start), else "
+             "torch; or numpy, or torch")] = "auto",
 ) -> None:
     """Plan one instruction: behaviors, node path, and the top attended triplets per step."""
     from app.maps.validate import load_map
-    from app.translator.api import Translator
 
+    if engine not in ENGINES:
+        _fail(f"--engine takes {', '.join(ENGINES)}, not {engine!r}", 2)
     try:
-        translator = Translator.load(model)
+        translator = _planner(model, engine)
         result = translator.plan(load_map(map_file), start, instruction, beam_size=beam)
     except _errors() as err:
         _fail(str(err))

@@ -1,0 +1,343 @@
+"""The edge pointer's inference in NumPy, one request at a time.
+
+Each function mirrors a module of :mod:`app.translator.pointer` in eval mode
+(no dropout), with the same weight names, so that the two read alike:
+:func:`gru_cell` is ``nn.GRUCell``; :meth:`EdgePointerNet.encode_graph` is
+``GraphEncoder``; :meth:`EdgePointerNet.start` and :meth:`EdgePointerNet.step`
+are ``_start`` and ``step``; :func:`beam_search` is
+:class:`app.translator.decode.BeamSearch` for one request, which with a beam of
+one is the greedy search. Rows of the decoding state are the beams.
+
+Arrays are float32, as the torch model runs. Shapes in comments: T words,
+L triplets, N nodes, H hidden, R beams, K run choices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.graph.behavioral import BehavioralGraph
+from app.graph.outputs import BEHAVIOR_INDEX, NEG_INF, STOP
+from app.graph.triplets import TripletEncoding
+from app.maps.schema import NODE_TYPES
+from app.translator.config import ModelConfig
+from app.translator.featurizer import Featurizer
+from app.translator.mapkeys import map_key, memory_slot
+from app.translator.routes import RouteTable
+from app.translator.runtokens import RUN_CHOICES
+
+__all__ = ["EdgePointerNet", "Hypothesis", "beam_search", "gru_cell"]
+
+Array = np.ndarray
+TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
+CF = BEHAVIOR_INDEX["cf"]
+
+
+def _sigmoid(x: Array) -> Array:
+    return 0.5 * (1.0 + np.tanh(0.5 * x))  # no overflow for large |x|
+
+
+def _log_softmax(x: Array) -> Array:
+    shifted = x - x.max(axis=-1, keepdims=True)
+    return shifted - np.log(np.exp(shifted).sum(axis=-1, keepdims=True))
+
+
+def _softmax(x: Array) -> Array:
+    e = np.exp(x - x.max(axis=-1, keepdims=True))
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+def gru_cell(gi: Array, h: Array, w_hh: Array, b_hh: Array) -> Array:
+    """One GRU step given the input part ``gi = x W_ih^T + b_ih`` (gates r, z, n)."""
+    gh = h @ w_hh.T + b_hh
+    size = h.shape[-1]
+    rz = _sigmoid(gi[..., : 2 * size] + gh[..., : 2 * size])
+    r, z = rz[..., :size], rz[..., size:]
+    n = np.tanh(gi[..., 2 * size:] + r * gh[..., 2 * size:])
+    out: Array = n + z * (h - n)  # (1 - z) * n + z * h
+    return out
+
+
+def _required(config: ModelConfig) -> list[str]:
+    """The weight names the forward pass reads (``graph.id_embed`` is optional)."""
+    gru = ("weight_ih", "weight_hh", "bias_ih", "bias_hh")
+    names = ["go", "seen_maps", "word_embed.weight", "graph.word_embed.weight",
+             *(f"instruction.{d}.{g}_l0" for d in ("fwd", "bwd") for g in gru),
+             *(f"graph.{e}_embed.weight" for e in ("type", "start", "memory", "behavior")),
+             *(f"{m}.{p}" for m in ("graph.number_proj", "graph.edge_proj", "init", "query",
+                                    "candidate", "stop.0", "stop.2", "words_att.key",
+                                    "graph_att.key") for p in ("weight", "bias")),
+             *(f"cell.{g}" for g in gru), "words_att.query.weight", "words_att.v.weight",
+             "graph_att.query.weight", "graph_att.v.weight", "graph.messages.0.weight"]
+    if config.cf_runs:
+        names += ["run_embed.weight", "run_z.weight", "run_e.weight", "run_out.weight"]
+    if config.route_memory:
+        names += ["route_keys", "route_counts", "route_support", "known_embed.weight",
+                  "run_k.weight"]
+    return names
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    """A searched plan: cf-run (or edge) tokens without stop, score, attention per step."""
+
+    tokens: list[int]
+    score: float
+    attention: list[Array]  # (L,) per step, the stop step included
+
+
+class EdgePointerNet:
+    """The weights of a stored edge pointer and its forward pass."""
+
+    def __init__(self, state: dict[str, Array], config: ModelConfig, featurizer: Featurizer):
+        missing = [k for k in _required(config) if k not in state]
+        if missing:
+            raise KeyError(", ".join(missing[:5]))
+        vocab = state["word_embed.weight"].shape[0]
+        if vocab != len(featurizer.words):
+            raise ValueError(f"word_embed has {vocab} rows; vocab.json has "
+                             f"{len(featurizer.words)} words")
+        self.config = config
+        self.featurizer = featurizer
+        self.w = {k: (v.astype(np.float32) if v.dtype.kind == "f" else v)
+                  for k, v in state.items()}
+        self.rounds = sum(1 for k in self.w if k.startswith("graph.messages.")
+                          and k.endswith(".weight"))
+        self.runs = config.cf_runs
+        self.routes = (RouteTable.from_arrays(self.w["route_keys"], self.w["route_counts"],
+                                              self.w["route_support"])
+                       if config.route_memory else None)
+        self.seen_maps = {int(k) for k in self.w["seen_maps"].tolist() if k >= 0}
+        if self.routes is not None:  # the known-count embedding, through both of its uses
+            self.known_run = self.w["known_embed.weight"] @ self.w["run_k.weight"].T  # (7, H)
+
+    def _linear(self, name: str, x: Array) -> Array:
+        out: Array = x @ self.w[f"{name}.weight"].T
+        bias = self.w.get(f"{name}.bias")
+        return out if bias is None else out + bias
+
+    def _cell(self, name: str, x: Array, h: Array) -> Array:
+        """An ``nn.GRUCell`` step."""
+        w = self.w
+        gi = x @ w[f"{name}.weight_ih"].T + w[f"{name}.bias_ih"]
+        return gru_cell(gi, h, w[f"{name}.weight_hh"], w[f"{name}.bias_hh"])
+
+    def _gru(self, name: str, x: Array) -> tuple[Array, Array]:
+        """A one-layer ``nn.GRU`` over ``x (T, D)`` from a zero state: outputs (T, H), last."""
+        w = self.w
+        gi = x @ w[f"{name}.weight_ih_l0"].T + w[f"{name}.bias_ih_l0"]  # (T, 3H)
+        w_hh, b_hh = w[f"{name}.weight_hh_l0"], w[f"{name}.bias_hh_l0"]
+        h = np.zeros(w_hh.shape[1], dtype=np.float32)
+        out = np.empty((len(x), len(h)), dtype=np.float32)
+        for t in range(len(x)):
+            h = gru_cell(gi[t], h, w_hh, b_hh)
+            out[t] = h
+        return out, h
+
+    def keeps_memory(self, graph: BehavioralGraph) -> bool:
+        """Whether the map memory holds this map (a map seen in training)."""
+        return map_key(graph) in self.seen_maps and self.config.memory_dropout < 1.0
+
+    def encode_graph(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str
+                     ) -> Array:
+        """Edge encodings ``(L, H)``; they depend on the map and start, not the words."""
+        w, words = self.w, self.featurizer.words
+        nodes = graph.node_ids
+        types = [TYPE_INDEX[graph.nodes[n].type] for n in nodes]
+        numbers = [words.encode([n.rsplit("-", 1)[-1]])[0] if "-" in n else 1 for n in nodes]
+        node = (w["graph.type_embed.weight"][types]
+                + w["graph.start_embed.weight"][[int(n == start) for n in nodes]]
+                + self._linear("graph.number_proj", w["graph.word_embed.weight"][numbers]))
+        if "graph.id_embed.weight" in w:
+            node = node + w["graph.id_embed.weight"][
+                self.featurizer.graph_tokens.encode(list(nodes))]
+        if self.keeps_memory(graph):
+            key = map_key(graph)
+            node = node + w["graph.memory_embed.weight"][[memory_slot(key, n) for n in nodes]]
+        edges = [t.edge for t in encoding.triplets]
+        src = np.array([graph.index[e.source] for e in edges], dtype=np.int64)  # (L,)
+        dst = np.array([graph.index[e.target] for e in edges], dtype=np.int64)
+        behavior = w["graph.behavior_embed.weight"][[BEHAVIOR_INDEX[e.behavior] for e in edges]]
+        for r in range(self.rounds):
+            msg = np.maximum(self._linear(f"graph.messages.{r}", np.concatenate(
+                [node[src], behavior, node[dst]], -1)), 0.0)  # (L, H)
+            incoming = np.zeros_like(node)  # (N, H)
+            np.add.at(incoming, dst, msg)
+            np.add.at(incoming, src, msg)
+            node = self._cell(f"graph.updates.{r}", incoming, node)
+        out: Array = np.tanh(self._linear("graph.edge_proj", np.concatenate(
+            [node[src], behavior, node[dst]], -1)))
+        return out
+
+    def known(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str) -> Array:
+        """``(L + 1, L)`` known cf counts between entry and exit edges: 0 unknown, 1 + k."""
+        size = len(encoding.triplets)
+        if self.routes is None or self.config.memory_dropout >= 1.0:
+            return np.zeros((size + 1, max(size, 1)), dtype=np.int64)
+        return self.routes.known(graph, encoding, start, map_key(graph)).matrix
+
+    def start(self, word_ids: list[int], edges: Array, known: Array | None) -> dict[str, Any]:
+        """The decoding state of one request (one row; :func:`beam_search` repeats it)."""
+        x = self.w["word_embed.weight"][word_ids]  # (T, D)
+        out_f, last_f = self._gru("instruction.fwd", x)
+        out_b_rev, last_b = self._gru("instruction.bwd", x[::-1])
+        enc = np.concatenate([out_f, out_b_rev[::-1]], -1)  # (T, 2H)
+        final = np.concatenate([last_f, last_b])  # (2H,)
+        state: dict[str, Any] = {
+            "h": np.tanh(self._linear("init", final))[None],  # (1, H)
+            "ctx": enc.mean(0)[None],  # (1, 2H)
+            "enc": enc, "enc_keys": self._linear("words_att.key", enc),  # (T, H)
+            "edges": edges, "edge_keys": self._linear("graph_att.key", edges),  # (L, H)
+            "edge_cands": self._linear("candidate", edges),  # (L, H)
+            "known": known,
+        }
+        if self.runs:
+            state["run_e"] = edges @ self.w["run_e.weight"].T  # (L, H)
+        return state
+
+    def _attend(self, name: str, h: Array, keys: Array, values: Array) -> tuple[Array, Array]:
+        q = h @ self.w[f"{name}.query.weight"].T  # (R, H)
+        e = np.tanh(q[:, None] + keys[None]) @ self.w[f"{name}.v.weight"][0]  # (R, M)
+        a = _softmax(e)
+        return a @ values, a  # (R, D), (R, M)
+
+    def step(self, state: dict[str, Any], prev: Array, cols: Array | None = None
+             ) -> tuple[Array, Array, dict[str, Any]]:
+        """One decoding step for ``prev (R,)`` tokens: logits, attention ``(R, L)``, state.
+
+        ``cols`` lists the edges worth scoring (those the mask allows for some row);
+        the others get ``NEG_INF`` without being computed, which the mask would give
+        them anyway. None scores every edge, as the torch model does.
+        """
+        w, edges = self.w, state["edges"]
+        col = np.maximum(prev - 1, 0)
+        run = col % RUN_CHOICES if self.runs else None
+        if self.runs:
+            col = col // RUN_CHOICES
+        moved = (prev > 0)[:, None]
+        x = np.where(moved, edges[col], w["go"])  # (R, H)
+        if run is not None:
+            x = x + w["run_embed.weight"][run] * moved
+        h = self._cell("cell", np.concatenate([x, state["ctx"]], -1), state["h"])  # (R, H)
+        ctx, _ = self._attend("words_att", h, state["enc_keys"], state["enc"])  # (R, 2H)
+        gctx, gatt = self._attend("graph_att", h, state["edge_keys"], edges)  # (R, H)
+        z = np.concatenate([h, ctx, gctx], -1)  # (R, 4H)
+        n_edges = len(edges)
+        cols = np.arange(n_edges) if cols is None else cols  # (S,)
+        q = self._linear("query", z)  # (R, H)
+        scores = q @ state["edge_cands"][cols].T  # (R, S)
+        known = None
+        if self.routes is not None:
+            entry = np.where(prev > 0, 1 + col, 0)
+            known = state["known"][entry][:, cols]  # (R, S): 0 unknown, 1 + k
+            scores = scores + np.take_along_axis(q @ w["known_embed.weight"].T, known, 1)
+        if self.runs:
+            run_in = self._linear("run_z", z)[:, None] + state["run_e"][cols][None]  # (R, S, H)
+            if known is not None:
+                run_in = run_in + self.known_run[known]
+            run_logp = _log_softmax(self._linear("run_out", np.tanh(run_in)))  # (R, S, K)
+            if known is not None:  # a known count is the count
+                forced = np.arange(RUN_CHOICES) == (np.maximum(known, 1) - 1)[..., None]
+                exact = np.where(forced, 0.0, NEG_INF).astype(np.float32)
+                run_logp = np.where((known > 0)[..., None], exact, run_logp)
+            pairs = scores[:, :, None] + run_logp  # (R, S, K)
+        else:
+            pairs = scores[:, :, None]
+        full = np.full((len(prev), n_edges, pairs.shape[2]), NEG_INF, dtype=np.float32)
+        full[:, cols] = pairs
+        scores = full.reshape(len(prev), -1)  # (R, L*K) or (R, L)
+        stop = self._linear("stop.2", np.tanh(self._linear("stop.0", z)))  # (R, 1)
+        logits = np.concatenate([stop, scores], -1)
+        return logits, gatt, dict(state, h=h, ctx=ctx)
+
+
+@dataclass(frozen=True)
+class _Moves:
+    """The tokens allowed at a node: stop, or (run, edge) leaving it (Eq. 8 for edges)."""
+
+    src: Array  # (L,) node index
+    dst: Array
+    is_loop: Array  # (L,) cf self-loops (never the edge of a run token)
+    has_loop: Array  # (N,) whether the node has a cf loop
+    runs: bool
+
+    @classmethod
+    def of(cls, graph: BehavioralGraph, encoding: TripletEncoding, runs: bool) -> _Moves:
+        edges = [t.edge for t in encoding.triplets]
+        src = np.array([graph.index[e.source] for e in edges], dtype=np.int64)
+        dst = np.array([graph.index[e.target] for e in edges], dtype=np.int64)
+        is_loop = np.array([e.behavior == "cf" and e.source == e.target for e in edges],
+                           dtype=bool) if runs else np.zeros(len(edges), dtype=bool)
+        has_loop = np.zeros(len(graph.node_ids), dtype=bool)
+        has_loop[src[is_loop]] = True
+        return cls(src, dst, is_loop, has_loop, runs)
+
+    def allowed(self, current: Array) -> Array:
+        """``(R, 1 + L * K)`` for the beams' current nodes ``(R,)``."""
+        edges = (self.src[None] == current[:, None]) & ~self.is_loop[None]  # (R, L)
+        if self.runs:
+            by_run = (np.arange(RUN_CHOICES) == 0)[None, None] | self.has_loop[current][
+                :, None, None]  # (R, 1, K)
+            edges = (edges[:, :, None] & by_run).reshape(len(current), -1)
+        return np.concatenate([np.ones((len(current), 1), dtype=bool), edges], 1)
+
+    def leaving(self, current: Array) -> Array:
+        """The edges (not loops) that leave any of the current nodes ``(R,)``."""
+        out: Array = np.flatnonzero(np.isin(self.src, current) & ~self.is_loop)
+        return out
+
+    def advance(self, current: Array, tokens: Array) -> Array:
+        col = np.maximum(tokens - 1, 0)
+        if self.runs:
+            col = col // RUN_CHOICES
+        out: Array = np.where(tokens > 0, self.dst[col], current)
+        return out
+
+
+def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGraph,
+                encoding: TripletEncoding, start: str, *, beam_size: int, max_steps: int
+                ) -> list[Hypothesis]:
+    """The ``beam_size`` best plans, best first; finished beams extend only with stop."""
+    moves = _Moves.of(graph, encoding, net.runs)
+    k = beam_size
+    state = {name: (np.repeat(v, k, 0) if name in ("h", "ctx") else v)
+             for name, v in state.items()}
+    scores = np.full(k, NEG_INF * 1e3)
+    scores[0] = 0.0  # only the first beam is live at the first step
+    done = np.zeros(k, dtype=bool)
+    prev = np.zeros(k, dtype=np.int64)
+    current = np.full(k, graph.index[start], dtype=np.int64)
+    tokens = np.zeros((k, 0), dtype=np.int64)
+    attention = np.zeros((k, 0, len(encoding.triplets)), dtype=np.float32)
+    for _ in range(max_steps):
+        allowed = moves.allowed(current)  # (R, V)
+        logits, att, state = net.step(state, prev, moves.leaving(current))
+        logp = _log_softmax(logits + (~allowed) * np.float32(NEG_INF))
+        forced = np.full(logp.shape[1], NEG_INF, dtype=logp.dtype)
+        forced[STOP] = 0.0
+        logp = np.where(done[:, None], forced[None], logp)  # (R, V)
+        v = logp.shape[1]
+        cand = (scores[:, None] + logp).reshape(-1)  # (R*V,)
+        top = np.argsort(-cand, kind="stable")[:k]
+        scores = cand[top]
+        src, tok = top // v, top % v
+        state = {name: (val[src] if name in ("h", "ctx") else val) for name, val in state.items()}
+        current = moves.advance(current[src], tok)
+        tokens = np.concatenate([tokens[src], tok[:, None]], 1)
+        attention = np.concatenate([attention[src], att[src][:, None]], 1)
+        done = done[src] | (tok == STOP)
+        prev = tok
+        if done.all():
+            break
+    out = []
+    for i in range(k):
+        if scores[i] <= NEG_INF / 2:
+            continue
+        toks = tokens[i].tolist()
+        n = toks.index(STOP) if STOP in toks else len(toks)
+        steps = n + 1 if STOP in toks else n
+        out.append(Hypothesis(toks[:n], float(scores[i]), list(attention[i, :steps])))
+    return out

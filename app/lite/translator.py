@@ -1,0 +1,135 @@
+"""``LiteTranslator``: the planning API of :class:`app.translator.api.Translator`, without torch.
+
+It loads the same verified model folder and answers with the same
+:class:`app.translator.plans.PlanResult`. It runs edge-pointer models only;
+:class:`LiteUnsupported` says so for any other, and callers fall back to the
+torch translator. Graph encodings are cached per (map contents, start).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.lite.edge_pointer import EdgePointerNet, Hypothesis, beam_search
+from app.lite.torchfile import TorchFileError, read_state_dict
+from app.maps.schema import NavMap
+from app.translator.errors import (
+    EmptyInstruction,
+    ModelStoreError,
+    TranslatorError,
+    TranslatorInputError,
+    UnknownStart,
+)
+from app.translator.featurizer import _LRU
+from app.translator.item import Item
+from app.translator.plans import MAX_BEAM, PlanRequest, PlanResult, edge_plan
+from app.translator.runtokens import expand, split_token
+from app.translator.storefiles import StoredModel, read_model_folder
+
+__all__ = ["LiteTranslator", "LiteUnsupported"]
+
+GRAPH_CACHE = 128
+
+
+class LiteUnsupported(TranslatorError):
+    """The model is not one the NumPy engine runs (it runs edge pointers only)."""
+
+
+class LiteTranslator:
+    """A stored edge-pointer model, planning in NumPy. Not thread-safe (one cache, no lock
+    needed by its one-shot callers); the service uses the torch translator."""
+
+    name: str
+    version: str
+
+    def __init__(self, net: EdgePointerNet, stored: StoredModel):
+        self.net = net
+        self.featurizer = net.featurizer
+        self.stored = stored
+        self.name, self.version = stored.name, stored.version
+        self._cache = _LRU(GRAPH_CACHE)
+
+    @classmethod
+    def load(cls, directory: str | Path) -> LiteTranslator:
+        folder = read_model_folder(directory)
+        mc = folder.stored.model_config
+        if mc.decoder != "edge" or not mc.use_graph:
+            raise LiteUnsupported(f"model {folder.stored.name!r} has a {mc.decoder!r} decoder; "
+                                  "the NumPy engine runs edge-pointer models only")
+        try:
+            state = read_state_dict(folder.weights)
+            net = EdgePointerNet(state, mc, folder.featurizer)
+        except TorchFileError as err:
+            raise ModelStoreError(f"{folder.stored.directory / 'weights.pt'}: {err}") from err
+        except KeyError as err:
+            raise ModelStoreError(f"{folder.stored.directory / 'weights.pt'} lacks the weights "
+                                  f"{err.args[0]} that config.json needs") from err
+        except ValueError as err:
+            raise ModelStoreError(f"{folder.stored.directory / 'weights.pt'} does not match "
+                                  f"config.json and vocab.json: {err}") from err
+        return cls(net, folder.stored)
+
+    def clear_cache(self) -> None:
+        """Forget every cached graph encoding."""
+        self._cache = _LRU(GRAPH_CACHE)
+
+    def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
+        """Plan every request, one after the other (this engine does not batch)."""
+        return [self.plan(r.map, r.start, r.instruction, beam_size=r.beam_size)
+                for r in requests]
+
+    def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
+             ) -> PlanResult:
+        if not isinstance(beam_size, int) or not 1 <= beam_size <= MAX_BEAM:
+            raise TranslatorInputError(f"beam_size must be 1..{MAX_BEAM}, got {beam_size!r}")
+        if start not in navmap.node_index():
+            raise UnknownStart(start, navmap.id)
+        if not isinstance(instruction, str) or not instruction.strip():
+            raise EmptyInstruction("the instruction is empty")
+        fz = self.featurizer
+        item = fz.item(fz.graph(navmap), start, instruction)
+        edges, known = self._graph_parts(item)
+        state = self.net.start(item.word_ids, edges, known)
+        hyps = beam_search(self.net, state, item.graph, item.encoding, start,
+                           beam_size=beam_size, max_steps=self.net.config.max_decode_steps)
+        results = [self._result(item, h) for h in hyps] or [self._result(item, None)]
+        best = results[0]
+        best.alternatives = results[1:]
+        best.warnings = list(item.warnings)
+        return best
+
+    def _graph_parts(self, item: Item) -> tuple[Any, Any]:
+        # The featurizer caches one encoding per (map contents, start): key by it.
+        enc = item.encoding
+        hit = self._cache.get(id(enc))
+        if hit is None or hit[0] is not enc:
+            hit = (enc, self.net.encode_graph(item.graph, enc, item.start),
+                   self.net.known(item.graph, enc, item.start))
+            self._cache.put(id(enc), hit)
+        return hit[1], hit[2]
+
+    def _result(self, item: Item, hyp: Hypothesis | None) -> PlanResult:
+        triplets = item.encoding.triplets
+        tokens = hyp.tokens if hyp is not None else []
+        if self.net.runs:
+            idx = expand(tokens, item.encoding, item.start)
+            repeats = [1 + split_token(t)[1] for t in tokens]
+        else:
+            idx = [t - 1 for t in tokens if 0 < t <= len(triplets)]
+            repeats = [1] * len(tokens)
+        behaviors, path = edge_plan(item.start, [triplets[i].edge for i in idx])
+        if path is None:  # the search follows edges, so a chain always holds
+            raise TranslatorError("the decoded edges do not form a path")
+        attention: list[list[float]] = []
+        rows = hyp.attention if hyp is not None else []
+        for row, n in zip(rows, repeats, strict=False):
+            attention.extend([np.asarray(row, dtype=float).tolist()] * n)
+        attention.extend(np.asarray(row, dtype=float).tolist() for row in rows[len(tokens):])
+        return PlanResult(behaviors=behaviors, path=path, goal=path[-1],
+                          score=hyp.score if hyp is not None else 0.0,
+                          triplets=[" ".join(t.tokens) for t in triplets], attention=attention,
+                          decode_steps=len(attention))

@@ -1,0 +1,228 @@
+"""The NumPy engine (app.lite): same plans as the torch translator, no torch import."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from translator_fixture import featurized, fixture_data, fixture_map, small
+from typer.testing import CliRunner
+
+from app.cli import app as cli
+from app.data.dataset import DEFAULT_DATA_DIR, load_split
+from app.graph.mask import NEG_INF as TORCH_NEG_INF
+from app.graph.outputs import NEG_INF
+from app.lite.torchfile import TorchFileError, read_state_dict
+from app.lite.translator import LiteTranslator, LiteUnsupported
+from app.maps.schema import NavMap
+from app.translator.api import Translator
+from app.translator.config import TrainConfig
+from app.translator.errors import EmptyInstruction, ModelStoreError, UnknownStart
+from app.translator.interface import build_model
+from app.translator.plans import PlanResult
+from app.translator.store import save_model
+from app.translator.storefiles import CONTENT_FILES, sha256
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_MODEL = ROOT / "model_store" / "default"
+needs_data = pytest.mark.skipif(not (DEFAULT_DATA_DIR / "dev.instruction").exists(),
+                                reason=f"dataset not found at {DEFAULT_DATA_DIR}")
+
+
+def _same(a: PlanResult, b: PlanResult) -> None:
+    """The two engines' answers agree: plans exactly, numbers to float32 rounding."""
+    assert (a.behaviors, a.path, a.goal, a.triplets) == (b.behaviors, b.path, b.goal, b.triplets)
+    assert abs(a.score - b.score) < 1e-3
+    assert a.decode_steps == b.decode_steps and a.warnings == b.warnings
+    np.testing.assert_allclose(np.array(a.attention), np.array(b.attention), atol=1e-4)
+    assert [x.behaviors for x in a.alternatives] == [x.behaviors for x in b.alternatives]
+    assert [x.path for x in a.alternatives] == [x.path for x in b.alternatives]
+
+
+def _save_tiny(tmp_path: Path, row: str, **changes: object) -> Path:
+    config = small(row, **changes)
+    fz, _ = featurized(config)
+    torch.manual_seed(0)
+    model = build_model(config, fz)
+    if config.route_memory:
+        model.learn_routes(*fixture_data())
+    if config.decoder == "edge":  # the map memory knows the fixture map
+        model._remember(torch.tensor([model.features.key(fz.graph(fixture_map()))]))
+    return save_model(tmp_path / row, model, fz, config, TrainConfig(), name=row)
+
+
+# --- the weights reader -------------------------------------------------------------
+
+
+def test_torchfile_reads_what_torch_saved() -> None:
+    x = torch.arange(12.0).reshape(3, 4)
+    state = {"t": x.t(), "row": x[1], "half": x.half(), "long": torch.arange(5),
+             "int": torch.tensor([1, -2], dtype=torch.int32), "flag": torch.tensor([True, False]),
+             "scalar": torch.tensor(2.5)}
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    got = read_state_dict(buf.getvalue())
+    assert set(got) == set(state)
+    for name, tensor in state.items():
+        assert got[name].dtype == tensor.numpy().dtype, name
+        np.testing.assert_array_equal(got[name], tensor.numpy())
+
+
+def test_torchfile_refuses_what_is_not_a_state_dict() -> None:
+    with pytest.raises(TorchFileError, match="not a torch state-dict file"):
+        read_state_dict(b"not a zip archive")
+    buf = io.BytesIO()
+    torch.save({"w": torch.zeros(2), "extra": [1, 2]}, buf)
+    with pytest.raises(TorchFileError, match="dict of tensors"):
+        read_state_dict(buf.getvalue())
+    buf = io.BytesIO()
+    torch.save(torch.nn.Linear(2, 2), buf)  # a pickled module, not a state dict
+    with pytest.raises(TorchFileError, match="unexpected object"):
+        read_state_dict(buf.getvalue())
+
+
+def test_both_engines_mask_with_one_constant() -> None:
+    assert NEG_INF == TORCH_NEG_INF
+
+
+# --- the same plans as the torch translator -------------------------------------------
+
+
+@pytest.mark.parametrize("row,changes", [
+    ("edge-pointer", {}),  # cf runs, map memory
+    ("edge-pointer", {"cf_runs": False}),  # one token per edge
+    ("edge-pointer-routes", {}),  # route memory
+])
+def test_tiny_models_plan_alike_in_both_engines(tmp_path: Path, row: str,
+                                                changes: dict[str, object]) -> None:
+    folder = _save_tiny(tmp_path, row, **changes)
+    lite, ref = LiteTranslator.load(folder), Translator.load(folder)
+    examples, maps = fixture_data()
+    for ex in examples:
+        for beam in (1, 3):
+            _same(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam),
+                  ref.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam))
+
+
+@needs_data
+def test_the_default_model_plans_dev_alike_in_both_engines() -> None:
+    lite, ref = LiteTranslator.load(DEFAULT_MODEL), Translator.load(DEFAULT_MODEL)
+    examples, maps = load_split(DEFAULT_DATA_DIR, "dev")
+    for ex in examples[:: len(examples) // 40]:
+        _same(lite.plan(maps[ex.map_id], ex.start, ex.instruction),
+              ref.plan(maps[ex.map_id], ex.start, ex.instruction))
+    for ex in examples[1:: len(examples) // 8]:
+        _same(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=4),
+              ref.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=4))
+
+
+@needs_data
+def test_on_a_map_it_has_not_seen_both_engines_plan_without_memory() -> None:
+    lite, ref = LiteTranslator.load(DEFAULT_MODEL), Translator.load(DEFAULT_MODEL)
+    examples, maps = load_split(DEFAULT_DATA_DIR, "dev")
+    ex = examples[0]
+    doc = maps[ex.map_id].model_dump(mode="json")
+    doc["id"] = "edited"
+    doc["edges"].append({"source": ex.start, "behavior": "oio", "target": ex.start})
+    edited = NavMap.model_validate(doc)  # a new structure: neither memory knows it
+    graph = lite.featurizer.graph(edited)
+    assert not lite.net.keeps_memory(graph)
+    assert not lite.net.known(graph, lite.featurizer.encoding(graph, ex.start), ex.start).any()
+    _same(lite.plan(edited, ex.start, ex.instruction), ref.plan(edited, ex.start, ex.instruction))
+
+
+# --- errors ----------------------------------------------------------------------------
+
+
+def test_bad_requests_get_the_translator_errors(tmp_path: Path) -> None:
+    lite = LiteTranslator.load(_save_tiny(tmp_path, "edge-pointer"))
+    with pytest.raises(UnknownStart, match="X-9"):
+        lite.plan(fixture_map(), "X-9", "go left")
+    with pytest.raises(EmptyInstruction):
+        lite.plan(fixture_map(), "O-1", "  ")
+    with pytest.raises(ValueError, match="beam_size"):
+        lite.plan(fixture_map(), "O-1", "go left", beam_size=0)
+
+
+def test_behavior_decoders_are_refused_by_name(tmp_path: Path) -> None:
+    folder = _save_tiny(tmp_path, "ours-mask")
+    with pytest.raises(LiteUnsupported, match="'behavior' decoder"):
+        LiteTranslator.load(folder)
+
+
+def _rewrite(folder: Path, name: str, data: bytes) -> None:
+    (folder / name).write_bytes(data)
+    sums = "".join(f"{sha256((folder / f).read_bytes())}  {f}\n" for f in CONTENT_FILES)
+    (folder / "SHA256SUMS").write_text(sums, encoding="utf-8")
+
+
+def test_corrupted_or_mismatched_weights_are_store_errors(tmp_path: Path) -> None:
+    folder = _save_tiny(tmp_path, "edge-pointer-routes")
+    weights = (folder / "weights.pt").read_bytes()
+    (folder / "weights.pt").write_bytes(weights[:-10] + b"0123456789")
+    with pytest.raises(ModelStoreError, match="corrupted"):
+        LiteTranslator.load(folder)
+    state = torch.load(io.BytesIO(weights), weights_only=True)
+    del state["run_k.weight"]
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    _rewrite(folder, "weights.pt", buf.getvalue())
+    with pytest.raises(ModelStoreError, match="lacks the weights run_k.weight"):
+        LiteTranslator.load(folder)
+    _rewrite(folder, "weights.pt", b"garbage")
+    with pytest.raises(ModelStoreError, match="not a torch state-dict file"):
+        LiteTranslator.load(folder)
+
+
+# --- the command line ---------------------------------------------------------------------
+
+
+def _plan_args(model: Path, map_file: Path, *extra: str) -> list[str]:
+    return ["plan", "--model", str(model), "--map", str(map_file), "--start", "O-1", *extra,
+            "go out right and take the second office on the left"]
+
+
+def test_plan_command_prints_the_same_in_both_engines(tmp_path: Path) -> None:
+    folder = _save_tiny(tmp_path, "edge-pointer")
+    map_file = tmp_path / "map.json"
+    map_file.write_text(json.dumps(fixture_map().model_dump(mode="json")), encoding="utf-8")
+    runner = CliRunner()
+    outputs = []
+    for engine in ("numpy", "torch"):
+        result = runner.invoke(cli, _plan_args(folder, map_file, "--engine", engine))
+        assert result.exit_code == 0, result.output
+        outputs.append(result.output)
+    assert outputs[0] == outputs[1] and outputs[0].startswith("plan: ")
+
+
+def test_plan_command_falls_back_to_torch_for_behavior_decoders(tmp_path: Path) -> None:
+    folder = _save_tiny(tmp_path, "ours-mask")
+    map_file = tmp_path / "map.json"
+    map_file.write_text(json.dumps(fixture_map().model_dump(mode="json")), encoding="utf-8")
+    runner = CliRunner()
+    assert runner.invoke(cli, _plan_args(folder, map_file)).exit_code == 0
+    refused = runner.invoke(cli, _plan_args(folder, map_file, "--engine", "numpy"))
+    assert refused.exit_code == 1 and "edge-pointer models only" in refused.output
+    wrong = runner.invoke(cli, _plan_args(folder, map_file, "--engine", "jax"))
+    assert wrong.exit_code == 2 and "--engine takes" in wrong.output
+
+
+def test_planning_with_the_default_model_never_imports_torch() -> None:
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from app.cli import app\n"
+        f"r = CliRunner().invoke(app, ['plan', '--model', {str(DEFAULT_MODEL)!r}, '--map', "
+        f"{str(ROOT / 'maps' / 'office-floor.json')!r}, '--start', 'O-1', 'exit and turn left'])\n"
+        "assert r.exit_code == 0, r.output\n"
+        "print('torch' in sys.modules, r.output.splitlines()[0])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout
+    assert out.startswith("False plan: "), out
