@@ -150,6 +150,22 @@ def test_bad_requests_get_the_translator_errors(tmp_path: Path) -> None:
         lite.plan(fixture_map(), "O-1", "go left", beam_size=0)
 
 
+@pytest.mark.parametrize("edges", [
+    [],  # no triplets at all
+    [{"source": "C-1", "behavior": "cf", "target": "C-1"}],  # none leaves the start
+])
+def test_maps_with_nothing_to_take_plan_empty_in_both_engines(tmp_path: Path,
+                                                              edges: list[object]) -> None:
+    folder = _save_tiny(tmp_path, "edge-pointer-routes")
+    lite, ref = LiteTranslator.load(folder), Translator.load(folder)
+    navmap = NavMap.model_validate({"id": "bare", "edges": edges, "nodes": [
+        {"id": "O-1", "type": "office"}, {"id": "C-1", "type": "corridor"}]})
+    for beam in (1, 2):
+        a = lite.plan(navmap, "O-1", "exit the office", beam_size=beam)
+        _same(a, ref.plan(navmap, "O-1", "exit the office", beam_size=beam))
+        assert a.behaviors == [] and a.path == ["O-1"]
+
+
 def test_behavior_decoders_are_refused_by_name(tmp_path: Path) -> None:
     folder = _save_tiny(tmp_path, "ours-mask")
     with pytest.raises(LiteUnsupported, match="'behavior' decoder"):

@@ -92,6 +92,9 @@ class LiteTranslator:
             raise EmptyInstruction("the instruction is empty")
         fz = self.featurizer
         item = fz.item(fz.graph(navmap), start, instruction)
+        if not item.encoding.triplets:  # nothing to point at: the one step is stop
+            return PlanResult(behaviors=[], path=[start], goal=start, score=0.0, triplets=[],
+                              attention=[[]], warnings=list(item.warnings), decode_steps=1)
         edges, known = self._graph_parts(item)
         state = self.net.start(item.word_ids, edges, known)
         hyps = beam_search(self.net, state, item.graph, item.encoding, start,
