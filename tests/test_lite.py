@@ -11,7 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from translator_fixture import featurized, fixture_data, fixture_map, small
+from translator_fixture import (
+    featurized,
+    fixture_data,
+    fixture_map,
+    small,
+    write_fixture_dataset,
+)
 from typer.testing import CliRunner
 
 from app.cli import app as cli
@@ -242,3 +248,16 @@ def test_planning_with_the_default_model_never_imports_torch() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True).stdout
     assert out.startswith("False plan: "), out
+
+
+def test_evaluate_command_scores_alike_in_both_engines(tmp_path: Path) -> None:
+    folder = _save_tiny(tmp_path, "edge-pointer-routes")
+    data = write_fixture_dataset(tmp_path / "data")
+    runner = CliRunner()
+    outputs = []
+    for engine in ("numpy", "torch"):
+        result = runner.invoke(cli, ["evaluate", "--model", str(folder), "--data", str(data),
+                                     "--split", "dev", "--engine", engine, "--beam", "2"])
+        assert result.exit_code == 0, result.output
+        outputs.append(result.output)
+    assert outputs[0] == outputs[1] and "EM " in outputs[0]

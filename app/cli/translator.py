@@ -101,18 +101,31 @@ def evaluate(
     json_out: Annotated[Path | None, typer.Option("--json", help="write all scores here")
                         ] = None,
     beam: Annotated[int, typer.Option(help="beam size")] = 1,
+    engine: Annotated[str, typer.Option(
+        help="torch (batched), or numpy (edge pointers, one plan at a time)")] = "torch",
 ) -> None:
     """Print EM, F1, ED, GM, the share of invalid plans and accuracy by plan length."""
     from app.data.dataset import load_split
-    from app.translator.evaluate import evaluate_items
-    from app.translator.store import load_model
 
+    if engine not in ("torch", "numpy"):
+        _fail(f"--engine takes torch or numpy, not {engine!r}", 2)
     try:
-        net, featurizer, stored = load_model(model)
         examples, split_maps = load_split(data, split, maps_dir=maps)
         if not examples:
             _fail(f"split {split!r} in {data} has no examples")
-        scores, _ = evaluate_items(net, featurizer.items(examples, split_maps), beam_size=beam)
+        if engine == "numpy":
+            from app.lite.translator import LiteTranslator, evaluate_examples
+
+            lite = LiteTranslator.load(model)
+            stored = lite.stored
+            scores = evaluate_examples(lite, examples, split_maps, beam_size=beam)
+        else:
+            from app.translator.evaluate import evaluate_items
+            from app.translator.store import load_model
+
+            net, featurizer, stored = load_model(model)
+            scores, _ = evaluate_items(net, featurizer.items(examples, split_maps),
+                                       beam_size=beam)
     except _errors() as err:
         _fail(str(err))
     typer.echo(f"model {stored.name}@{stored.version} on {data}/{split} ({scores.n} examples)")

@@ -8,12 +8,13 @@ torch translator. Graph encodings are cached per (map contents, start).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from app.data.dataset import Example
 from app.lite.edge_pointer import EdgePointerNet, Hypothesis, beam_search
 from app.lite.torchfile import TorchFileError, read_state_dict
 from app.maps.schema import NavMap
@@ -26,11 +27,12 @@ from app.translator.errors import (
 )
 from app.translator.featurizer import _LRU
 from app.translator.item import Item
+from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
 from app.translator.plans import MAX_BEAM, PlanRequest, PlanResult, edge_plan
 from app.translator.runtokens import expand, split_token
 from app.translator.storefiles import StoredModel, read_model_folder
 
-__all__ = ["LiteTranslator", "LiteUnsupported"]
+__all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples"]
 
 GRAPH_CACHE = 128
 
@@ -136,3 +138,14 @@ class LiteTranslator:
                           score=hyp.score if hyp is not None else 0.0,
                           triplets=[" ".join(t.tokens) for t in triplets], attention=attention,
                           decode_steps=len(attention))
+
+
+def evaluate_examples(lite: LiteTranslator, examples: Sequence[Example],
+                      maps: Mapping[str, NavMap], *, beam_size: int = 1) -> CorpusScores:
+    """The Sec. 6.1 scores of the engine's plans, one example at a time."""
+    rows = []
+    for ex in examples:
+        r = lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam_size)
+        rows.append(CorpusItem(tuple(r.behaviors), tuple(ex.behaviors), frozenset([r.goal]),
+                               ex.goal, True))  # an edge pointer's plan always runs
+    return score_corpus(rows)
