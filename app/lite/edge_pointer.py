@@ -125,17 +125,29 @@ class EdgePointerNet:
         gi = x @ w[f"{name}.weight_ih"].T + w[f"{name}.bias_ih"]
         return gru_cell(gi, h, w[f"{name}.weight_hh"], w[f"{name}.bias_hh"])
 
-    def _gru(self, name: str, x: Array) -> tuple[Array, Array]:
-        """A one-layer ``nn.GRU`` over ``x (T, D)`` from a zero state: outputs (T, H), last."""
+    def _bigru(self, x: Array) -> tuple[Array, Array]:
+        """The instruction's ``BiGRU`` over ``x (T, D)``: outputs (T, 2H), final state (2H,).
+
+        Both directions step together, as a batch of two: the backward GRU reads the
+        words reversed, and its outputs are turned back to the words' order.
+        """
         w = self.w
-        gi = x @ w[f"{name}.weight_ih_l0"].T + w[f"{name}.bias_ih_l0"]  # (T, 3H)
-        w_hh, b_hh = w[f"{name}.weight_hh_l0"], w[f"{name}.bias_hh_l0"]
-        h = np.zeros(w_hh.shape[1], dtype=np.float32)
-        out = np.empty((len(x), len(h)), dtype=np.float32)
+        names = ("instruction.fwd", "instruction.bwd")
+        gi = np.stack([x @ w[f"{n}.weight_ih_l0"].T + w[f"{n}.bias_ih_l0"] for n in names], 1)
+        gi[:, 1] = gi[::-1, 1]  # (T, 2, 3H): step t reads word t forward, T-1-t backward
+        w_hh = np.stack([w[f"{n}.weight_hh_l0"].T for n in names])  # (2, H, 3H)
+        b_hh = np.stack([w[f"{n}.bias_hh_l0"] for n in names])  # (2, 3H)
+        size = w_hh.shape[1]
+        h = np.zeros((2, size), dtype=np.float32)
+        out = np.empty((len(x), 2, size), dtype=np.float32)
         for t in range(len(x)):
-            h = gru_cell(gi[t], h, w_hh, b_hh)
+            gh = np.matmul(h[:, None], w_hh)[:, 0] + b_hh  # (2, 3H)
+            rz = _sigmoid(gi[t, :, : 2 * size] + gh[:, : 2 * size])
+            n = np.tanh(gi[t, :, 2 * size:] + rz[:, :size] * gh[:, 2 * size:])
+            h = n + rz[:, size:] * (h - n)
             out[t] = h
-        return out, h
+        enc = np.concatenate([out[:, 0], out[::-1, 1]], -1)
+        return enc, h.reshape(-1)
 
     def keeps_memory(self, graph: BehavioralGraph) -> bool:
         """Whether the map memory holds this map (a map seen in training)."""
@@ -181,11 +193,7 @@ class EdgePointerNet:
 
     def start(self, word_ids: list[int], edges: Array, known: Array | None) -> dict[str, Any]:
         """The decoding state of one request (one row; :func:`beam_search` repeats it)."""
-        x = self.w["word_embed.weight"][word_ids]  # (T, D)
-        out_f, last_f = self._gru("instruction.fwd", x)
-        out_b_rev, last_b = self._gru("instruction.bwd", x[::-1])
-        enc = np.concatenate([out_f, out_b_rev[::-1]], -1)  # (T, 2H)
-        final = np.concatenate([last_f, last_b])  # (2H,)
+        enc, final = self._bigru(self.w["word_embed.weight"][word_ids])  # (T, 2H), (2H,)
         state: dict[str, Any] = {
             "h": np.tanh(self._linear("init", final))[None],  # (1, H)
             "ctx": enc.mean(0)[None],  # (1, 2H)
