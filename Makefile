@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup test lint serve table3 bench clean
+.PHONY: setup test lint serve table3 table3-seeds bench clean
 
 setup: $(STAMP)
 
@@ -28,6 +28,13 @@ serve: $(STAMP)
 
 table3: $(STAMP)
 	$(BIN)/navplan table3
+
+# Seeds 1 and 2 of the held-out-maps runs that the unseen-map comparison rests on; then the
+# report again, over every record.
+SEED_ROWS := --rows edge-pointer-routes --rows edge-pointer --rows ours-mask-ordered
+table3-seeds: $(STAMP)
+	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(SEED_ROWS) --kinds heldout --out runs/seeds.md
+	$(BIN)/navplan table3 --report-only
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/translator_speed.py

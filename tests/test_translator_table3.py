@@ -49,3 +49,13 @@ def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:
     assert rebuilt["source"] and rebuilt["epochs"] is None
     assert rebuilt["splits"]["dev"]["em"] == json.loads(first)["splits"]["dev"]["em"]
     assert "Records rebuilt from the committed final model" in text
+    # A second seed of one row's held-out run: the report over every record names the
+    # command that made it and gives that row's held-out cells a spread.
+    run_table3(replace(plan, seeds=(1,), rows=("ablation",), kinds=("heldout",)),
+               log=lines.append)
+    text = run_table3(plan, train=False).read_text()
+    assert "`navplan table3 --seeds 1 --rows ablation --kinds heldout`" in text
+    assert "1 for the heldout runs of ablation" in text
+    summary = next(line for line in text.splitlines() if line.startswith("| `ablation` |"))
+    dev, seen, unseen = summary.split(" | ")[1:4]
+    assert "±" not in dev and "±" in seen and "±" in unseen

@@ -217,11 +217,11 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
     heat = _heatmap(plan, full, heat_png) if full_dev and figures else None
     if heat is None and not figures and heat_png.exists():
         heat = f"![decoder attention]({heat_png.name})"
-    seeds = ", ".join(str(s) for s in plan.seeds)
     text = [
         "# Table 3 reproduction", "",
-        f"Produced by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
-        f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU. Runs are cached under "
+        f"Written by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
+        f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU"
+        f"{_extra_commands(docs)}. Runs are cached under "
         f"`{shown_path(plan.runs_dir)}/table3/`; rerunning the command skips finished runs and "
         "completes the rest.", "",
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
@@ -232,8 +232,8 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "
         "of the held-out maps (our stand-in for test-new).",
-        f"- Seeds: {seeds}. Where one seed is listed, the cells carry no ± (no spread "
-        "measured): the CPU budget allowed one seed per run.",
+        f"- Seeds: {_seed_note(docs)} Cells over several seeds give mean ± sample std; "
+        "a cell of one seed carries no ± (no spread measured).",
         "- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
         "end at (a behavior plan that fits several places on these place-level maps scores 0).",
         "",
@@ -268,6 +268,39 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
              "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
     out.write_text("\n".join(text), encoding="utf-8")
     return out
+
+
+def _extra_seeds(docs: Sequence[dict[str, Any]]) -> dict[int, tuple[list[str], list[str]]]:
+    """Seed → (rows, kinds) of the records beyond seed 0."""
+    out: dict[int, tuple[list[str], list[str]]] = {}
+    for d in docs:
+        if d["seed"] != 0:
+            rows, kinds = out.setdefault(d["seed"], ([], []))
+            if d["row"] not in rows:
+                rows.append(d["row"])
+            if d["kind"] not in kinds:
+                kinds.append(d["kind"])
+    return dict(sorted(out.items()))
+
+
+def _extra_commands(docs: Sequence[dict[str, Any]]) -> str:
+    """The commands that made the records of seeds beyond 0 (none: empty)."""
+    cmds = []
+    for seed, (rows, kinds) in _extra_seeds(docs).items():
+        cmds.append("`navplan table3 --seeds " + str(seed) + "".join(
+            f" --rows {r}" for r in sorted(rows)) + "".join(
+            f" --kinds {k}" for k in sorted(kinds)) + "`")
+    return f", with the runs of {' and '.join(cmds)} beside its own" if cmds else ""
+
+
+def _seed_note(docs: Sequence[dict[str, Any]]) -> str:
+    extra = _extra_seeds(docs)
+    if not extra:
+        return "0 for every run; the CPU budget allowed one seed per run."
+    parts = [f"{seed} for the {'/'.join(sorted(kinds))} runs of {', '.join(sorted(rows))}"
+             for seed, (rows, kinds) in extra.items()]
+    return ("0 for every run, and " + "; ".join(parts) + ": the comparison on unseen maps "
+            "is where the margins are small enough to need a spread.")
 
 
 def _command(plan: Table3) -> list[str]:
