@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/service_bench.py                      # starts its own service
     .venv/bin/python benchmarks/service_bench.py --inference threads,batch
+    .venv/bin/python benchmarks/service_bench.py --inference batch --single-engine numpy,torch
     .venv/bin/python benchmarks/service_bench.py --url http://127.0.0.1:8000
 
 It uploads the dataset's largest map (map20: 132 triplets) with PUT, sends
@@ -83,13 +84,15 @@ def free_port() -> int:
 
 
 @contextmanager
-def service(inference: str, workers: int, model_dir: Path, threads: int) -> Iterator[str]:
+def service(inference: str, workers: int, model_dir: Path, threads: int,
+            single: str = "torch") -> Iterator[str]:
     """``navplan serve`` on a free loopback port with a throwaway database."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
         env.update(NAVPLAN_INFERENCE=inference, NAVPLAN_WORKER_THREADS=str(workers),
-                   NAVPLAN_TORCH_THREADS=str(threads), NAVPLAN_LOG_LEVEL="warning")
+                   NAVPLAN_TORCH_THREADS=str(threads), NAVPLAN_LOG_LEVEL="warning",
+                   NAVPLAN_SINGLE_ENGINE=single)
         cmd = [sys.executable, "-c", "from app.cli import main; main()", "serve",
                "--port", str(port), "--db", str(Path(tmp) / "bench.sqlite3"),
                "--model-dir", str(model_dir)]
@@ -223,6 +226,8 @@ def main() -> None:
     ap.add_argument("--url", help="a running service (default: start one per mode)")
     ap.add_argument("--inference", default="threads,batch",
                     help="modes to compare when starting the service (comma-separated)")
+    ap.add_argument("--single-engine", default="torch",
+                    help="engines for lone requests to compare (comma-separated: numpy,torch)")
     ap.add_argument("--worker-threads", type=int, default=2)
     ap.add_argument("--torch-threads", type=int, default=1)
     ap.add_argument("--concurrency", default="1,8,32")
@@ -243,16 +248,17 @@ def main() -> None:
           f"({1000 / base:.0f} plans/s one at a time); plan_batch(32): {batch_rate:.0f} plans/s")
 
     token = os.environ.get("NAVPLAN_API_TOKEN")
-    targets = [("given service", args.url)] if args.url else \
-        [(mode, None) for mode in args.inference.split(",")]
-    for mode, url in targets:
-        ctx = (service(mode, args.worker_threads, directory, args.torch_threads)
+    targets = [("given service", "", args.url)] if args.url else \
+        [(mode, single, None) for mode in args.inference.split(",")
+         for single in args.single_engine.split(",")]
+    for mode, single, url in targets:
+        ctx = (service(mode, args.worker_threads, directory, args.torch_threads, single)
                if url is None else _given(url))
         with ctx as live:
             upload(live, token)
             results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
                        for c in levels]
-        label = mode if url is None else url
+        label = f"{mode}, single_engine={single}" if url is None else url
         report(f"HTTP /plan, inference={label}, {args.worker_threads} worker threads, "
                f"{args.torch_threads} torch threads", results, base)
 

@@ -7,6 +7,14 @@ Two ways to run concurrent requests, chosen by ``Settings.inference``:
   together into one ``translator.plan_batch`` call (no timer: a lone request
   starts at once, so latency at concurrency 1 stays that of a single plan).
 
+With ``Settings.single_engine = "numpy"``, a request that finds the planner
+idle goes to the NumPy engine (:mod:`app.lite`), which gives the torch plans
+faster one at a time; under load, everything stays with torch. It is not the
+default: ``benchmarks/service_bench.py`` measured lower latency for a lone
+client but fewer plans per second at concurrency 8 and 32, where NumPy's many
+small steps hold the interpreter lock that the event loop and the other worker
+need, while torch's kernels let go of it.
+
 ``benchmarks/service_bench.py`` measures both; the default is the faster.
 """
 
@@ -22,6 +30,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from app.lite.translator import LiteTranslator
 from app.maps.schema import NavMap
 from app.service.catalog import MapRecord
 from app.translator.api import PlanRequest as PlanJob
@@ -34,6 +43,7 @@ __all__ = [
     "Planner",
     "StartNotInMap",
     "TranslatorFactory",
+    "load_single",
     "load_translator",
     "resolve_model_dir",
 ]
@@ -98,6 +108,7 @@ class ModelInfo:
     card: str = ""
     load_seconds: float = 0.0
     warmup_seconds: float = 0.0
+    single_engine: str = "torch"  # what plans a request alone: "numpy" or "torch"
 
     @classmethod
     def describe(cls, translator: Translator, directory: Path) -> ModelInfo:
@@ -119,7 +130,7 @@ class ModelInfo:
         return f"{self.name}@{self.version}"
 
 
-def warm_up(translator: Translator, navmap: NavMap) -> float:
+def warm_up(translator: Translator | LiteTranslator, navmap: NavMap) -> float:
     """Run one plan (and one batch) so that the first request pays no lazy set-up."""
     starts = [e.source for e in navmap.edges] or [navmap.nodes[0].id]
     t0 = time.perf_counter()
@@ -128,12 +139,26 @@ def warm_up(translator: Translator, navmap: NavMap) -> float:
     return time.perf_counter() - t0
 
 
+def load_single(translator: Translator, directory: Path) -> LiteTranslator | None:
+    """The NumPy engine for ``directory`` when it runs the model ``translator`` loaded."""
+    stored = getattr(translator, "stored", None)
+    config = getattr(stored, "model_config", None)
+    if config is None or config.decoder != "edge" or not config.use_graph:
+        return None
+    lite = LiteTranslator.load(directory)
+    if lite.version != translator.version:
+        raise RuntimeError(f"{directory} changed while loading: weights {lite.version}, "
+                           f"not {translator.version}")
+    return lite
+
+
 class Planner:
     """Runs plans for the HTTP layer; ``await plan(...)`` never blocks the event loop."""
 
     def __init__(self, translator: Translator, info: ModelInfo, *, mode: str = "threads",
-                 workers: int = 2, max_batch: int = 32):
+                 workers: int = 2, max_batch: int = 32, single: LiteTranslator | None = None):
         self.translator = translator
+        self.single: Translator | LiteTranslator = single or translator
         self.info = info
         self.mode = mode
         self.max_batch = max_batch
@@ -141,6 +166,7 @@ class Planner:
         self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="navplan-infer")
         self._queue: list[tuple[PlanJob, asyncio.Future[PlanResult]]] = []
         self._running = 0
+        self._in_flight = 0  # threads mode: requests being planned
         self.batches_run = 0  # how many plan_batch calls the batch mode made
 
     @staticmethod
@@ -155,9 +181,13 @@ class Planner:
         if self.mode == "batch":
             return await self._submit(job)
         loop = asyncio.get_running_loop()
-        fn = partial(self.translator.plan, job.map, job.start, job.instruction,
-                     beam_size=job.beam_size)
-        return await loop.run_in_executor(self._pool, fn)
+        engine = self.single if self._in_flight == 0 else self.translator
+        fn = partial(engine.plan, job.map, job.start, job.instruction, beam_size=job.beam_size)
+        self._in_flight += 1
+        try:
+            return await loop.run_in_executor(self._pool, fn)
+        finally:
+            self._in_flight -= 1
 
     async def _submit(self, job: PlanJob) -> PlanResult:
         fut: asyncio.Future[PlanResult] = asyncio.get_running_loop().create_future()
@@ -168,27 +198,30 @@ class Planner:
     def _dispatch(self) -> None:
         while self._queue and self._running < self._workers:
             batch, self._queue = self._queue[: self.max_batch], self._queue[self.max_batch:]
+            idle = self._running == 0 and not self._queue
             self._running += 1
             self.batches_run += 1
             loop = asyncio.get_running_loop()
-            done = loop.run_in_executor(self._pool, self._run_batch, [j for j, _ in batch])
+            done = loop.run_in_executor(self._pool, self._run_batch, [j for j, _ in batch],
+                                        self.single if idle else self.translator)
             done.add_done_callback(partial(self._deliver, batch))
 
-    def _run_batch(self, jobs: Sequence[PlanJob]) -> list[PlanResult | BaseException]:
+    def _run_batch(self, jobs: Sequence[PlanJob], alone: Translator | LiteTranslator
+                   ) -> list[PlanResult | BaseException]:
         if len(jobs) == 1:
-            return self._run_one(jobs[0])
+            return self._run_one(jobs[0], alone)
         try:
             results = list(self.translator.plan_batch(jobs))
             if len(results) == len(jobs):
                 return list(results)
         except Exception:  # one bad item must not fail its neighbours: retry them alone
             pass
-        return [r for job in jobs for r in self._run_one(job)]
+        return [r for job in jobs for r in self._run_one(job, self.translator)]
 
-    def _run_one(self, job: PlanJob) -> list[PlanResult | BaseException]:
+    def _run_one(self, job: PlanJob, engine: Translator | LiteTranslator
+                 ) -> list[PlanResult | BaseException]:
         try:
-            return [self.translator.plan(job.map, job.start, job.instruction,
-                                         beam_size=job.beam_size)]
+            return [engine.plan(job.map, job.start, job.instruction, beam_size=job.beam_size)]
         except Exception as err:
             return [err]
 

@@ -188,6 +188,7 @@ class ModelCard(_Out):
     version: str
     directory: str
     inference: str = Field(description="threads or batch")
+    single_engine: str = Field(description="what plans a request alone: numpy or torch")
     config: dict[str, Any]
     metrics: dict[str, Any]
     card: str

@@ -18,6 +18,7 @@ from app.service.inference import (
     ModelNotReady,
     Planner,
     TranslatorFactory,
+    load_single,
     load_translator,
     resolve_model_dir,
     warm_up,
@@ -73,9 +74,14 @@ class ServiceState:
         info.load_seconds = time.perf_counter() - t0
         bundled = self.catalog.bundled if self.catalog is not None else {}
         first = min(bundled) if bundled else None
-        info.warmup_seconds = warm_up(translator, bundled[first].map if first else _WARMUP_MAP)
+        warm_map = bundled[first].map if first else _WARMUP_MAP
+        info.warmup_seconds = warm_up(translator, warm_map)
+        single = load_single(translator, directory) if s.single_engine == "numpy" else None
+        if single is not None:
+            info.single_engine = "numpy"
+            info.warmup_seconds += warm_up(single, warm_map)
         return Planner(translator, info, mode=s.inference, workers=s.worker_threads,
-                       max_batch=s.max_batch_size)
+                       max_batch=s.max_batch_size, single=single)
 
     async def _load(self) -> None:
         try:
@@ -91,6 +97,7 @@ class ServiceState:
             log.info("model ready", extra={"event": "model_ready", "model": info.label,
                                            "directory": info.directory,
                                            "inference": planner.mode,
+                                           "single_engine": info.single_engine,
                                            "load_s": round(info.load_seconds, 3),
                                            "warmup_s": round(info.warmup_seconds, 3)})
         finally:
