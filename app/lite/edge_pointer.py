@@ -111,6 +111,9 @@ class EdgePointerNet:
                                               self.w["route_support"])
                        if config.route_memory else None)
         self.seen_maps = {int(k) for k in self.w["seen_maps"].tolist() if k >= 0}
+        self.bigru_hh = (np.stack([self.w[f"instruction.{d}.weight_hh_l0"].T
+                                   for d in ("fwd", "bwd")]),
+                         np.stack([self.w[f"instruction.{d}.bias_hh_l0"] for d in ("fwd", "bwd")]))
         if self.routes is not None:  # the known-count embedding, through both of its uses
             self.known_run = self.w["known_embed.weight"] @ self.w["run_k.weight"].T  # (7, H)
 
@@ -134,9 +137,8 @@ class EdgePointerNet:
         w = self.w
         names = ("instruction.fwd", "instruction.bwd")
         gi = np.stack([x @ w[f"{n}.weight_ih_l0"].T + w[f"{n}.bias_ih_l0"] for n in names], 1)
-        gi[:, 1] = gi[::-1, 1]  # (T, 2, 3H): step t reads word t forward, T-1-t backward
-        w_hh = np.stack([w[f"{n}.weight_hh_l0"].T for n in names])  # (2, H, 3H)
-        b_hh = np.stack([w[f"{n}.bias_hh_l0"] for n in names])  # (2, 3H)
+        gi[:, 1] = gi[::-1, 1].copy()  # (T, 2, 3H): step t reads word t forward, T-1-t back
+        w_hh, b_hh = self.bigru_hh  # (2, H, 3H), (2, 3H)
         size = w_hh.shape[1]
         h = np.zeros((2, size), dtype=np.float32)
         out = np.empty((len(x), 2, size), dtype=np.float32)
