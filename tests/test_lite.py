@@ -31,7 +31,7 @@ from app.translator.api import Translator
 from app.translator.config import TrainConfig
 from app.translator.errors import EmptyInstruction, ModelStoreError, UnknownStart
 from app.translator.interface import build_model
-from app.translator.plans import PlanResult
+from app.translator.plans import PlanRequest, PlanResult
 from app.translator.store import save_model
 from app.translator.storefiles import CONTENT_FILES, sha256
 
@@ -154,6 +154,17 @@ def test_bad_requests_get_the_translator_errors(tmp_path: Path) -> None:
         lite.plan(fixture_map(), "O-1", "  ")
     with pytest.raises(ValueError, match="beam_size"):
         lite.plan(fixture_map(), "O-1", "go left", beam_size=0)
+
+
+def test_both_engines_name_the_bad_request_of_a_batch(tmp_path: Path) -> None:
+    folder = _save_tiny(tmp_path, "edge-pointer")
+    good = PlanRequest(fixture_map(), "O-1", "go left")
+    batch = [good, PlanRequest(fixture_map(), "O-1", "go left", beam_size=99), good]
+    for engine in (LiteTranslator.load(folder), Translator.load(folder)):
+        with pytest.raises(ValueError, match=r"^request 1: beam_size must be 1\.\.16, got 99$"):
+            engine.plan_batch(batch)
+        with pytest.raises(EmptyInstruction, match="^request 2: the instruction is empty$"):
+            engine.plan_batch([good, good, PlanRequest(fixture_map(), "O-1", "")])
 
 
 @pytest.mark.parametrize("edges", [

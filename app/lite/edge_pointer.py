@@ -265,7 +265,7 @@ class EdgePointerNet:
 
 
 @dataclass(frozen=True)
-class _Moves:
+class Moves:
     """The tokens allowed at a node: stop, or (run, edge) leaving it (Eq. 8 for edges)."""
 
     src: Array  # (L,) node index
@@ -275,7 +275,7 @@ class _Moves:
     runs: bool
 
     @classmethod
-    def of(cls, graph: BehavioralGraph, encoding: TripletEncoding, runs: bool) -> _Moves:
+    def of(cls, graph: BehavioralGraph, encoding: TripletEncoding, runs: bool) -> Moves:
         edges = [t.edge for t in encoding.triplets]
         src = np.array([graph.index[e.source] for e in edges], dtype=np.int64)
         dst = np.array([graph.index[e.target] for e in edges], dtype=np.int64)
@@ -308,10 +308,13 @@ class _Moves:
 
 
 def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGraph,
-                encoding: TripletEncoding, start: str, *, beam_size: int, max_steps: int
-                ) -> list[Hypothesis]:
-    """The ``beam_size`` best plans, best first; finished beams extend only with stop."""
-    moves = _Moves.of(graph, encoding, net.runs)
+                encoding: TripletEncoding, start: str, *, beam_size: int, max_steps: int,
+                moves: Moves | None = None) -> list[Hypothesis]:
+    """The ``beam_size`` best plans, best first; finished beams extend only with stop.
+
+    ``moves`` (:meth:`Moves.of` of the same graph and encoding) may come from a cache.
+    """
+    moves = moves or Moves.of(graph, encoding, net.runs)
     k = beam_size
     state = {name: (np.repeat(v, k, 0) if name in ("h", "ctx") else v)
              for name, v in state.items()}

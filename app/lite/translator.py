@@ -15,20 +15,14 @@ from typing import Any
 import numpy as np
 
 from app.data.dataset import Example
-from app.lite.edge_pointer import EdgePointerNet, Hypothesis, beam_search
+from app.lite.edge_pointer import EdgePointerNet, Hypothesis, Moves, beam_search
 from app.lite.torchfile import TorchFileError, read_state_dict
 from app.maps.schema import NavMap
-from app.translator.errors import (
-    EmptyInstruction,
-    ModelStoreError,
-    TranslatorError,
-    TranslatorInputError,
-    UnknownStart,
-)
+from app.translator.errors import ModelStoreError, TranslatorError
 from app.translator.featurizer import _LRU
 from app.translator.item import Item
 from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
-from app.translator.plans import MAX_BEAM, PlanRequest, PlanResult, edge_plan
+from app.translator.plans import PlanRequest, PlanResult, check_requests, edge_plan
 from app.translator.runtokens import expand, split_token
 from app.translator.storefiles import StoredModel, read_model_folder
 
@@ -81,41 +75,42 @@ class LiteTranslator:
 
     def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
         """Plan every request, one after the other (this engine does not batch)."""
-        return [self.plan(r.map, r.start, r.instruction, beam_size=r.beam_size)
-                for r in requests]
+        check_requests(requests)
+        return [self._plan(r.map, r.start, r.instruction, r.beam_size) for r in requests]
 
     def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
              ) -> PlanResult:
-        if not isinstance(beam_size, int) or not 1 <= beam_size <= MAX_BEAM:
-            raise TranslatorInputError(f"beam_size must be 1..{MAX_BEAM}, got {beam_size!r}")
-        if start not in navmap.node_index():
-            raise UnknownStart(start, navmap.id)
-        if not isinstance(instruction, str) or not instruction.strip():
-            raise EmptyInstruction("the instruction is empty")
+        return self.plan_batch([PlanRequest(navmap, start, instruction, beam_size)])[0]
+
+    def _plan(self, navmap: NavMap, start: str, instruction: str, beam_size: int
+              ) -> PlanResult:
         fz = self.featurizer
         item = fz.item(fz.graph(navmap), start, instruction)
         if not item.encoding.triplets:  # nothing to point at: the one step is stop
             return PlanResult(behaviors=[], path=[start], goal=start, score=0.0, triplets=[],
                               attention=[[]], warnings=list(item.warnings), decode_steps=1)
-        edges, known = self._graph_parts(item)
+        edges, known, moves = self._graph_parts(item)
         state = self.net.start(item.word_ids, edges, known)
         hyps = beam_search(self.net, state, item.graph, item.encoding, start,
-                           beam_size=beam_size, max_steps=self.net.config.max_decode_steps)
+                           beam_size=beam_size, max_steps=self.net.config.max_decode_steps,
+                           moves=moves)
         results = [self._result(item, h) for h in hyps] or [self._result(item, None)]
         best = results[0]
         best.alternatives = results[1:]
         best.warnings = list(item.warnings)
         return best
 
-    def _graph_parts(self, item: Item) -> tuple[Any, Any]:
+    def _graph_parts(self, item: Item) -> tuple[Any, Any, Moves]:
+        """Edge encodings, known route counts and allowed moves of the item's map and start."""
         # The featurizer caches one encoding per (map contents, start): key by it.
         enc = item.encoding
         hit = self._cache.get(id(enc))
         if hit is None or hit[0] is not enc:
             hit = (enc, self.net.encode_graph(item.graph, enc, item.start),
-                   self.net.known(item.graph, enc, item.start))
+                   self.net.known(item.graph, enc, item.start),
+                   Moves.of(item.graph, enc, self.net.runs))
             self._cache.put(id(enc), hit)
-        return hit[1], hit[2]
+        return hit[1], hit[2], hit[3]
 
     def _result(self, item: Item, hyp: Hypothesis | None) -> PlanResult:
         triplets = item.encoding.triplets

@@ -32,7 +32,7 @@ from app.translator.errors import (
 )
 from app.translator.featurizer import _LRU, Featurizer, map_fingerprint
 from app.translator.paths import most_likely_path
-from app.translator.plans import MAX_BEAM, PlanRequest, PlanResult
+from app.translator.plans import PlanRequest, PlanResult, check_requests
 from app.translator.store import StoredModel, load_model
 
 __all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
@@ -96,14 +96,7 @@ class Translator:
 
     def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
         """Plan every request; requests with the same beam size share one forward pass."""
-        for i, r in enumerate(requests):
-            if not isinstance(r.beam_size, int) or not 1 <= r.beam_size <= MAX_BEAM:
-                raise TranslatorInputError(f"request {i}: beam_size must be 1..{MAX_BEAM}, "
-                                           f"got {r.beam_size!r}")
-            if r.start not in r.map.node_index():
-                raise UnknownStart(r.start, r.map.id)
-            if not isinstance(r.instruction, str) or not r.instruction.strip():
-                raise EmptyInstruction(f"request {i}: the instruction is empty")
+        check_requests(requests)
         out: list[PlanResult | None] = [None] * len(requests)
         for beam in sorted({r.beam_size for r in requests}):
             idx = [i for i, r in enumerate(requests) if r.beam_size == beam]

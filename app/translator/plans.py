@@ -6,8 +6,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from app.maps.schema import Edge, NavMap
+from app.translator.errors import EmptyInstruction, TranslatorInputError, UnknownStart
 
-__all__ = ["MAX_BEAM", "PlanRequest", "PlanResult", "edge_plan"]
+__all__ = ["MAX_BEAM", "PlanRequest", "PlanResult", "check_requests", "edge_plan"]
 
 MAX_BEAM = 16
 
@@ -18,6 +19,19 @@ class PlanRequest:
     start: str
     instruction: str
     beam_size: int = 1
+
+
+def check_requests(requests: Sequence[PlanRequest]) -> None:
+    """Raise the input error of the first bad request, naming it when there are several."""
+    for i, r in enumerate(requests):
+        which = f"request {i}: " if len(requests) > 1 else ""
+        if not isinstance(r.beam_size, int) or not 1 <= r.beam_size <= MAX_BEAM:
+            raise TranslatorInputError(f"{which}beam_size must be 1..{MAX_BEAM}, "
+                                       f"got {r.beam_size!r}")
+        if r.start not in r.map.node_index():
+            raise UnknownStart(r.start, r.map.id)
+        if not isinstance(r.instruction, str) or not r.instruction.strip():
+            raise EmptyInstruction(f"{which}the instruction is empty")
 
 
 @dataclass
