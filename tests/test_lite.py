@@ -143,6 +143,25 @@ def test_on_a_map_it_has_not_seen_both_engines_plan_without_memory() -> None:
     _same(lite.plan(edited, ex.start, ex.instruction), ref.plan(edited, ex.start, ex.instruction))
 
 
+@needs_data
+def test_both_engines_read_a_new_maps_driven_routes_alike() -> None:
+    lite, ref = LiteTranslator.load(DEFAULT_MODEL), Translator.load(DEFAULT_MODEL)
+    examples, maps = load_split(DEFAULT_DATA_DIR, "dev")
+    ex = examples[0]
+    doc = maps[ex.map_id].model_dump(mode="json", exclude_none=True)
+    doc["id"] = "edited"
+    doc["edges"].append({"source": ex.start, "behavior": "oio", "target": ex.start})
+    doc["routes"] = [{"plan": " ".join([e.start, *(f"{s.behavior} {s.target}" for s in e.plan)])}
+                     for e in examples if e.map_id == ex.map_id]
+    driven = NavMap.model_validate(doc)
+    graph = lite.featurizer.graph(driven)
+    assert lite.net.known(graph, lite.featurizer.encoding(graph, ex.start), ex.start).any()
+    for other in [e for e in examples if e.map_id == ex.map_id][:6]:
+        a, b = (t.plan(driven, other.start, other.instruction) for t in (lite, ref))
+        _same(a, b)
+        assert a.behaviors == other.behaviors  # its own route, read back as counts
+
+
 # --- errors ----------------------------------------------------------------------------
 
 

@@ -11,14 +11,20 @@ from map_factory import place_level_doc
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph, Step
 from app.graph.mask import NEG_INF
-from app.maps.schema import NavMap
+from app.maps.schema import NavMap, Route
 from app.translator.batch import collate
 from app.translator.cfruns import RUN_CHOICES, token
 from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
 from app.translator.interface import build_model
 from app.translator.mapkeys import map_key
-from app.translator.routes import RouteTable, entry_of_start, route_key, run_pairs
+from app.translator.routes import (
+    RouteTable,
+    driven_counts,
+    entry_of_start,
+    route_key,
+    run_pairs,
+)
 from app.translator.store import load_model, save_model
 
 NAVMAP = NavMap.model_validate(place_level_doc())
@@ -149,3 +155,58 @@ def test_the_route_memory_survives_the_model_store(tmp_path) -> None:
     loaded, _, _ = load_model(tmp_path / "m")
     assert loaded._route_table().counts == model._route_table().counts
     assert loaded._route_table().support == model._route_table().support
+
+
+# --- routes driven on the map itself ------------------------------------------------
+
+
+def _driven(*plans: str) -> NavMap:
+    return NAVMAP.model_copy(update={"routes": [Route(plan=p) for p in plans]})
+
+
+def test_a_maps_driven_routes_give_known_counts_without_any_training() -> None:
+    navmap = _driven("O-1 oor C-1 cf C-1 cf C-1 cf C-1 iol O-3", "O-1 ool C-1 iol O-2")
+    graph = BehavioralGraph(navmap)
+    key = map_key(graph)
+    assert driven_counts(graph, key) == {route_key(KEY, "O-1 oor C-1", "C-1 iol O-3"): 3,
+                                         route_key(KEY, "O-1 ool C-1", "C-1 iol O-2"): 0}
+    featurizer = Featurizer.build(EXAMPLES, {NAVMAP.id: NAVMAP})
+    encoding = featurizer.encoding(graph, "O-1")
+    names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
+             for t in encoding.triplets]
+    known = RouteTable().known(graph, encoding, "O-1", key).matrix  # an empty memory
+    assert known[1 + names.index("O-1 oor C-1"), names.index("C-1 iol O-3")] == 1 + 3
+    assert known[1 + names.index("O-1 ool C-1"), names.index("C-1 iol O-2")] == 1 + 0
+    assert int((known > 0).sum()) == 2
+
+
+def test_driven_routes_win_over_training_and_disagreeing_routes_say_nothing() -> None:
+    table = _table()  # training taught 2 loops between oor and iol O-3
+    featurizer = Featurizer.build(EXAMPLES, {NAVMAP.id: NAVMAP})
+    pair = ("O-1 oor C-1", "C-1 iol O-3")
+
+    def cell(navmap: NavMap) -> int:
+        graph = BehavioralGraph(navmap)
+        encoding = featurizer.encoding(graph, "O-1")
+        names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
+                 for t in encoding.triplets]
+        matrix = table.known(graph, encoding, "O-1", map_key(graph)).matrix
+        return int(matrix[1 + names.index(pair[0]), names.index(pair[1])])
+
+    assert cell(NAVMAP) == 1 + 2
+    assert cell(_driven("O-1 oor C-1 cf C-1 iol O-3")) == 1 + 1
+    disagree = _driven("O-1 oor C-1 cf C-1 iol O-3", "O-1 oor C-1 iol O-3")
+    assert not driven_counts(BehavioralGraph(disagree), KEY)
+    assert cell(disagree) == 1 + 2  # no driven count: training's stands
+
+
+def test_known_counts_follow_the_maps_routes_with_no_stale_cache() -> None:
+    model, featurizer = _model()
+    model.eval()
+    for loops in (0, 4, 1):  # the same (map, start) again with other routes: no stale cache
+        navmap = _driven(f"O-1 oor C-1{' cf C-1' * loops} iol O-3")
+        batch = featurizer.batch([(navmap, "O-1", "go out right")])
+        known = model._known(batch, None)[0]
+        names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
+                 for t in batch.encodings[0].triplets]
+        assert known[1 + names.index("O-1 oor C-1"), names.index("C-1 iol O-3")] == 1 + loops

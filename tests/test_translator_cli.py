@@ -72,3 +72,49 @@ def test_plan_prints_plan_path_and_attention(trained: tuple[Path, Path]) -> None
     bad = runner.invoke(app, ["plan", "--model", str(model), "--map",
                               str(data / "maps" / "two-halls.json"), "--start", "Z-9", "go"])
     assert bad.exit_code == 1 and "Z-9" in bad.output
+
+
+@pytest.fixture(scope="module")
+def routes_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
+    root = tmp_path_factory.mktemp("routes")
+    data = write_fixture_dataset(root / "data")
+    result = runner.invoke(app, ["train", "--row", "edge-pointer-routes", "--data", str(data),
+                                 "--out", str(root / "model"), "--epochs", "1",
+                                 "--run-dir", str(root / "run")])
+    assert result.exit_code == 0, result.output
+    return data, root / "model", root / "run"
+
+
+def test_evaluate_gives_maps_driven_routes_and_scores_the_other_half(
+        routes_run: tuple[Path, Path, Path], tmp_path: Path) -> None:
+    data, model, _ = routes_run
+    out = tmp_path / "scores.json"
+    args = ["evaluate", "--model", str(model), "--data", str(data), "--split", "train"]
+    result = runner.invoke(app, [*args, "--routes-per-map", "2", "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "driven routes: 2 plans" in result.output  # the fixture has one map
+    doc = json.loads(out.read_text())
+    whole = runner.invoke(app, args)
+    assert doc["routes_per_map"] == 2 and 0 < doc["n"] < int(whole.output.split("(")[1].split()[0])
+    bad = runner.invoke(app, [*args, "--routes-per-map", "-1"])
+    assert bad.exit_code == 2 and "--routes-per-map takes 0 or more" in bad.output
+
+
+def test_routes_curve_writes_one_row_per_count(routes_run: tuple[Path, Path, Path],
+                                               tmp_path: Path) -> None:
+    data, _, run = routes_run
+    out = tmp_path / "curve.md"
+    result = runner.invoke(app, ["routes-curve", "--runs", str(run), "--data", str(data),
+                                 "--split", "train", "--counts", "0", "--counts", "3",
+                                 "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    text = out.read_text()
+    assert "navplan routes-curve --runs" in text and "--counts 0 --counts 3" in text
+    rows = [line for line in text.splitlines() if line.startswith(("| 0 |", "| 3 |"))]
+    assert len(rows) == 2 and rows[0].split("|")[2].strip() == "0"
+    doc = json.loads(out.with_suffix(".json").read_text())
+    assert [p["routes_per_map"] for p in doc["points"]] == [0, 3]
+    assert doc["points"][0]["scored"] == doc["points"][1]["scored"]
+    unfinished = runner.invoke(app, ["routes-curve", "--runs", str(tmp_path), "--data",
+                                     str(data), "--split", "train", "--out", str(out)])
+    assert unfinished.exit_code == 1 and "not a training run folder" in unfinished.output

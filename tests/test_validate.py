@@ -238,3 +238,36 @@ def test_summarize_counts() -> None:
     s = summarize(load_map(place_level_doc()))
     assert s["nodes"] == 7 and s["edges"] == 15
     assert s["node_types"]["corridor"] == 2 and s["behaviors"]["iol"] == 3
+
+
+# --- driven routes ----------------------------------------------------------------
+
+
+def test_driven_routes_that_run_on_the_map_are_kept_and_counted() -> None:
+    doc = place_level_doc()
+    doc["routes"] = [{"plan": "O-1 oor C-1 cf C-1 cf C-1 iol O-3"}, {"plan": "O-1"}]
+    navmap = load_map(doc)
+    assert [r.plan for r in navmap.routes or []] == [r["plan"] for r in doc["routes"]]
+    assert summarize(navmap)["routes"] == 2
+    assert summarize(load_map(place_level_doc()))["routes"] == 0
+    assert "routes" not in load_map(place_level_doc()).model_dump(exclude_none=True)
+
+
+@pytest.mark.parametrize(("route", "where", "message"), [
+    ({"plan": "O-1 oor C-1 cf C-9"}, "routes[1].plan",
+     "step 2 (C-1 cf C-9) is not an edge of the map"),
+    ({"plan": "O-1 oor C-1 iol"}, "routes[1].plan", "it has 4 words, not an odd number"),
+    ({"plan": "Q-7 oor C-1"}, "routes[1].plan", "the start 'Q-7' is not a node of the map"),
+    ({"plan": "O-1 ior C-1"}, "routes[1].plan", "step 1 (O-1 ior C-1) is not an edge"),
+    ({"plan": "   "}, "routes[1].plan", "the plan is only whitespace"),
+    ({"plan": ""}, "routes[1].plan", "at least 1 character"),
+    ({"route": "O-1"}, "routes[1].plan", "Field required"),
+])
+def test_a_driven_route_that_cannot_run_is_an_error_at_its_location(
+        route: dict[str, Any], where: str, message: str) -> None:
+    doc = place_level_doc()
+    doc["routes"] = [{"plan": "O-1 oor C-1"}, route]
+    report = validate_map(doc)
+    assert not report.ok
+    assert any(p.location == where and message in p.message for p in report.errors), \
+        [str(p) for p in report.errors]

@@ -103,16 +103,32 @@ def evaluate(
     beam: Annotated[int, typer.Option(help="beam size")] = 1,
     engine: Annotated[str, typer.Option(
         help="torch (batched), or numpy (edge pointers, one plan at a time)")] = "torch",
+    routes_per_map: Annotated[int | None, typer.Option(
+        help="split each map's examples in two seeded halves, give the map up to N plans "
+             "of the first as driven routes, and score the second (0: no routes, same "
+             "scored half)")] = None,
+    routes_seed: Annotated[int, typer.Option(help="seed of that split")] = 0,
 ) -> None:
     """Print EM, F1, ED, GM, the share of invalid plans and accuracy by plan length."""
     from app.data.dataset import load_split
 
     if engine not in ("torch", "numpy"):
         _fail(f"--engine takes torch or numpy, not {engine!r}", 2)
+    if routes_per_map is not None and routes_per_map < 0:
+        _fail(f"--routes-per-map takes 0 or more, not {routes_per_map}", 2)
     try:
         examples, split_maps = load_split(data, split, maps_dir=maps)
         if not examples:
             _fail(f"split {split!r} in {data} has no examples")
+        if routes_per_map is not None:
+            from app.data.driven import split_for_routes
+
+            examples, split_maps = split_for_routes(examples, split_maps,
+                                                    per_map=routes_per_map, seed=routes_seed)
+            given = sum(len(m.routes or ()) for m in split_maps.values())
+            typer.echo(f"driven routes: {given} plans of the split given to their maps "
+                       f"(at most {routes_per_map} a map, seed {routes_seed}); scoring the "
+                       f"other half")
         if engine == "numpy":
             from app.lite.translator import LiteTranslator, evaluate_examples
 
@@ -137,7 +153,10 @@ def evaluate(
         typer.echo(f"  {r['length']:>3} behaviors: {r['em']:6.2f}%  (n={r['n']})")
     if json_out is not None:
         doc = {"model": stored.name, "version": stored.version, "data": str(data),
-               "split": split, "beam_size": beam, **scores.to_dict()}
+               "split": split, "beam_size": beam,
+               **({"routes_per_map": routes_per_map, "routes_seed": routes_seed}
+                  if routes_per_map is not None else {}),
+               **scores.to_dict()}
         json_out.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
 
 
@@ -208,9 +227,53 @@ def table3(
     typer.echo(f"wrote {path}")
 
 
+def routes_curve(
+    runs: Annotated[list[Path] | None, typer.Option(
+        "--runs", help="finished held-out-maps run folders (repeatable; default the "
+        "edge-pointer-routes held-out runs under runs/table3)")] = None,
+    data: Annotated[Path, typer.Option(help="folder of the held-out split")
+                    ] = ROOT / "runs" / "data" / "heldout",
+    split: Annotated[str, typer.Option(help="the split of maps the runs never saw")
+                     ] = "heldout",
+    counts: Annotated[list[int] | None, typer.Option(
+        "--counts", help="driven routes per map (repeatable; default 0 5 10 20 40)")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the halving")] = 0,
+    out: Annotated[Path, typer.Option(help="the report")] = ROOT / "docs" / "driven-routes.md",
+) -> None:
+    """Score held-out-maps runs on their unseen maps given 0, 5, 10, ... driven routes each."""
+    import json
+
+    from app.translator.routecurve import COUNTS, curve_markdown, route_curve
+
+    dirs = runs or sorted((ROOT / "runs" / "table3" / "edge-pointer-routes").glob("s*/heldout"))
+    if not dirs:
+        _fail("no finished run folders: give --runs, or run make table3 first")
+    chosen = tuple(counts) if counts else COUNTS
+    if bad := [n for n in chosen if n < 0]:
+        _fail(f"--counts takes 0 or more, not {bad[0]}", 2)
+    try:
+        doc = route_curve([Path(d) for d in dirs], data, split, counts=chosen, seed=seed)
+    except _errors() as err:
+        _fail(str(err))
+    from app.translator.results import shown_path
+
+    shown = [shown_path(Path(d)) for d in dirs]
+    doc["runs"], doc["data"] = shown, shown_path(data)
+    command = "navplan routes-curve" + (
+        "" if runs is None else "".join(f" --runs {d}" for d in shown)) + (
+        "" if counts is None else "".join(f" --counts {n}" for n in chosen))
+    text = curve_markdown(doc, command)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    out.with_suffix(".json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    typer.echo(text)
+    typer.echo(f"wrote {out}")
+
+
 def register(app: typer.Typer) -> None:
     """Add the translator commands to the root ``navplan`` app."""
     app.command("train")(train)
     app.command("evaluate")(evaluate)
     app.command("plan")(plan)
     app.command("table3")(table3)
+    app.command("routes-curve")(routes_curve)

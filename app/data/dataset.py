@@ -16,7 +16,8 @@ from app.maps.notation import format_triplets, map_from_triplets
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid, load_map
 
-__all__ = ["DEFAULT_DATA_DIR", "DatasetError", "Example", "load_split", "parse_answer"]
+__all__ = ["DEFAULT_DATA_DIR", "DatasetError", "Example", "format_answer", "load_split",
+           "parse_answer"]
 
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared/data/behavioral-navigation"
 SUFFIXES = ("instruction", "answer", "map")
@@ -51,6 +52,11 @@ def parse_answer(answer: str) -> tuple[str, tuple[Step, ...]]:
         raise DatasetError(f"answer must alternate node behavior node ...: {answer!r}")
     steps = tuple(Step(tokens[i], tokens[i + 1]) for i in range(1, len(tokens), 2))
     return tokens[0], steps
+
+
+def format_answer(start: str, plan: Sequence[Step]) -> str:
+    """The inverse of :func:`parse_answer`: ``O-3 ool C-2 cf C-2``."""
+    return " ".join([start, *(f"{s.behavior} {s.target}" for s in plan)])
 
 
 def _read_lines(path: Path) -> list[str]:
@@ -117,12 +123,9 @@ def write_split(data_dir: str | Path, split: str, examples: Sequence[Example],
     """Write examples in the dataset layout (used for held-out splits and fixtures)."""
     root = Path(data_dir)
     (root / "maps").mkdir(parents=True, exist_ok=True)
-    def answer(ex: Example) -> str:
-        return " ".join([ex.start, *(f"{s.behavior} {s.target}" for s in ex.plan)])
-
     files = {
         "instruction": [ex.instruction for ex in examples],
-        "answer": [answer(ex) for ex in examples],
+        "answer": [format_answer(ex.start, ex.plan) for ex in examples],
         "map": [ex.map_id for ex in examples],
         "graph": [format_triplets(maps[ex.map_id]) for ex in examples],
     }

@@ -22,7 +22,14 @@ from app.translator.errors import ModelStoreError, TranslatorError
 from app.translator.featurizer import _LRU
 from app.translator.item import Item
 from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
-from app.translator.plans import PlanRequest, PlanResult, check_requests, edge_plan
+from app.translator.plans import (
+    PlanRequest,
+    PlanResult,
+    check_requests,
+    edge_plan,
+    reads_driven_routes,
+    route_warnings,
+)
 from app.translator.runtokens import expand, split_token
 from app.translator.storefiles import StoredModel, read_model_folder
 
@@ -48,6 +55,7 @@ class LiteTranslator:
         self.stored = stored
         self.name, self.version = stored.name, stored.version
         self._cache = _LRU(GRAPH_CACHE)
+        self.reads_routes = reads_driven_routes(stored.model_config)
 
     @classmethod
     def load(cls, directory: str | Path) -> LiteTranslator:
@@ -88,7 +96,9 @@ class LiteTranslator:
         item = fz.item(fz.graph(navmap), start, instruction)
         if not item.encoding.triplets:  # nothing to point at: the one step is stop
             return PlanResult(behaviors=[], path=[start], goal=start, score=0.0, triplets=[],
-                              attention=[[]], warnings=list(item.warnings), decode_steps=1)
+                              attention=[[]], decode_steps=1,
+                              warnings=[*item.warnings,
+                                        *route_warnings(navmap, self.reads_routes)])
         edges, known, moves = self._graph_parts(item)
         state = self.net.start(item.word_ids, edges, known)
         hyps = beam_search(self.net, state, item.graph, item.encoding, start,
@@ -97,7 +107,7 @@ class LiteTranslator:
         results = [self._result(item, h) for h in hyps] or [self._result(item, None)]
         best = results[0]
         best.alternatives = results[1:]
-        best.warnings = list(item.warnings)
+        best.warnings = [*item.warnings, *route_warnings(navmap, self.reads_routes)]
         return best
 
     def _graph_parts(self, item: Item) -> tuple[Any, Any, Moves]:

@@ -24,6 +24,7 @@ __all__ = [
     "LANDMARK_TYPES",
     "MAX_EDGES",
     "MAX_NODES",
+    "MAX_ROUTES",
     "NODE_TYPES",
     "OPEN_TYPES",
     "ROOM_TYPES",
@@ -31,6 +32,7 @@ __all__ = [
     "Landmark",
     "NavMap",
     "Node",
+    "Route",
 ]
 
 BehaviorName = Literal[
@@ -68,6 +70,8 @@ BEHAVIOR_RULES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
 
 MAX_NODES = 5_000
 MAX_EDGES = 20_000
+MAX_ROUTES = 10_000
+MAX_ROUTE_CHARS = 4_000
 ID_PATTERN = r"^[A-Za-z0-9_.:@#\-]{1,64}$"
 
 Identifier = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-")]
@@ -120,12 +124,28 @@ class Edge(_Strict):
         return f"{self.behavior}[{','.join(lm.token() for lm in self.landmarks)}]"
 
 
+class Route(_Strict):
+    """A route driven on the map, in the dataset's plan notation: the start, then a
+    behavior and the place it reaches for every step (``O-3 ool C-2 cf C-2 iol R-1``).
+
+    On a place-level map a corridor is one node, so the map cannot say how many
+    ``cf`` steps lie between two of its doors; routes driven on it can, and the
+    edge-pointer translator reads those counts when it plans on the map.
+    """
+
+    plan: Annotated[str, Field(min_length=1, max_length=MAX_ROUTE_CHARS)]
+
+    def tokens(self) -> list[str]:
+        return self.plan.split()
+
+
 class NavMap(_Strict):
     """A whole map. Use :func:`app.maps.validate_map` to check it beyond its schema."""
 
     id: Identifier
     nodes: Annotated[list[Node], Field(min_length=1, max_length=MAX_NODES)]
     edges: Annotated[list[Edge], Field(max_length=MAX_EDGES)]
+    routes: Annotated[list[Route], Field(max_length=MAX_ROUTES)] | None = None
 
     def node_index(self) -> dict[str, Node]:
         return {n.id: n for n in self.nodes}

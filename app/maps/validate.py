@@ -17,7 +17,15 @@ from typing import Any, Literal
 
 from pydantic import ValidationError
 
-from app.maps.schema import BEHAVIOR_RULES, BEHAVIORS, MAX_EDGES, MAX_NODES, NODE_TYPES, NavMap
+from app.maps.schema import (
+    BEHAVIOR_RULES,
+    BEHAVIORS,
+    MAX_EDGES,
+    MAX_NODES,
+    MAX_ROUTES,
+    NODE_TYPES,
+    NavMap,
+)
 
 __all__ = ["MapInvalid", "Problem", "ValidationReport", "load_map", "validate_map"]
 
@@ -138,6 +146,38 @@ def _semantic_problems(doc: dict[str, Any]) -> list[Problem]:
                     f"edges[{i}].{role}",
                     f"'{beh}' needs a {role} of type {'/'.join(sorted(allowed))}, "
                     f"but {nid!r} is a {types[nid]}"))
+    problems.extend(_route_problems(doc.get("routes"), types, set(seen_edges)))
+    return problems
+
+
+def _route_problems(routes: Any, nodes: dict[str, str], edges: set[tuple[str, str, str]]
+                    ) -> list[Problem]:
+    """Each driven route must run on the map: every step one of its edges."""
+    problems: list[Problem] = []
+    routes = _as_list(routes)
+    if len(routes) > MAX_ROUTES:
+        return [Problem("routes", f"{len(routes)} routes, more than the {MAX_ROUTES} allowed")]
+    for i, route in enumerate(routes):
+        plan = route.get("plan") if isinstance(route, dict) else None
+        if not isinstance(plan, str) or not plan:
+            continue  # the schema reports it
+        where, tokens = f"routes[{i}].plan", plan.split()
+        if not tokens:
+            problems.append(Problem(where, "the plan is only whitespace"))
+            continue
+        if len(tokens) % 2 == 0:
+            problems.append(Problem(where, "a plan alternates place, behavior, place, ...: "
+                                    f"it has {len(tokens)} words, not an odd number"))
+            continue
+        if tokens[0] not in nodes:
+            problems.append(Problem(where, f"the start {tokens[0]!r} is not a node of the map"))
+            continue
+        for k in range(1, len(tokens), 2):
+            step = (tokens[k - 1], tokens[k], tokens[k + 1])
+            if step not in edges:
+                problems.append(Problem(where, f"step {(k + 1) // 2} ({' '.join(step)}) "
+                                        "is not an edge of the map"))
+                break
     return problems
 
 
@@ -208,4 +248,5 @@ def summarize(m: NavMap) -> dict[str, Any]:
         "edges": len(m.edges),
         "node_types": dict(Counter(n.type for n in m.nodes)),
         "behaviors": dict(Counter(e.behavior for e in m.edges)),
+        "routes": len(m.routes or ()),
     }

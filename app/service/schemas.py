@@ -165,6 +165,7 @@ class MapSummary(_Out):
     edges: int = Field(description="also the number of triplets the map encodes to")
     node_types: dict[str, int]
     behaviors: dict[str, int]
+    routes: int = Field(0, description="driven routes whose cf counts the translator reads")
     granularity: str
     read_only: bool = Field(description="bundled with the service")
     etag: str

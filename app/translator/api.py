@@ -32,7 +32,13 @@ from app.translator.errors import (
 )
 from app.translator.featurizer import _LRU, Featurizer, map_fingerprint
 from app.translator.paths import most_likely_path
-from app.translator.plans import PlanRequest, PlanResult, check_requests
+from app.translator.plans import (
+    PlanRequest,
+    PlanResult,
+    check_requests,
+    reads_driven_routes,
+    route_warnings,
+)
 from app.translator.store import StoredModel, load_model
 
 __all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
@@ -80,6 +86,7 @@ class Translator:
         self.config: dict[str, Any] = stored.config
         self._graph_cache = _LRU(GRAPH_CACHE)
         self._cacheable = hasattr(model, "encode_graph") and stored.model_config.use_graph
+        self.reads_routes = reads_driven_routes(stored.model_config)
 
     @classmethod
     def load(cls, directory: str | Path) -> Translator:
@@ -136,7 +143,8 @@ class Translator:
         path, warnings = _node_path(graph, start, d, [
             (t.edge.source, t.edge.behavior, t.edge.target) for t in enc.triplets])
         if top:
-            warnings = [*batch.warnings[row], *warnings]
+            warnings = [*batch.warnings[row], *warnings,
+                        *route_warnings(graph.map, self.reads_routes)]
         attention = d.attention if d.attends_to == "triplets" else []
         if top and d.attends_to != "triplets":
             warnings.append("this model attends to the instruction's words, not to the map; "

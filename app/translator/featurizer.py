@@ -32,10 +32,12 @@ CACHE_SIZE = 4096
 
 
 def map_fingerprint(navmap: NavMap) -> tuple[str, int]:
-    """Id plus a hash of the edges: a replaced map with the same id gets new cache entries."""
+    """Id plus a hash of the nodes, edges and driven routes: a replaced map with the same
+    id gets new cache entries."""
     edges = tuple((e.source, e.attr_token(), e.target) for e in navmap.edges)
     nodes = tuple(n.id for n in navmap.nodes)
-    return navmap.id, hash((nodes, edges))
+    routes = tuple(r.plan for r in navmap.routes or ())
+    return navmap.id, hash((nodes, edges, routes))
 
 
 class _LRU:

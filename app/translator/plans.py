@@ -6,9 +6,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from app.maps.schema import Edge, NavMap
+from app.translator.config import ModelConfig
 from app.translator.errors import EmptyInstruction, TranslatorInputError, UnknownStart
 
-__all__ = ["MAX_BEAM", "PlanRequest", "PlanResult", "check_requests", "edge_plan"]
+__all__ = ["MAX_BEAM", "PlanRequest", "PlanResult", "check_requests", "edge_plan",
+           "reads_driven_routes", "route_warnings"]
 
 MAX_BEAM = 16
 
@@ -32,6 +34,19 @@ def check_requests(requests: Sequence[PlanRequest]) -> None:
             raise UnknownStart(r.start, r.map.id)
         if not isinstance(r.instruction, str) or not r.instruction.strip():
             raise EmptyInstruction(f"{which}the instruction is empty")
+
+
+def reads_driven_routes(config: ModelConfig) -> bool:
+    """Whether a model reads the cf counts of a map's driven routes (its route memory)."""
+    return config.decoder == "edge" and config.route_memory and config.memory_dropout < 1.0
+
+
+def route_warnings(navmap: NavMap, reads_routes: bool) -> list[str]:
+    """The warning a plan carries when its map has driven routes that the model ignores."""
+    if not navmap.routes or reads_routes:
+        return []
+    return [f"map {navmap.id!r} has {len(navmap.routes)} driven routes, but this model has "
+            "no route memory and plans without their cf counts"]
 
 
 @dataclass

@@ -16,8 +16,9 @@ This is navplan's own model, built on the paper's future-work ideas:
   not seen gets none, and training drops the memory for a share of the examples
   so that the model also plans without it;
 - a route memory (``route_memory``, :mod:`app.translator.routes`): the cf counts
-  between entry and exit edges that training routes showed on a known map, read
-  as a feature of each candidate exit and as the count once the exit is chosen.
+  between entry and exit edges that training routes showed on a known map, or
+  that the routes driven on a map (``NavMap.routes``) show, read as a feature of
+  each candidate exit and as the count once the exit is chosen.
 
 Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttention``
 → ``EdgePointerModel``.
@@ -43,7 +44,7 @@ from app.translator.featurizer import _LRU, Featurizer
 from app.translator.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
 from app.translator.model import BiGRU
 from app.translator.paths import edge_decoded
-from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
+from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable, routes_fingerprint
 
 __all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
 
@@ -259,10 +260,11 @@ class EdgePointerModel(nn.Module):
                 continue
             graph, start, enc = batch.graphs[row], batch.starts[row], batch.encodings[row]
             key = self.features.key(graph)
-            cached: KnownCounts | None = self._known_cache.get((key, start))
+            cache_key = (key, start, routes_fingerprint(graph.map))
+            cached: KnownCounts | None = self._known_cache.get(cache_key)
             if cached is None:
                 cached = table.known(graph, enc, start, key)
-                self._known_cache.put((key, start), cached)
+                self._known_cache.put(cache_key, cached)
             own = (table.own_keys(batch.gold[row], graph, key)
                    if self.training and batch.gold is not None else frozenset())
             rows, cols, values = cached.cells(own)

@@ -18,6 +18,11 @@ unknown pairs that a new route will bring. The table travels with the weights
 as two fixed-size buffers (:meth:`RouteTable.to_tensors`); a map the model has
 not seen, or one whose structure changed, finds no entries.
 
+A map can also bring its own: the routes driven on it (``NavMap.routes``, in
+the plan notation) give counts the same way, without any training, and they
+take precedence over what training taught (:func:`driven_counts`). A handful of
+routes per corridor is what turns a new building into a known one.
+
 >>> from app.data.dataset import Step
 >>> run_pairs("O-1", [Step("ool", "C-1"), Step("cf", "C-1"), Step("cf", "C-1"),
 ...                   Step("iol", "R-2")], corridors={"C-1"})
@@ -26,6 +31,7 @@ not seen, or one whose structure changed, finds no entries.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections.abc import Iterable, Mapping, Sequence
 from collections.abc import Set as AbstractSet
@@ -33,12 +39,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.data.dataset import Example, Step
+from app.data.dataset import Example, Step, parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding
+from app.maps.schema import NavMap
 
-__all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "entry_of_start", "route_key",
-           "run_pairs"]
+__all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "driven_counts", "entry_of_start",
+           "route_key", "routes_fingerprint", "run_pairs"]
 
 ROUTE_CAPACITY = 32768  # (map, entry, exit) keys a model can remember
 CF = "cf"
@@ -77,6 +84,41 @@ def run_pairs(start: str, plan: Sequence[Step], *, corridors: Iterable[str]
 
 def _corridors(graph: BehavioralGraph) -> set[str]:
     return {e.source for e in graph.map.edges if e.behavior == CF and e.source == e.target}
+
+
+def _consistent(runs: Iterable[tuple[int, int]]) -> tuple[dict[int, int], dict[int, int]]:
+    """Counts and support of (route key, count) observations; keys that disagree dropped."""
+    seen: dict[int, set[int]] = {}
+    support: dict[int, int] = {}
+    for key, run in runs:
+        seen.setdefault(key, set()).add(run)
+        support[key] = support.get(key, 0) + 1
+    counts = {k: next(iter(v)) for k, v in seen.items() if len(v) == 1}
+    return counts, {k: support[k] for k in counts}
+
+
+def routes_fingerprint(navmap: NavMap) -> int:
+    """A hash of the map's driven routes (0 for none): caches of known counts key by it."""
+    return hash(tuple(r.plan for r in navmap.routes)) if navmap.routes else 0
+
+
+def driven_counts(graph: BehavioralGraph, map_key: int) -> Mapping[int, int]:
+    """Route key → cf count from the routes driven on the map (``NavMap.routes``)."""
+    routes = graph.map.routes
+    if not routes:
+        return {}
+    return _driven(map_key, frozenset(_corridors(graph)), tuple(r.plan for r in routes))
+
+
+@functools.lru_cache(maxsize=256)
+def _driven(map_key: int, corridors: frozenset[str], plans: tuple[str, ...]
+            ) -> Mapping[int, int]:
+    def runs() -> Iterable[tuple[int, int]]:
+        for plan in plans:
+            start, steps = parse_answer(plan)
+            for entry, exit_, run in run_pairs(start, steps, corridors=corridors):
+                yield route_key(map_key, entry, exit_), run
+    return _consistent(runs())[0]
 
 
 @dataclass(frozen=True)
@@ -131,16 +173,13 @@ class RouteTable:
     def build(cls, examples: Iterable[Example], graphs: Mapping[str, BehavioralGraph],
               map_key: Mapping[str, int]) -> RouteTable:
         """From training examples; ``map_key`` gives each map id its structure key."""
-        seen: dict[int, set[int]] = {}
-        support: dict[int, int] = {}
-        for ex in examples:
-            graph = graphs[ex.map_id]
-            for entry, exit_, run in run_pairs(ex.start, ex.plan, corridors=_corridors(graph)):
-                key = route_key(map_key[ex.map_id], entry, exit_)
-                seen.setdefault(key, set()).add(run)
-                support[key] = support.get(key, 0) + 1
-        counts = {k: next(iter(v)) for k, v in seen.items() if len(v) == 1}
-        return cls(counts, {k: support[k] for k in counts})
+        def runs() -> Iterable[tuple[int, int]]:
+            for ex in examples:
+                graph = graphs[ex.map_id]
+                for entry, exit_, run in run_pairs(ex.start, ex.plan,
+                                                   corridors=_corridors(graph)):
+                    yield route_key(map_key[ex.map_id], entry, exit_), run
+        return cls(*_consistent(runs()))
 
     def own_keys(self, example: Example, graph: BehavioralGraph, map_key: int) -> set[int]:
         """Keys that only ``example`` supports: what leaving it out makes unknown."""
@@ -151,10 +190,12 @@ class RouteTable:
 
     def known(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str,
               map_key: int) -> KnownCounts:
-        """The known counts between the encoding's edges (see :class:`KnownCounts`)."""
+        """The known counts between the encoding's edges (see :class:`KnownCounts`): the
+        map's driven routes first, then what training taught."""
         triplets = encoding.triplets
         cells: list[tuple[int, int, int, int]] = []  # row, col, 1 + count, key
-        if not self.counts:
+        driven = driven_counts(graph, map_key)
+        if not self.counts and not driven:
             return KnownCounts(len(triplets), (), (), (), ())
         corridors = _corridors(graph)
         names = [_edge(t.edge.source, t.edge.behavior, t.edge.target) for t in triplets]
@@ -172,7 +213,7 @@ class RouteTable:
                 entries.append((0, entry_of_start(start)))
             for row, entry in entries:
                 key = route_key(map_key, entry, names[j])
-                count = self.counts.get(key)
+                count = driven.get(key, self.counts.get(key))
                 if count is not None:
                     cells.append((row, j, 1 + count, key))
         rows, cols, values, keys = zip(*cells, strict=True) if cells else ((), (), (), ())

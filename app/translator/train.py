@@ -42,7 +42,8 @@ from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
 from app.translator.interface import build_model
 
-__all__ = ["RunMismatch", "RunResult", "epoch_batches", "load_embeddings", "train_run"]
+__all__ = ["RunMismatch", "RunResult", "epoch_batches", "load_embeddings", "load_run",
+           "train_run"]
 
 Data = tuple[Sequence[Example], dict[str, NavMap]]
 
@@ -266,6 +267,23 @@ def _epoch(model: torch.nn.Module, optim: torch.optim.Optimizer, items: Sequence
             "dev_invalid": round(scores.invalid, 3), "train_seconds": round(train_s, 1),
             "seconds": round(time.perf_counter() - t0, 1),
             "cpu_seconds": round(time.process_time() - cpu0, 1)}
+
+
+def load_run(run_dir: str | Path) -> RunResult:
+    """A finished run's best model, read from its folder alone (no training data needed:
+    the map and route memories are buffers of the weights)."""
+    run_dir = Path(run_dir)
+    try:
+        doc = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+        mc, tc = ModelConfig.from_dict(doc["model"]), TrainConfig.from_dict(doc["train"])
+        featurizer = Featurizer.from_dict(
+            json.loads((run_dir / "featurizer.json").read_text(encoding="utf-8")))
+    except (OSError, KeyError, ValueError) as err:
+        raise RunMismatch(f"{run_dir} is not a training run folder: {err}") from err
+    if not (run_dir / "done.json").exists() or not (run_dir / "best.pt").exists():
+        raise RunMismatch(f"the run in {run_dir} has not finished (no done.json or best.pt)")
+    model = build_model(mc, featurizer, None)
+    return _load_finished(run_dir, model, featurizer, mc, tc, cached=True)
 
 
 def _load_finished(run_dir: Path, model: torch.nn.Module, featurizer: Featurizer,

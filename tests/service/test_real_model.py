@@ -187,3 +187,28 @@ def test_make_serve_answers_plan_for_a_bundled_map() -> None:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
         Path(env["NAVPLAN_DB_PATH"]).unlink(missing_ok=True)
+
+
+def test_a_maps_driven_routes_fix_the_corridor_counts_of_its_plans(real: TestClient) -> None:
+    doc = json.loads((ROOT / "maps" / "office-floor.json").read_text(encoding="utf-8"))
+    doc["id"] = "driven-floor"
+    exits = sorted((e["behavior"], e["target"]) for e in doc["edges"]
+                   if e["source"] == "C-0" and e["behavior"] != "cf")
+    counts = {}
+    doc["routes"] = []
+    for i, (behavior, target) in enumerate(exits):  # every exit of C-0, after either way out
+        for j, way in enumerate(("ool", "oor")):
+            counts[(way, behavior, target)] = n = (i + j) % 5 + 1
+            doc["routes"].append({"plan": f"O-1 {way} C-0{' cf C-0' * n} {behavior} {target}"})
+    assert real.put("/maps/driven-floor", json=doc).status_code == 201
+    assert real.get("/maps/driven-floor").json()["routes"] == doc["routes"]
+    listed = {m["id"]: m for m in real.get("/maps").json()}
+    assert listed["driven-floor"]["routes"] == len(doc["routes"])
+    for text in ("exit the office, turn left and enter the second door on the right",
+                 "go out to the right, walk down the hall and enter the kitchen on your left"):
+        body = real.post("/plan", json={"map_id": "driven-floor", "start": "O-1",
+                                        "instruction": text}).json()
+        behaviors, path = body["behaviors"], body["path"]
+        leave = next(k for k, b in enumerate(behaviors[1:], 1) if b != "cf")
+        assert behaviors[0] in ("ool", "oor") and path[1] == "C-0"
+        assert leave - 1 == counts[(behaviors[0], behaviors[leave], path[leave + 1])], body

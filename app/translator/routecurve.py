@@ -1,0 +1,77 @@
+"""What driven routes buy on maps a model never saw: exact match against routes per map.
+
+A new building is a map without the counts that separate its doors (how many
+``cf`` steps a corridor takes). The routes driven on it give them
+(``NavMap.routes``, read by an edge pointer's route memory). This module scores
+finished held-out-maps runs on their held-out maps, each map given 0, 5, 10, ...
+of its own plans as driven routes (:func:`app.data.driven.split_for_routes`;
+the scored half is the same for every count), and writes the curve as Markdown.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from app.data.dataset import load_split
+from app.data.driven import split_for_routes
+from app.report import format_mean_std
+from app.translator.evaluate import evaluate_items
+from app.translator.train import load_run
+
+__all__ = ["COUNTS", "route_curve", "curve_markdown"]
+
+COUNTS = (0, 5, 10, 20, 40)
+
+
+def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
+                counts: Sequence[int] = COUNTS, seed: int = 0) -> dict[str, Any]:
+    """Scores of every run at every count: ``{"runs": [...], "points": [...]}``."""
+    examples, maps = load_split(data_dir, split)
+    points = []
+    for run_dir in run_dirs:
+        run = load_run(run_dir)
+        for n in counts:
+            scored, driven = split_for_routes(examples, maps, per_map=n, seed=seed)
+            scores, _ = evaluate_items(run.model, run.featurizer.items(scored, driven))
+            points.append({"run": str(run_dir), "routes_per_map": n,
+                           "routes": sum(len(m.routes or ()) for m in driven.values()),
+                           "scored": scores.n, "em": scores.em, "f1": scores.f1,
+                           "ed": scores.ed, "gm": scores.gm,
+                           "cf_counts_only": scores.cf_counts_only})
+    return {"data": str(data_dir), "split": split, "seed": seed,
+            "maps": len({e.map_id for e in examples}), "runs": [str(d) for d in run_dirs],
+            "points": points}
+
+
+def curve_markdown(doc: dict[str, Any], command: str) -> str:
+    """The curve as a Markdown table, mean ± sample std over the runs."""
+    counts = sorted({p["routes_per_map"] for p in doc["points"]})
+    lines = [
+        "# Driven routes on unseen maps",
+        "",
+        f"Written by `{command}` on {time.strftime('%Y-%m-%d')}.",
+        "",
+        f"- Runs (trained without these maps): {', '.join(f'`{r}`' for r in doc['runs'])}.",
+        f"- Data: split `{doc['split']}` of `{doc['data']}` ({doc['maps']} maps). Each map's "
+        f"examples are shuffled (seed {doc['seed']}) and halved; the map gets up to N plans of "
+        "the first half as driven routes (`NavMap.routes`), and the second half is scored, "
+        "the same examples for every N.",
+        "- No training happens: the route memory reads the counts from the map at planning "
+        "time.",
+        "",
+        "| routes per map | routes given | scored | EM | F1 | ED | GM | wrong only in cf "
+        "counts |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for n in counts:
+        pts = [p for p in doc["points"] if p["routes_per_map"] == n]
+        cells = [format_mean_std([float(p[k]) for p in pts], digits=3 if k == "ed" else 2)
+                 for k in ("em", "f1", "ed", "gm", "cf_counts_only")]
+        given = "/".join(sorted({str(p["routes"]) for p in pts}))
+        lines.append(f"| {n} | {given} | {pts[0]['scored']} | " + " | ".join(cells) + " |")
+    lines += ["", "EM, F1, GM and the last column in %, ED a mean count; ± is the sample "
+              f"std over the {len(doc['runs'])} runs.", ""]
+    return "\n".join(lines)
