@@ -18,6 +18,7 @@ from app.translator.config import (
     ModelConfig,
     TrainConfig,
     row_config,
+    row_embeddings,
     row_train_config,
 )
 from app.translator.table3 import carve_heldout
@@ -27,12 +28,16 @@ from app.translator.train import load_embeddings
 def test_rows_are_one_model_with_switches() -> None:
     assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
-                          "edge-pointer-nomemory", "edge-pointer-routes"]
+                          "edge-pointer-nomemory", "edge-pointer-routes",
+                          "edge-pointer-wordpiece"]
     paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
     assert {c.decoder for c in paper} == {"behavior"}
     assert ROWS["edge-pointer"].decoder == "edge" and ROWS["edge-pointer"].cf_runs
     assert ROWS["edge-pointer-nomemory"].memory_dropout == 1.0
     assert ROWS["edge-pointer-routes"] == replace(ROWS["edge-pointer"], route_memory=True)
+    assert ROWS["edge-pointer-wordpiece"] == ROWS["edge-pointer-routes"]  # only its vectors differ
+    assert row_embeddings("edge-pointer-wordpiece") == "wordpiece"
+    assert row_embeddings("edge-pointer-routes") is None
     assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in paper} == {
         (False, False, False, True), (False, False, False, False), (False, True, False, False),
         (True, False, False, False), (True, True, False, False), (True, False, True, False),

@@ -49,7 +49,9 @@ def _planner(model: Path, engine: str) -> Any:
 def train(
     row: Annotated[str, typer.Option(help="Table 3 row: baseline, ablation, ablation-mask, "
                                      "ours-nomask, ours-mask, ours-nomask-ordered, "
-                                     "ours-mask-ordered, or edge-pointer (navplan's own)")],
+                                     "ours-mask-ordered, or navplan's own: edge-pointer, "
+                                     "edge-pointer-nomemory, edge-pointer-routes, "
+                                     "edge-pointer-wordpiece")],
     out: Annotated[Path, typer.Option(help="model folder to write (model_store layout)")],
     data: Annotated[Path, typer.Option(help="dataset folder")] = DEFAULT_DATA_DIR,
     train_split: Annotated[str, typer.Option(help="split to train on")] = "train",
@@ -58,7 +60,8 @@ def train(
     seed: Annotated[int, typer.Option(help="seed of everything random")] = 0,
     epochs: Annotated[int | None, typer.Option(help="at most this many epochs")] = None,
     embeddings: Annotated[str | None, typer.Option(
-        help="GloVe-format vector file, or 'wordpiece' (packaged MiniLM table)")] = None,
+        help="GloVe-format vector file, or 'wordpiece' (packaged MiniLM table); default "
+             "the row's own (wordpiece for edge-pointer-wordpiece, else learned)")] = None,
     run_dir: Annotated[Path | None, typer.Option(
         help="checkpoint folder (default runs/train/<row>-s<seed>); rerun to resume")] = None,
 ) -> None:
@@ -66,7 +69,7 @@ def train(
     from dataclasses import replace
 
     from app.data.dataset import load_split
-    from app.translator.config import row_config, row_train_config
+    from app.translator.config import row_config, row_embeddings, row_train_config
     from app.translator.evaluate import evaluate_items
     from app.translator.store import save_model
     from app.translator.table3 import model_card
@@ -80,7 +83,7 @@ def train(
         tr = load_split(data, train_split, maps_dir=maps)
         dv = load_split(data, dev_split, maps_dir=maps)
         folder = run_dir or ROOT / "runs" / "train" / f"{row}-s{seed}"
-        result = train_run(folder, mc, tc, tr, dv, embeddings=embeddings)
+        result = train_run(folder, mc, tc, tr, dv, embeddings=embeddings or row_embeddings(row))
         scores, _ = evaluate_items(result.model, result.featurizer.items(*dv))
         metrics = {dev_split: scores.headline() | {"invalid": scores.invalid},
                    "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds}

@@ -19,8 +19,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Literal, TypeVar
 
-__all__ = ["ROWS", "ROW_TITLES", "ROW_TRAIN", "ConfigError", "ModelConfig", "TrainConfig",
-           "row_config", "row_train_config"]
+__all__ = ["ROWS", "ROW_EMBEDDINGS", "ROW_TITLES", "ROW_TRAIN", "ConfigError", "ModelConfig",
+           "TrainConfig", "row_config", "row_embeddings", "row_train_config"]
 
 
 class ConfigError(ValueError):
@@ -171,6 +171,10 @@ ROWS["edge-pointer-nomemory"] = replace(ROWS["edge-pointer"], memory_dropout=1.0
 # Training settings that differ from TrainConfig's defaults, per row. The edge pointer
 # takes more, smaller steps: its loss is over a few candidate edges per step.
 ROWS["edge-pointer-routes"] = replace(ROWS["edge-pointer"], route_memory=True)
+# The same model, its word vectors started from a packaged pretrained table
+# (ROW_EMBEDDINGS; needs the optional "pretrained" install).
+ROWS["edge-pointer-wordpiece"] = ROWS["edge-pointer-routes"]
+ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece"}
 
 ROW_TRAIN: dict[str, dict[str, Any]] = {
     "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
@@ -184,6 +188,7 @@ for _row, _config in ROWS.items():
         ROW_TRAIN[_row] = {"batch_size": 64}
 ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
+ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
@@ -196,7 +201,15 @@ ROW_TITLES: dict[str, str] = {
     "edge-pointer": "navplan edge pointer (cf runs, map memory)",
     "edge-pointer-nomemory": "navplan edge pointer without the map memory",
     "edge-pointer-routes": "navplan edge pointer with the route memory",
+    "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
 }
+
+
+def row_embeddings(name: str) -> str | None:
+    """How a row's word vectors start: ``None`` (learned from scratch) or a
+    :func:`app.translator.train.load_embeddings` spec such as ``"wordpiece"``."""
+    row_config(name)
+    return ROW_EMBEDDINGS.get(name)
 
 
 def row_train_config(name: str, *, seed: int = 0, base: TrainConfig | None = None

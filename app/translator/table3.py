@@ -34,6 +34,7 @@ from app.translator.config import (
     ModelConfig,
     TrainConfig,
     row_config,
+    row_embeddings,
     row_train_config,
 )
 from app.translator.evaluate import evaluate_items
@@ -45,7 +46,8 @@ __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "
 PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.decoder == "behavior"}
 # Order of work: the paper's best row and the map-free rows first, so that a
 # partial table already answers the main comparisons.
-ROW_ORDER = ("edge-pointer-routes", "edge-pointer", "edge-pointer-nomemory",
+ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-routes", "edge-pointer",
+             "edge-pointer-nomemory",
              "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
              "ours-nomask-ordered", "ours-nomask", "baseline")
 COMMAND = "make table3   # = navplan table3 --seeds 0"
@@ -163,6 +165,7 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
             return stored
     log(f"[{time.strftime('%H:%M:%S')}] {row} seed {seed} {kind}: training in {folder}")
     result = train_run(folder, mc, tc, data["train"], data["dev"],
+                       embeddings=row_embeddings(row),
                        on_epoch=lambda r: log(f"  epoch {r['epoch']}: loss {r['loss']:.3f} "
                                               f"dev EM {r['dev_em']:.2f} ({r['seconds']:.0f}s)"))
     doc: dict[str, Any] = {"row": row, "seed": seed, "kind": kind,
