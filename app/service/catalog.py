@@ -25,6 +25,7 @@ import hashlib
 import json
 import threading
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -33,7 +34,7 @@ from typing import Any
 from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid, Problem, load_map, validate_map
-from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStore
+from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStore, MapStoreError
 
 __all__ = ["IdMismatch", "MapCatalog", "MapRecord", "canonical", "load_bundled"]
 
@@ -168,6 +169,23 @@ class MapCatalog:
         text, etag = canonical(navmap)
         created = self.store.upsert(map_id, text, etag)
         return self.get(map_id), created
+
+    def add_routes(self, map_id: str, routes: Sequence[Any], *, attempts: int = 5) -> MapRecord:
+        """Append driven routes to an uploaded map, validated with it; a write that another
+        writer (thread or replica) overtook is redone on the new version."""
+        if map_id in self.bundled:
+            raise MapReadOnly(map_id)
+        for _ in range(attempts):
+            rec = self.get(map_id)
+            doc = rec.map.model_dump(exclude_none=True)
+            validated({**doc, "routes": routes})  # problems located in the request's list
+            doc["routes"] = [*doc.get("routes", []), *routes]
+            navmap, _, _ = validated(doc)
+            text, etag = canonical(navmap)
+            if self.store.swap(map_id, text, etag, expected=rec.etag):
+                return self.get(map_id)
+        raise MapStoreError(map_id, f"map {map_id!r} changed {attempts} times while routes "
+                            "were added to it; try again")
 
     def delete(self, map_id: str) -> None:
         if map_id in self.bundled:

@@ -23,7 +23,7 @@ from pydantic import (
 )
 from pydantic.json_schema import SkipJsonSchema
 
-from app.maps.schema import ID_PATTERN, NavMap
+from app.maps.schema import ID_PATTERN, MAX_ROUTES, NavMap, Route
 
 __all__ = [
     "MAX_BATCH",
@@ -41,6 +41,7 @@ __all__ = [
     "PlanRequest",
     "PlanResponse",
     "Readiness",
+    "RoutesRequest",
 ]
 
 MAX_INSTRUCTION_CHARS = 2000
@@ -157,6 +158,11 @@ class BatchItem(_Out):
 
 class BatchResponse(_Out):
     results: list[BatchItem]
+
+
+class RoutesRequest(_In):
+    routes: list[Route] = Field(min_length=1, max_length=MAX_ROUTES, description=(
+        "routes driven on the map, in the plan notation: O-3 oor C-0 cf C-0 iol K-0"))
 
 
 class MapSummary(_Out):

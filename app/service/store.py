@@ -94,6 +94,10 @@ class MapStore(ABC):
         """Add or replace a map; return True when it was new."""
 
     @abstractmethod
+    def swap(self, map_id: str, doc: str, etag: str, *, expected: str) -> bool:
+        """Replace a map only if its etag is still ``expected``; return whether it did."""
+
+    @abstractmethod
     def delete(self, map_id: str) -> None:
         """Remove a map; raise :class:`MapNotFound` if there is none."""
 
@@ -186,6 +190,19 @@ class SQLiteMapStore(MapStore):
                 self._rollback()
                 raise
         return not exists
+
+    def swap(self, map_id: str, doc: str, etag: str, *, expected: str) -> bool:
+        with self._lock:
+            try:
+                self._db.execute("BEGIN IMMEDIATE")
+                done = self._db.execute(
+                    "UPDATE maps SET doc = ?, etag = ?, updated_at = ? WHERE id = ? AND etag = ?",
+                    (doc, etag, _now(), map_id, expected)).rowcount
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._rollback()
+                raise
+        return bool(done)
 
     def delete(self, map_id: str) -> None:
         with self._lock:

@@ -211,3 +211,44 @@ def test_render_draws_the_exact_node_path_when_given(client: TestClient) -> None
     short = client.get("/maps/test-floor/render.svg",
                        params={"start": "O-1", "plan": "oor cf", "path": "O-1 C-1"})
     assert short.status_code == 422 and "3 nodes" in short.json()["detail"]
+
+
+def test_routes_are_added_to_an_uploaded_map_and_bad_ones_change_nothing(
+        client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-2")).status_code == 201
+    first = {"plan": "O-1 oor C-1 cf C-1 cf C-1 ior O-2"}
+    r = client.post("/maps/floor-2/routes", json={"routes": [first]})
+    assert r.status_code == 200, r.text
+    assert r.json()["routes"] == 1
+    etag = r.json()["etag"]
+    second = {"plan": "O-1 oor C-1 lt C-2 iol K-1"}
+    r = client.post("/maps/floor-2/routes", json={"routes": [second]})
+    assert r.json()["routes"] == 2 and r.json()["etag"] != etag
+    assert client.get("/maps/floor-2").json()["routes"] == [first, second]
+    bad = client.post("/maps/floor-2/routes", json={"routes": [
+        second, {"plan": "O-1 oor C-1 iol K-1"}]})
+    assert bad.status_code == 422
+    assert bad.json()["problems"] == [{"location": "routes[1].plan", "severity": "error",
+                                       "message": "step 2 (C-1 iol K-1) is not an edge of "
+                                                  "the map"}]
+    assert client.get("/maps/floor-2").json()["routes"] == [first, second]  # unchanged
+    assert client.post("/maps/floor-2/routes", json={"routes": []}).status_code == 422
+    assert client.post("/maps/nosuch/routes", json={"routes": [first]}).status_code == 404
+    assert client.post("/maps/test-floor/routes", json={"routes": [first]}).status_code == 403
+
+
+def test_concurrent_route_additions_are_never_lost(client: TestClient) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    assert client.post("/maps", json=floor("floor-3")).status_code == 201
+    plans = [f"O-1 oor C-1{' cf C-1' * k} ior O-2" for k in range(8)]
+
+    def add(plan: str) -> int:
+        return client.post("/maps/floor-3/routes", json={"routes": [{"plan": plan}]}).status_code
+
+    with ThreadPoolExecutor(8) as pool:
+        codes = list(pool.map(add, plans))
+    stored = [r["plan"] for r in client.get("/maps/floor-3").json()["routes"]]
+    assert codes.count(200) == len(stored) and sorted(stored) == sorted(
+        p for p, c in zip(plans, codes, strict=True) if c == 200)
+    assert all(c in (200, 409) for c in codes) and codes.count(200) >= 1

@@ -15,7 +15,7 @@ from app.maps.schema import ID_PATTERN
 from app.maps.validate import MapInvalid, Problem, summarize
 from app.service.catalog import MapRecord
 from app.service.deps import CatalogDep, WriterDep
-from app.service.schemas import ErrorResponse, MapSummary
+from app.service.schemas import ErrorResponse, MapSummary, RoutesRequest
 
 MapIdPath = Annotated[str, Path(pattern=ID_PATTERN, description="the map's id")]
 MAP_BODY: dict[str, Any] = {"requestBody": {
@@ -128,6 +128,17 @@ async def replace_map(map_id: MapIdPath, request: Request, response: Response,
         response.status_code = status.HTTP_201_CREATED
         response.headers["Location"] = f"/maps/{rec.id}"
     return summary(rec)
+
+
+@router.post("/{map_id}/routes", response_model=MapSummary,
+             summary="Add routes driven on a map (their cf counts guide its plans)",
+             responses={**NOT_FOUND, **WRITE_ERRORS, 400: _err("the body is not JSON text"),
+                        403: _err("bundled maps are read-only"),
+                        409: _err("the map kept changing while the routes were added")})
+async def add_routes(map_id: MapIdPath, body: RoutesRequest, catalog: CatalogDep,
+                     _writer: WriterDep) -> MapSummary:
+    routes = [r.model_dump() for r in body.routes]
+    return summary(await asyncio.to_thread(catalog.add_routes, map_id, routes))
 
 
 @router.delete("/{map_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response,
