@@ -42,6 +42,17 @@ def test_validate_ok_prints_granularity_and_counts(good: Path) -> None:
     assert result.stdout.count(": OK (place-level") == 1 + len(BUNDLED)
 
 
+def test_validate_counts_driven_routes_and_names_one_that_cannot_run(tmp_path: Path) -> None:
+    doc = place_level_doc()
+    doc["routes"] = [{"plan": "O-1 oor C-1 cf C-1 iol O-3"}]
+    ok = run("validate", str(write(tmp_path, "routes.json", doc)))
+    assert "OK (place-level, 7 nodes, 15 edges, 1 driven routes)" in ok.stdout
+    doc["routes"].append({"plan": "O-1 oor C-1 cf C-9"})
+    bad = run("validate", str(write(tmp_path, "bad.json", doc)))
+    assert bad.exit_code == 1
+    assert "routes[1].plan: step 2 (C-1 cf C-9) is not an edge of the map" in bad.output
+
+
 def test_validate_names_a_dangling_edge_an_unknown_behavior_and_a_duplicate_id(
         tmp_path: Path, good: Path) -> None:
     doc = place_level_doc()

@@ -62,7 +62,8 @@ def _load(path: Path) -> tuple[NavMap, ValidationReport]:
 
 
 def _counts(m: NavMap) -> str:
-    return f"{len(m.nodes)} nodes, {len(m.edges)} edges"
+    routes = f", {len(m.routes)} driven routes" if m.routes else ""
+    return f"{len(m.nodes)} nodes, {len(m.edges)} edges{routes}"
 
 
 @app.command()
