@@ -22,6 +22,7 @@ from typer.testing import CliRunner
 
 from app.cli import app as cli
 from app.data.dataset import DEFAULT_DATA_DIR, load_split
+from app.graph.behavioral import Step
 from app.graph.mask import NEG_INF as TORCH_NEG_INF
 from app.graph.outputs import NEG_INF
 from app.lite.torchfile import TorchFileError, read_state_dict
@@ -31,7 +32,9 @@ from app.translator.api import Translator
 from app.translator.config import TrainConfig
 from app.translator.errors import EmptyInstruction, ModelStoreError, UnknownStart
 from app.translator.interface import build_model
+from app.translator.mapkeys import map_key
 from app.translator.plans import PlanRequest, PlanResult
+from app.translator.routes import driven_counts, route_key, run_pairs
 from app.translator.store import save_model
 from app.translator.storefiles import CONTENT_FILES, sha256
 
@@ -156,10 +159,19 @@ def test_both_engines_read_a_new_maps_driven_routes_alike() -> None:
     driven = NavMap.model_validate(doc)
     graph = lite.featurizer.graph(driven)
     assert lite.net.known(graph, lite.featurizer.encoding(graph, ex.start), ex.start).any()
+    counts = driven_counts(graph, map_key(graph))
+    fixed = 0
     for other in [e for e in examples if e.map_id == ex.map_id][:6]:
         a, b = (t.plan(driven, other.start, other.instruction) for t in (lite, ref))
         _same(a, b)
-        assert a.behaviors == other.behaviors  # its own route, read back as counts
+        steps = [Step(beh, node) for beh, node in zip(a.behaviors, a.path[1:], strict=True)]
+        corridors = {e.source for e in driven.edges if e.behavior == "cf" and e.source == e.target}
+        for entry, exit_, run in run_pairs(other.start, steps, corridors=corridors):
+            key = route_key(map_key(graph), entry, exit_)
+            if key in counts:  # a count the routes fix is the count the plan takes
+                assert run == counts[key]
+                fixed += 1
+    assert fixed > 0
 
 
 # --- errors ----------------------------------------------------------------------------

@@ -232,8 +232,10 @@ def table3(
 
 def routes_curve(
     runs: Annotated[list[Path] | None, typer.Option(
-        "--runs", help="finished held-out-maps run folders (repeatable; default the "
-        "edge-pointer-routes held-out runs under runs/table3)")] = None,
+        "--runs", help="finished held-out-maps run folders (repeatable; default ROW's "
+        "held-out runs under runs/table3)")] = None,
+    row: Annotated[str, typer.Option(help="the row whose held-out runs to score")
+                   ] = "edge-pointer-wordpiece",
     data: Annotated[Path, typer.Option(help="folder of the held-out split")
                     ] = ROOT / "runs" / "data" / "heldout",
     split: Annotated[str, typer.Option(help="the split of maps the runs never saw")
@@ -248,7 +250,8 @@ def routes_curve(
 
     from app.translator.routecurve import COUNTS, curve_markdown, route_curve
 
-    dirs = runs or sorted((ROOT / "runs" / "table3" / "edge-pointer-routes").glob("s*/heldout"))
+    dirs = runs or sorted(d for d in (ROOT / "runs" / "table3" / row).glob("s*/heldout")
+                          if (d / "done.json").exists())
     if not dirs:
         _fail("no finished run folders: give --runs, or run make table3 first")
     chosen = tuple(counts) if counts else COUNTS
@@ -263,7 +266,7 @@ def routes_curve(
     shown = [shown_path(Path(d)) for d in dirs]
     doc["runs"], doc["data"] = shown, shown_path(data)
     command = "navplan routes-curve" + (
-        "" if runs is None else "".join(f" --runs {d}" for d in shown)) + (
+        f" --row {row}" if runs is None else "".join(f" --runs {d}" for d in shown)) + (
         "" if counts is None else "".join(f" --counts {n}" for n in chosen))
     text = curve_markdown(doc, command)
     out.parent.mkdir(parents=True, exist_ok=True)

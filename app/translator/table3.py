@@ -124,6 +124,9 @@ def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on
              f"word dim {mc.word_dim}, dropout {mc.dropout}"
              + (f"; cf runs {mc.cf_runs}, map memory {mc.memory_dropout < 1.0}, route "
                 f"memory {mc.route_memory}." if mc.decoder == "edge" else "."),
+             *([f"- Word vectors: started from `{row_embeddings(row)}` (the packaged MiniLM "
+                "word-piece table, projected to the word dimension), then trained."]
+               if row_embeddings(row) == "wordpiece" else []),
              "- Figures (EM/F1/GM in %, ED mean count):"]
     for split, vals in metrics.items():
         if isinstance(vals, dict):
@@ -132,7 +135,9 @@ def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on
               "attributes); instructions over 150 words and maps over 300 triplets are "
               "truncated; on place-level maps a behavior plan can fit several node paths.",
               *(["- The map and route memories hold only the training maps, keyed by their "
-                 "structure: a new or edited map is planned without them."]
+                 "structure: a new or edited map is planned without them"
+                 + (", except for the cf counts of the routes driven on it (`routes` in the "
+                    "map), which the route memory reads." if mc.route_memory else ".")]
                 if mc.decoder == "edge" and mc.memory_dropout < 1.0 else []),
               "- Weights are stored in float16.", ""]
     return "\n".join(lines)
