@@ -226,8 +226,8 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         "completes the rest.", "",
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
         f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
-        f"`{shown_path(plan.store_dir)}/<row>/` (navplan's own in "
-        f"`{shown_path(plan.model_dir('edge-pointer'))}/`).",
+        f"`{shown_path(plan.store_dir)}/<row>/` (navplan's own rows in "
+        f"`{shown_path(plan.model_dir('edge-pointer').parent)}/<row>/`).",
         f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "
