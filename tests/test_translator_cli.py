@@ -115,6 +115,13 @@ def test_routes_curve_writes_one_row_per_count(routes_run: tuple[Path, Path, Pat
     doc = json.loads(out.with_suffix(".json").read_text())
     assert [p["routes_per_map"] for p in doc["points"]] == [0, 3]
     assert doc["points"][0]["scored"] == doc["points"][1]["scored"]
-    unfinished = runner.invoke(app, ["routes-curve", "--runs", str(tmp_path), "--data",
+    empty = runner.invoke(app, ["routes-curve", "--runs", str(tmp_path), "--data",
+                                str(data), "--split", "train", "--out", str(out)])
+    assert empty.exit_code == 1 and "not a training run folder" in empty.output
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    for name in ("run.json", "featurizer.json"):
+        (partial / name).write_bytes((run / name).read_bytes())
+    unfinished = runner.invoke(app, ["routes-curve", "--runs", str(partial), "--data",
                                      str(data), "--split", "train", "--out", str(out)])
-    assert unfinished.exit_code == 1 and "not a training run folder" in unfinished.output
+    assert unfinished.exit_code == 1 and "has not finished" in unfinished.output

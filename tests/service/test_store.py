@@ -45,6 +45,17 @@ def test_upsert_reports_whether_it_created(tmp_path: Path) -> None:
     assert store.etag("a") == "e2" and store.etag("b") is None
 
 
+def test_swap_writes_only_over_the_expected_version(tmp_path: Path) -> None:
+    store = SQLiteMapStore(tmp_path / "m.sqlite3")
+    store.insert("a", "one", "e1")
+    assert store.swap("a", "two", "e2", expected="e0") is False  # someone else's version
+    row = store.get("a")
+    assert row is not None and (row.doc, row.etag) == ("one", "e1")
+    assert store.swap("a", "two", "e2", expected="e1") is True
+    assert store.etag("a") == "e2"
+    assert store.swap("missing", "x", "e9", expected="e1") is False and store.count() == 1
+
+
 def test_delete_missing_raises(tmp_path: Path) -> None:
     store = SQLiteMapStore(tmp_path / "m.sqlite3")
     with pytest.raises(MapNotFound, match="no map with id 'x'"):
