@@ -241,7 +241,7 @@ def routes_curve(
     split: Annotated[str, typer.Option(help="the split of maps the runs never saw")
                      ] = "heldout",
     counts: Annotated[list[int] | None, typer.Option(
-        "--counts", help="driven routes per map (repeatable; default 0 5 10 20 40)")] = None,
+        "--counts", help="driven routes per map (repeatable; default 0 5 10 20 40 80)")] = None,
     seed: Annotated[int, typer.Option(help="seed of the halving")] = 0,
     out: Annotated[Path, typer.Option(help="the report")] = ROOT / "docs" / "driven-routes.md",
 ) -> None:

@@ -23,7 +23,7 @@ from app.translator.train import load_run
 
 __all__ = ["COUNTS", "route_curve", "curve_markdown"]
 
-COUNTS = (0, 5, 10, 20, 40)
+COUNTS = (0, 5, 10, 20, 40, 80)
 
 
 def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
