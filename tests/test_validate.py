@@ -271,3 +271,16 @@ def test_a_driven_route_that_cannot_run_is_an_error_at_its_location(
     assert not report.ok
     assert any(p.location == where and message in p.message for p in report.errors), \
         [str(p) for p in report.errors]
+
+
+def test_driven_routes_that_disagree_on_a_count_are_a_warning_naming_both() -> None:
+    doc = place_level_doc()
+    doc["routes"] = [{"plan": "O-1 oor C-1 cf C-1 iol O-3"},
+                     {"plan": "O-1 oor C-1 cf C-1 iol O-3"},  # agrees
+                     {"plan": "O-1 oor C-1 cf C-1 cf C-1 iol O-3"},
+                     {"plan": "O-1 oor C-1 iol O-3"}]  # the same pair again: one warning
+    report = validate_map(doc)
+    assert report.ok
+    assert [str(w) for w in report.warnings] == [
+        "routes[2].plan: 2 cf steps between O-1 oor C-1 and C-1 iol O-3, but routes[0] has 1; "
+        "that count is left unknown"]

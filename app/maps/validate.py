@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 from pydantic import ValidationError
 
+from app.maps.runs import route_disagreements
 from app.maps.schema import (
     BEHAVIOR_RULES,
     BEHAVIORS,
@@ -219,6 +220,10 @@ def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
     if parsed is not None and not report.errors:
         report.granularity, extra = _granularity(parsed)
         report.problems.extend(extra)
+        report.problems.extend(
+            Problem(f"routes[{j}].plan", f"{run} cf steps between {entry} and {exit_}, but "
+                    f"routes[{i}] has {first}; that count is left unknown", "warning")
+            for i, j, entry, exit_, first, run in route_disagreements(parsed))
         report.map = parsed if not report.errors else None
     return report
 

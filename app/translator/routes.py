@@ -42,18 +42,13 @@ import numpy as np
 from app.data.dataset import Example, Step, parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding
+from app.maps.runs import CF, corridor_runs, corridors, entry_of_start
 from app.maps.schema import NavMap
 
 __all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "driven_counts", "entry_of_start",
            "route_key", "routes_fingerprint", "run_pairs"]
 
 ROUTE_CAPACITY = 32768  # (map, entry, exit) keys a model can remember
-CF = "cf"
-
-
-def entry_of_start(start: str) -> str:
-    """The entry name of a run that begins at the start node (no edge came before)."""
-    return f"^ {start}"
 
 
 def _edge(source: str, behavior: str, target: str) -> str:
@@ -69,21 +64,11 @@ def route_key(map_key: int, entry: str, exit_: str) -> int:
 def run_pairs(start: str, plan: Sequence[Step], *, corridors: Iterable[str]
               ) -> list[tuple[str, str, int]]:
     """(entry, exit, count of cf loops between them) for every exit from a corridor."""
-    corridor_set = set(corridors)
-    here, entry, run, out = start, entry_of_start(start), 0, []
-    for step in plan:
-        if step.behavior == CF and step.target == here:
-            run += 1
-            continue
-        exit_ = _edge(here, step.behavior, step.target)
-        if here in corridor_set:
-            out.append((entry, exit_, run))
-        entry, run, here = exit_, 0, step.target
-    return out
+    return corridor_runs(start, [(s.behavior, s.target) for s in plan], corridors=corridors)
 
 
 def _corridors(graph: BehavioralGraph) -> set[str]:
-    return {e.source for e in graph.map.edges if e.behavior == CF and e.source == e.target}
+    return corridors(graph.map)
 
 
 def _consistent(runs: Iterable[tuple[int, int]]) -> tuple[dict[int, int], dict[int, int]]:
@@ -197,7 +182,7 @@ class RouteTable:
         driven = driven_counts(graph, map_key)
         if not self.counts and not driven:
             return KnownCounts(len(triplets), (), (), (), ())
-        corridors = _corridors(graph)
+        halls = _corridors(graph)
         names = [_edge(t.edge.source, t.edge.behavior, t.edge.target) for t in triplets]
         loop = [t.edge.behavior == CF and t.edge.source == t.edge.target for t in triplets]
         into: dict[str, list[int]] = {}
@@ -206,7 +191,7 @@ class RouteTable:
                 into.setdefault(t.edge.target, []).append(i)
         for j, t in enumerate(triplets):
             here = t.edge.source
-            if here not in corridors or loop[j]:
+            if here not in halls or loop[j]:
                 continue
             entries = [(1 + i, names[i]) for i in into.get(here, [])]
             if here == start:
