@@ -314,7 +314,8 @@ def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGra
 
     ``moves`` (:meth:`Moves.of` of the same graph and encoding) may come from a cache.
     """
-    moves = moves or Moves.of(graph, encoding, net.runs)
+    if moves is None:
+        moves = Moves.of(graph, encoding, net.runs)
     k = beam_size
     state = {name: (np.repeat(v, k, 0) if name in ("h", "ctx") else v)
              for name, v in state.items()}

@@ -94,11 +94,10 @@ class LiteTranslator:
               ) -> PlanResult:
         fz = self.featurizer
         item = fz.item(fz.graph(navmap), start, instruction)
+        warnings = [*item.warnings, *route_warnings(navmap, self.reads_routes)]
         if not item.encoding.triplets:  # nothing to point at: the one step is stop
             return PlanResult(behaviors=[], path=[start], goal=start, score=0.0, triplets=[],
-                              attention=[[]], decode_steps=1,
-                              warnings=[*item.warnings,
-                                        *route_warnings(navmap, self.reads_routes)])
+                              attention=[[]], decode_steps=1, warnings=warnings)
         edges, known, moves = self._graph_parts(item)
         state = self.net.start(item.word_ids, edges, known)
         hyps = beam_search(self.net, state, item.graph, item.encoding, start,
@@ -107,7 +106,7 @@ class LiteTranslator:
         results = [self._result(item, h) for h in hyps] or [self._result(item, None)]
         best = results[0]
         best.alternatives = results[1:]
-        best.warnings = [*item.warnings, *route_warnings(navmap, self.reads_routes)]
+        best.warnings = warnings
         return best
 
     def _graph_parts(self, item: Item) -> tuple[Any, Any, Moves]:
