@@ -44,8 +44,8 @@ from app.translator.train import train_run
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
 
 PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.decoder == "behavior"}
-# Order of work: the paper's best row and the map-free rows first, so that a
-# partial table already answers the main comparisons.
+# Order of work: navplan's rows, then the paper's best row and the map-free rows, so
+# that a partial table already answers the main comparisons.
 ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-routes", "edge-pointer",
              "edge-pointer-nomemory",
              "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
