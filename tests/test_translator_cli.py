@@ -19,12 +19,19 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     root = tmp_path_factory.mktemp("cli")
     data = write_fixture_dataset(root / "data")
     out = root / "model"
+    vectors = root / "tiny.glove.txt"  # GloVe format, word_dim 100: a vector for "office"
+    vectors.write_text("office " + " ".join(["0.5"] * 100) + "\n", encoding="utf-8")
     result = runner.invoke(app, ["train", "--row", "ours-mask", "--data", str(data),
                                  "--out", str(out), "--epochs", "2",
-                                 "--run-dir", str(root / "run")])
+                                 "--embeddings", str(vectors), "--run-dir", str(root / "run")])
     assert result.exit_code == 0, result.output
     assert "saved to" in result.output
     return data, out
+
+
+def test_the_model_card_names_the_word_vectors_given(trained: tuple[Path, Path]) -> None:
+    card = (trained[1] / "MODEL_CARD.md").read_text("utf-8")
+    assert "started from the GloVe-format file `tiny.glove.txt`" in card
 
 
 def test_evaluate_prints_the_metrics_and_writes_json(trained: tuple[Path, Path],

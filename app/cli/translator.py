@@ -83,12 +83,14 @@ def train(
         tr = load_split(data, train_split, maps_dir=maps)
         dv = load_split(data, dev_split, maps_dir=maps)
         folder = run_dir or ROOT / "runs" / "train" / f"{row}-s{seed}"
-        result = train_run(folder, mc, tc, tr, dv, embeddings=embeddings or row_embeddings(row))
+        vectors = embeddings or row_embeddings(row)
+        result = train_run(folder, mc, tc, tr, dv, embeddings=vectors)
         scores, _ = evaluate_items(result.model, result.featurizer.items(*dv))
         metrics = {dev_split: scores.headline() | {"invalid": scores.invalid},
                    "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds}
         save_model(out, result.model, result.featurizer, mc, tc, name=out.name,
-                   metrics=metrics, card=model_card(row, mc, metrics, trained_on=train_split))
+                   metrics=metrics, card=model_card(row, mc, metrics, trained_on=train_split,
+                                                    embeddings=vectors))
     except _errors() as err:
         _fail(str(err))
     typer.echo(f"{row}: best epoch {result.best_epoch}, {dev_split} EM {scores.em:.2f} "

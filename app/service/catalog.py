@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import threading
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,8 @@ from app.maps.validate import MapInvalid, Problem, load_map, validate_map
 from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStore, MapStoreError
 
 __all__ = ["IdMismatch", "MapCatalog", "MapRecord", "canonical", "load_bundled"]
+
+_ROUTE_AT = re.compile(r"routes\[(\d+)\](.*)", re.S)
 
 
 class IdMismatch(MapInvalid):
@@ -92,6 +95,18 @@ def validated(doc: Any) -> tuple[NavMap, list[str], str]:
     if not report.ok or report.map is None:
         raise MapInvalid(report.errors)
     return report.map, [str(w) for w in report.warnings], report.granularity or "place-level"
+
+
+def _in_request(problem: Problem, held: int) -> Problem:
+    """A problem of the combined routes, located in a request that adds to ``held`` routes.
+
+    >>> str(_in_request(Problem("routes[7].plan", "bad"), 5))
+    'routes[2].plan: bad'
+    """
+    match = _ROUTE_AT.match(problem.location)
+    if match is None or int(match[1]) < held:
+        return problem
+    return replace(problem, location=f"routes[{int(match[1]) - held}]{match[2]}")
 
 
 def load_bundled(directory: Path) -> dict[str, NavMap]:
@@ -178,9 +193,12 @@ class MapCatalog:
         for _ in range(attempts):
             rec = self.get(map_id)
             doc = rec.map.model_dump(exclude_none=True)
-            validated({**doc, "routes": routes})  # problems located in the request's list
+            held = len(doc.get("routes", []))
             doc["routes"] = [*doc.get("routes", []), *routes]
-            navmap, _, _ = validated(doc)
+            try:
+                navmap, _, _ = validated(doc)
+            except MapInvalid as exc:  # the stored routes passed: locate in the request's list
+                raise MapInvalid([_in_request(p, held) for p in exc.problems]) from None
             text, etag = canonical(navmap)
             if self.store.swap(map_id, text, etag, expected=rec.etag):
                 return self.get(map_id)

@@ -20,6 +20,7 @@ from typing import Any
 import torch
 
 from app.graph.behavioral import BehavioralGraph
+from app.maps.fingerprints import map_fingerprint
 from app.maps.schema import NavMap
 from app.translator.batch import Batch
 from app.translator.decode import Decoded
@@ -30,7 +31,7 @@ from app.translator.errors import (
     TranslatorInputError,
     UnknownStart,
 )
-from app.translator.featurizer import _LRU, Featurizer, map_fingerprint
+from app.translator.featurizer import _LRU, Featurizer
 from app.translator.paths import most_likely_path
 from app.translator.plans import (
     PlanRequest,

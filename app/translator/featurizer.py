@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding, encode_triplets
+from app.maps.fingerprints import map_fingerprint
 from app.maps.schema import BEHAVIORS, NavMap
 from app.text.preprocess import PreprocessConfig, Preprocessor, build_protected_vocab
 from app.text.vocab import Vocab
@@ -29,15 +30,6 @@ if TYPE_CHECKING:
 __all__ = ["Featurizer", "map_fingerprint"]
 
 CACHE_SIZE = 4096
-
-
-def map_fingerprint(navmap: NavMap) -> tuple[str, int]:
-    """Id plus a hash of the nodes, edges and driven routes: a replaced map with the same
-    id gets new cache entries."""
-    edges = tuple((e.source, e.attr_token(), e.target) for e in navmap.edges)
-    nodes = tuple(n.id for n in navmap.nodes)
-    routes = tuple(r.plan for r in navmap.routes or ())
-    return navmap.id, hash((nodes, edges, routes))
 
 
 class _LRU:

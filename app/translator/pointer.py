@@ -35,6 +35,7 @@ from torch import nn
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.graph.mask import NEG_INF, STOP, edge_mask
+from app.maps.fingerprints import routes_fingerprint
 from app.maps.schema import NODE_TYPES, NavMap
 from app.translator.batch import IGNORE, Batch
 from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
@@ -44,7 +45,7 @@ from app.translator.featurizer import _LRU, Featurizer
 from app.translator.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
 from app.translator.model import BiGRU
 from app.translator.paths import edge_decoded
-from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable, routes_fingerprint
+from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
 
 __all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
 

@@ -43,10 +43,9 @@ from app.data.dataset import Example, Step, parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding
 from app.maps.runs import CF, corridor_runs, corridors, entry_of_start
-from app.maps.schema import NavMap
 
 __all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "driven_counts", "entry_of_start",
-           "route_key", "routes_fingerprint", "run_pairs"]
+           "route_key", "run_pairs"]
 
 ROUTE_CAPACITY = 32768  # (map, entry, exit) keys a model can remember
 
@@ -80,11 +79,6 @@ def _consistent(runs: Iterable[tuple[int, int]]) -> tuple[dict[int, int], dict[i
         support[key] = support.get(key, 0) + 1
     counts = {k: next(iter(v)) for k, v in seen.items() if len(v) == 1}
     return counts, {k: support[k] for k in counts}
-
-
-def routes_fingerprint(navmap: NavMap) -> int:
-    """A hash of the map's driven routes (0 for none): caches of known counts key by it."""
-    return hash(tuple(r.plan for r in navmap.routes)) if navmap.routes else 0
 
 
 def driven_counts(graph: BehavioralGraph, map_key: int) -> Mapping[int, int]:

@@ -111,7 +111,19 @@ def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int =
     return held, {name: load_split(out_dir, name) for name in splits}
 
 
-def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str) -> str:
+def _word_vectors(embeddings: str | None) -> str:
+    if embeddings is None:
+        return "- Word vectors: learned from scratch."
+    if embeddings == "wordpiece":
+        return ("- Word vectors: started from `wordpiece` (the packaged MiniLM word-piece "
+                "table, projected to the word dimension), then trained.")
+    return (f"- Word vectors: started from the GloVe-format file `{Path(embeddings).name}`, "
+            "then trained.")
+
+
+def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str,
+               embeddings: str | None = None) -> str:
+    """The model card; ``embeddings`` is what training started the word vectors from."""
     origin = ("A row of the paper's Table 3 (Zang et al. 2018), reproduced and trained by "
               "navplan." if mc.decoder == "behavior" else
               "navplan's own translator (a decoder over the current node's outgoing edges), "
@@ -124,9 +136,7 @@ def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on
              f"word dim {mc.word_dim}, dropout {mc.dropout}"
              + (f"; cf runs {mc.cf_runs}, map memory {mc.memory_dropout < 1.0}, route "
                 f"memory {mc.route_memory}." if mc.decoder == "edge" else "."),
-             *([f"- Word vectors: started from `{row_embeddings(row)}` (the packaged MiniLM "
-                "word-piece table, projected to the word dimension), then trained."]
-               if row_embeddings(row) == "wordpiece" else []),
+             _word_vectors(embeddings),
              "- Figures (EM/F1/GM in %, ED mean count):"]
     for split, vals in metrics.items():
         if isinstance(vals, dict):
@@ -185,7 +195,8 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
         metrics = {"dev": doc["splits"]["dev"]["headline"], "best_epoch": result.best_epoch,
                    "wall_seconds": result.wall_seconds}
         save_model(plan.model_dir(row), result.model, result.featurizer, mc, tc, name=row,
-                   metrics=metrics, card=model_card(row, mc, metrics, trained_on="train"))
+                   metrics=metrics, card=model_card(row, mc, metrics, trained_on="train",
+                                                    embeddings=row_embeddings(row)))
     eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     log(f"  {row} {kind}: " + ", ".join(
         f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
