@@ -26,7 +26,7 @@ import json
 import re
 import threading
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -35,7 +35,14 @@ from typing import Any
 from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid, Problem, load_map, validate_map
-from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStore, MapStoreError
+from app.service.store import (
+    MapChanged,
+    MapExists,
+    MapNotFound,
+    MapReadOnly,
+    MapStore,
+    MapStoreError,
+)
 
 __all__ = ["IdMismatch", "MapCatalog", "MapRecord", "canonical", "load_bundled"]
 
@@ -185,25 +192,56 @@ class MapCatalog:
         created = self.store.upsert(map_id, text, etag)
         return self.get(map_id), created
 
-    def add_routes(self, map_id: str, routes: Sequence[Any], *, attempts: int = 5) -> MapRecord:
-        """Append driven routes to an uploaded map, validated with it; a write that another
-        writer (thread or replica) overtook is redone on the new version."""
+    def add_routes(self, map_id: str, routes: Sequence[Any], *, if_match: str | None = None,
+                   attempts: int = 5) -> MapRecord:
+        """Append driven routes to an uploaded map, validated with it."""
+        return self._edit_routes(map_id, lambda held: [*held, *routes], if_match=if_match,
+                                 attempts=attempts)
+
+    def remove_routes(self, map_id: str, indices: Sequence[int] | None = None, *,
+                      if_match: str | None = None, attempts: int = 5) -> MapRecord:
+        """Remove the driven routes at ``indices`` (every route for None)."""
+        def keep(held: Sequence[Any]) -> Sequence[Any]:
+            if indices is None:
+                return []
+            missing = sorted({i for i in indices if not 0 <= i < len(held)})
+            if missing:
+                raise MapInvalid([Problem("query.index", f"no route {i}: map {map_id!r} has "
+                                          f"{len(held)} routes (0 to {len(held) - 1})"
+                                          if held else f"no route {i}: map {map_id!r} has "
+                                          "no routes") for i in missing])
+            drop = set(indices)
+            return [r for i, r in enumerate(held) if i not in drop]
+        return self._edit_routes(map_id, keep, if_match=if_match, attempts=attempts)
+
+    def _edit_routes(self, map_id: str, edit: Callable[[Sequence[Any]], Sequence[Any]], *,
+                     if_match: str | None, attempts: int) -> MapRecord:
+        """Rewrite a map's routes as one compare-and-swap on its etag.
+
+        With ``if_match`` the edit applies to that version only (:class:`MapChanged`
+        otherwise); without it, a write that another writer (thread or replica)
+        overtook is redone on the new version, up to ``attempts`` times.
+        """
         if map_id in self.bundled:
             raise MapReadOnly(map_id)
-        for _ in range(attempts):
+        for _ in range(attempts if if_match is None else 1):
             rec = self.get(map_id)
+            if if_match is not None and rec.etag != if_match:
+                raise MapChanged(map_id, rec.etag, if_match)
             doc = rec.map.model_dump(exclude_none=True)
-            held = len(doc.get("routes", []))
-            doc["routes"] = [*doc.get("routes", []), *routes]
+            held = doc.pop("routes", [])
+            routes = edit(held)
             try:
-                navmap, _, _ = validated(doc)
+                navmap, _, _ = validated({**doc, "routes": list(routes)} if routes else doc)
             except MapInvalid as exc:  # the stored routes passed: locate in the request's list
-                raise MapInvalid([_in_request(p, held) for p in exc.problems]) from None
+                raise MapInvalid([_in_request(p, len(held)) for p in exc.problems]) from None
             text, etag = canonical(navmap)
             if self.store.swap(map_id, text, etag, expected=rec.etag):
                 return self.get(map_id)
-        raise MapStoreError(map_id, f"map {map_id!r} changed {attempts} times while routes "
-                            "were added to it; try again")
+        if if_match is not None:
+            raise MapChanged(map_id, self.get(map_id).etag, if_match)
+        raise MapStoreError(map_id, f"map {map_id!r} changed {attempts} times while its "
+                            "routes were edited; try again")
 
     def delete(self, map_id: str) -> None:
         if map_id in self.bundled:

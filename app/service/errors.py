@@ -26,7 +26,7 @@ from app.maps.validate import MapInvalid
 from app.service.inference import ModelNotReady, StartNotInMap
 from app.service.logging import get_logger
 from app.service.schemas import ErrorProblem, ErrorResponse
-from app.service.store import MapExists, MapNotFound, MapReadOnly, MapStoreError
+from app.service.store import MapChanged, MapExists, MapNotFound, MapReadOnly, MapStoreError
 from app.translator import errors as translator_errors
 
 __all__ = ["ERROR_STATUS", "error_body", "install_error_handlers", "validation_problems"]
@@ -38,6 +38,7 @@ ERROR_STATUS: list[tuple[type[Exception], int, str]] = [
     (MapNotFound, 404, "map_not_found"),
     (MapExists, 409, "map_exists"),
     (MapReadOnly, 403, "map_read_only"),
+    (MapChanged, 412, "map_changed"),
     (MapStoreError, 409, "map_store_conflict"),
     (MapInvalid, 422, "invalid_map"),
     (StartNotInMap, 422, "unknown_start"),

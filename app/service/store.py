@@ -26,6 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 __all__ = [
+    "MapChanged",
     "MapExists",
     "MapNotFound",
     "MapReadOnly",
@@ -59,6 +60,15 @@ class MapExists(MapStoreError):
 class MapReadOnly(MapStoreError):
     def __init__(self, map_id: str):
         super().__init__(map_id, f"map {map_id!r} is bundled with the service and read-only")
+
+
+class MapChanged(MapStoreError):
+    """A write conditioned on a version (``If-Match``) that is no longer the map's."""
+
+    def __init__(self, map_id: str, etag: str, expected: str):
+        self.etag = etag
+        super().__init__(map_id, f"map {map_id!r} is now at version {etag!r}, not the "
+                         f"{expected!r} the request was made for; read it again")
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,9 @@ def auth(token: str) -> dict[str, str]:
 def test_writes_without_a_token_are_401(secured: TestClient) -> None:
     for r in (secured.post("/maps", json=floor("f2")),
               secured.put("/maps/f2", json=floor("f2")),
-              secured.delete("/maps/f2")):
+              secured.delete("/maps/f2"),
+              secured.post("/maps/f2/routes", json={"routes": [{"plan": "O-1"}]}),
+              secured.delete("/maps/f2/routes")):
         assert r.status_code == 401
         assert r.headers["www-authenticate"] == "Bearer"
         assert r.json()["error"] == "unauthorized"

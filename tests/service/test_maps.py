@@ -252,3 +252,55 @@ def test_concurrent_route_additions_are_never_lost(client: TestClient) -> None:
     assert codes.count(200) == len(stored) and sorted(stored) == sorted(
         p for p, c in zip(plans, codes, strict=True) if c == 200)
     assert all(c in (200, 409) for c in codes) and codes.count(200) >= 1
+
+
+def test_routes_are_removed_by_position_or_all_at_once(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-4")).status_code == 201
+    bare = client.get("/maps/floor-4").headers["ETag"]
+    plans = [{"plan": f"O-1 oor C-1{' cf C-1' * k} ior O-2"} for k in range(4)]
+    assert client.post("/maps/floor-4/routes", json={"routes": plans}).json()["routes"] == 4
+    r = client.delete("/maps/floor-4/routes", params={"index": [2, 0]})
+    assert r.status_code == 200, r.text
+    assert r.json()["routes"] == 2
+    assert client.get("/maps/floor-4").json()["routes"] == [plans[1], plans[3]]
+    r = client.delete("/maps/floor-4/routes")
+    assert r.status_code == 200 and r.json()["routes"] == 0
+    after = client.get("/maps/floor-4")
+    assert "routes" not in after.json() and after.headers["ETag"] == bare  # the bare map again
+
+
+def test_bad_route_positions_are_422_and_change_nothing(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-5")).status_code == 201
+    plan = {"plan": "O-1 oor C-1 ior O-2"}
+    assert client.post("/maps/floor-5/routes", json={"routes": [plan]}).status_code == 200
+    r = client.delete("/maps/floor-5/routes", params={"index": [0, 3]})
+    assert r.status_code == 422
+    assert r.json()["problems"] == [{"location": "query.index", "severity": "error",
+                                     "message": "no route 3: map 'floor-5' has 1 routes "
+                                                "(0 to 0)"}]
+    negative = client.delete("/maps/floor-5/routes", params={"index": -1})
+    assert negative.status_code == 422 and "0 or more" in negative.text
+    assert client.delete("/maps/floor-5/routes", params={"index": "x"}).status_code == 422
+    assert client.get("/maps/floor-5").json()["routes"] == [plan]
+    assert client.delete("/maps/test-floor/routes").status_code == 403
+    assert client.delete("/maps/nosuch/routes").status_code == 404
+
+
+def test_route_edits_with_if_match_apply_to_that_version_only(client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-6")).status_code == 201
+    first, second = {"plan": "O-1 oor C-1 ior O-2"}, {"plan": "O-1 oor C-1 cf C-1 ior O-2"}
+    etag = client.get("/maps/floor-6").headers["ETag"]  # quoted, as HTTP writes it
+    r = client.post("/maps/floor-6/routes", json={"routes": [first]},
+                    headers={"If-Match": etag})
+    assert r.status_code == 200, r.text
+    stale = client.post("/maps/floor-6/routes", json={"routes": [second]},
+                        headers={"If-Match": etag})
+    assert stale.status_code == 412 and stale.json()["error"] == "map_changed"
+    assert r.json()["etag"] in stale.json()["detail"]
+    gone = client.delete("/maps/floor-6/routes", params={"index": 0},
+                         headers={"If-Match": etag})
+    assert gone.status_code == 412
+    assert client.get("/maps/floor-6").json()["routes"] == [first]  # unchanged
+    now = client.delete("/maps/floor-6/routes", params={"index": 0},
+                        headers={"If-Match": r.json()["etag"]})
+    assert now.status_code == 200 and now.json()["routes"] == 0

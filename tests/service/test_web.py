@@ -65,3 +65,47 @@ def test_bad_instruction_shows_the_error(page) -> None:  # type: ignore[no-untyp
     page.wait_for_selector("#message:not([hidden])")
     assert "instruction" in page.inner_text("#message").lower()
     assert page.locator("#drawing g.route[data-route=line]").count() == 0
+
+
+def test_driven_routes_are_listed_added_saved_from_a_plan_and_removed(page) -> None:  # type: ignore[no-untyped-def]
+    from service.helpers import floor
+
+    base = page.url.rstrip("/")
+    assert page.request.post(f"{base}/maps", data=floor("floor-r")).status == 201
+    page.reload()
+    page.click('#map-list button[data-map-id="floor-r"]')
+    page.wait_for_selector("#driven:not([hidden])")
+    assert page.inner_text("#driven-count") == "0" and page.is_visible("#driven-form")
+    page.fill("#driven-plans", "O-1 oor C-1 lt C-2 iol K-1\n\n  O-1   oor C-1 iol K-1 ")
+    page.click("#driven-form button[type=submit]")
+    page.wait_for_selector("#message:not([hidden]) li")
+    problems = page.locator("#message li").all_inner_texts()  # the second route cannot run
+    assert problems == ["routes[1].plan: step 2 (C-1 iol K-1) is not an edge of the map"]
+    assert page.inner_text("#driven-count") == "0"  # nothing was added
+    page.fill("#driven-plans", "O-1 oor C-1 lt C-2 iol K-1")
+    page.click("#driven-form button[type=submit]")
+    page.wait_for_selector("#driven-list li")
+    assert page.inner_text("#driven-count") == "1" and page.input_value("#driven-plans") == ""
+    assert "1 routes" in page.inner_text('#map-list button[data-map-id="floor-r"]')
+    assert page.is_hidden("#keep-route")  # nothing planned yet
+    page.click('#drawing g.node[data-node-id="O-1"]')
+    page.fill("#instruction", "go out of the office and take the door on the right")
+    page.click("#plan-button")
+    page.wait_for_selector("#keep-route:not([hidden])")
+    page.click("#keep-route")
+    page.wait_for_function("document.getElementById('driven-count').textContent === '2'")
+    plans = page.locator("#driven-list code").all_inner_texts()
+    assert plans == ["O-1 oor C-1 lt C-2 iol K-1", "O-1 oor C-1 cf C-1 ior O-2"]  # the plan shown
+    page.click('#driven-list button[aria-label="remove route 1"]')
+    page.wait_for_function("document.getElementById('driven-count').textContent === '1'")
+    assert page.locator("#driven-list code").all_inner_texts() == ["O-1 oor C-1 cf C-1 ior O-2"]
+    stored = page.request.get(f"{base}/maps/floor-r").json()["routes"]
+    assert stored == [{"plan": "O-1 oor C-1 cf C-1 ior O-2"}]
+
+
+def test_bundled_maps_show_their_routes_read_only(page) -> None:  # type: ignore[no-untyped-def]
+    page.wait_for_selector('#map-list button[data-map-id="test-floor"]')
+    page.click('#map-list button[data-map-id="test-floor"]')
+    page.wait_for_selector("#driven:not([hidden])")
+    assert "read-only" in page.inner_text("#driven-hint")
+    assert page.is_hidden("#driven-form") and page.locator("#driven-list .remove").count() == 0

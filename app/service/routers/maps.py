@@ -6,12 +6,12 @@ import asyncio
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Path, Query, Request, Response, status
+from fastapi import APIRouter, Header, Path, Query, Request, Response, status
 
 from app.graph.behavioral import PlanError
 from app.maps.overlay import Route
 from app.maps.render import ImpossiblePlan, build_scene, render_svg, scene_to_svg
-from app.maps.schema import ID_PATTERN
+from app.maps.schema import ID_PATTERN, MAX_ROUTES
 from app.maps.validate import MapInvalid, Problem, summarize
 from app.service.catalog import MapRecord
 from app.service.deps import CatalogDep, WriterDep
@@ -130,15 +130,51 @@ async def replace_map(map_id: MapIdPath, request: Request, response: Response,
     return summary(rec)
 
 
+IfMatch = Annotated[str | None, Header(
+    max_length=200, description="the map's ETag (from GET /maps/{id}): change that version "
+    "only, or answer 412")]
+ROUTE_WRITE: dict[int | str, dict[str, Any]] = {
+    **NOT_FOUND, 403: _err("bundled maps are read-only"),
+    409: _err("the map kept changing while its routes were edited"),
+    412: _err("If-Match names a version the map is no longer at")}
+
+
+def _version(if_match: str | None) -> str | None:
+    """The etag an If-Match header names (quoted or not, weak or not); None for none or *.
+
+    >>> _version('"0a1b"'), _version('W/"0a1b"'), _version("0a1b"), _version("*")
+    ('0a1b', '0a1b', '0a1b', None)
+    """
+    if if_match is None or if_match.strip() == "*":
+        return None
+    return if_match.strip().removeprefix("W/").strip('"')
+
+
 @router.post("/{map_id}/routes", response_model=MapSummary,
              summary="Add routes driven on a map (their cf counts guide its plans)",
-             responses={**NOT_FOUND, **WRITE_ERRORS, 400: _err("the body is not JSON text"),
-                        403: _err("bundled maps are read-only"),
-                        409: _err("the map kept changing while the routes were added")})
+             responses={**WRITE_ERRORS, **ROUTE_WRITE, 400: _err("the body is not JSON text")})
 async def add_routes(map_id: MapIdPath, body: RoutesRequest, catalog: CatalogDep,
-                     _writer: WriterDep) -> MapSummary:
+                     _writer: WriterDep, if_match: IfMatch = None) -> MapSummary:
     routes = [r.model_dump() for r in body.routes]
-    return summary(await asyncio.to_thread(catalog.add_routes, map_id, routes))
+    return summary(await asyncio.to_thread(catalog.add_routes, map_id, routes,
+                                           if_match=_version(if_match)))
+
+
+@router.delete("/{map_id}/routes", response_model=MapSummary,
+               summary="Remove driven routes from a map (all of them without index)",
+               responses={**ROUTE_WRITE, 401: WRITE_ERRORS[401],
+                          422: _err("an index with no route")})
+async def remove_routes(map_id: MapIdPath, catalog: CatalogDep, _writer: WriterDep,
+                        index: Annotated[list[int] | None, Query(
+                            max_length=MAX_ROUTES, description="position of a route to "
+                            "remove in the map's routes (0 first); repeat for several")] = None,
+                        if_match: IfMatch = None) -> MapSummary:
+    for i in index or ():
+        if i < 0:
+            raise MapInvalid([Problem("query.index", f"{i} is not a route position (0 or "
+                                      "more)")])
+    return summary(await asyncio.to_thread(catalog.remove_routes, map_id, index,
+                                           if_match=_version(if_match)))
 
 
 @router.delete("/{map_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response,

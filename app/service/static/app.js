@@ -11,20 +11,33 @@ const BEHAVIOR_WORDS = {
 const HEAT = ["#fbfaf7", "#f8cfdd", "#ec7fa5", "#d6336c", "#8f1d46", "#4a0d24"];
 const TOP_TRIPLETS = 14;
 
-const state = { maps: [], mapId: null, doc: null, start: null, result: null, choices: [] };
+const state = { maps: [], mapId: null, doc: null, etag: null, start: null, result: null,
+                choices: [], shown: null };
 const $ = (id) => document.getElementById(id);
 
-async function api(path, options = {}) {
+async function request(path, options = {}) {
   const response = await fetch(path, options);
   const type = response.headers.get("content-type") || "";
   const body = type.includes("json") ? await response.json() : await response.text();
   if (!response.ok) {
     const err = new Error(body && body.detail ? body.detail : `HTTP ${response.status}`);
     err.problems = (body && body.problems) || [];
+    err.status = response.status;
     throw err;
   }
-  return body;
+  return { body, response };
 }
+
+async function api(path, options = {}) { return (await request(path, options)).body; }
+
+function writeHeaders(extra = {}) {
+  const headers = { "content-type": "application/json", ...extra };
+  const token = $("token").value.trim();
+  if (token) headers.authorization = `Bearer ${token}`;
+  return headers;
+}
+
+const mapPath = (id) => `/maps/${encodeURIComponent(id)}`;
 
 function el(tag, attrs = {}, ...children) {
   const node = document.createElement(tag);
@@ -74,14 +87,18 @@ async function refreshStatus() {
   }
 }
 
-async function loadMaps(select) {
-  state.maps = await api("/maps");
-  const list = $("map-list");
-  list.replaceChildren(...state.maps.map((m) => el("li", {}, el("button", {
+function renderMapList() {
+  $("map-list").replaceChildren(...state.maps.map((m) => el("li", {}, el("button", {
     type: "button", "data-map-id": m.id, "aria-current": String(m.id === state.mapId),
     onclick: () => selectMap(m.id),
   }, el("span", { class: "map-name" }, m.id, ...(m.read_only ? [el("span", { class: "tag" }, "bundled")] : [])),
-     el("span", { class: "map-meta" }, `${m.nodes} places · ${m.edges} triplets`)))));
+     el("span", { class: "map-meta" }, `${m.nodes} places · ${m.edges} triplets` +
+        (m.routes ? ` · ${m.routes} routes` : ""))))));
+}
+
+async function loadMaps(select) {
+  state.maps = await api("/maps");
+  renderMapList();
   if (select) await selectMap(select);
   else if (!state.mapId && state.maps.length) await selectMap(state.maps[0].id);
 }
@@ -90,6 +107,7 @@ async function selectMap(id) {
   state.mapId = id;
   state.start = null;
   state.result = null;
+  state.shown = null;
   for (const b of document.querySelectorAll("#map-list button")) {
     b.setAttribute("aria-current", String(b.dataset.mapId === id));
   }
@@ -97,9 +115,81 @@ async function selectMap(id) {
   $("results").hidden = true;
   document.querySelector(".layout").classList.add("no-results");
   clearMessage();
-  state.doc = await api(`/maps/${encodeURIComponent(id)}`);
+  await loadDoc();
   updateStart();
   await draw();
+}
+
+async function loadDoc() {
+  const { body, response } = await request(mapPath(state.mapId));
+  state.doc = body;
+  state.etag = response.headers.get("etag");
+  showRoutes();
+}
+
+// Driven routes: the corridor counts of routes a robot drove guide later plans on the map.
+function showRoutes() {
+  const routes = (state.doc && state.doc.routes) || [];
+  const summary = state.maps.find((m) => m.id === state.mapId);
+  const readOnly = !summary || summary.read_only;
+  $("driven").hidden = !state.doc;
+  $("driven-count").textContent = String(routes.length);
+  $("driven-hint").textContent = readOnly
+    ? "Bundled maps are read-only; upload a map to add routes to it."
+    : routes.length ? "Their corridor counts guide the plans on this map."
+      : "None yet. Add routes the robot drove here, and plans take this map's corridor counts from them.";
+  $("driven-list").replaceChildren(...routes.map((r, i) => el("li", {}, el("code", {}, r.plan),
+    ...(readOnly ? [] : [el("button", { type: "button", class: "remove", title: "remove this route",
+                                        "aria-label": `remove route ${i + 1}`, onclick: () => removeRoute(i) }, "×")]))));
+  $("driven-form").hidden = readOnly;
+  $("keep-route").hidden = readOnly || !state.shown;
+}
+
+async function afterRouteChange(text) {
+  await loadDoc();
+  state.maps = await api("/maps");
+  renderMapList();
+  showRoutes();
+  showMessage(text, [], true);
+}
+
+async function writeRoutes(path, options, done) {
+  try {
+    const summary = await api(path, { ...options, headers: writeHeaders(options.headers) });
+    await afterRouteChange(done(summary));
+  } catch (err) {
+    if (err.status === 412) {
+      await loadDoc();
+      return showMessage("The map changed since it was shown; here it is again. Try once more.");
+    }
+    showMessage(`Routes not changed: ${err.message}`, err.problems);
+  }
+}
+
+async function addRoutes(plans) {
+  if (!plans.length) return showMessage("Type a route first: the start, then behavior and place, e.g. O-3 oor C-0 iol K-0.");
+  await writeRoutes(`${mapPath(state.mapId)}/routes`, {
+    method: "POST", body: JSON.stringify({ routes: plans.map((plan) => ({ plan })) }),
+  }, (s) => `Added ${plans.length} route${plans.length === 1 ? "" : "s"}; ${s.id} has ${s.routes}.`);
+}
+
+async function addTypedRoutes(event) {
+  event.preventDefault();
+  const plans = $("driven-plans").value.split("\n").map((l) => l.trim().split(/\s+/).join(" ")).filter(Boolean);
+  const before = (state.doc.routes || []).length;
+  await addRoutes(plans);
+  if ((state.doc.routes || []).length > before) $("driven-plans").value = "";
+}
+
+async function keepRoute() {
+  const { behaviors, path } = state.shown;
+  await addRoutes([[path[0], ...behaviors.flatMap((b, i) => [b, path[i + 1]])].join(" ")]);
+}
+
+async function removeRoute(i) {
+  const headers = state.etag ? { "if-match": state.etag } : {};
+  await writeRoutes(`${mapPath(state.mapId)}/routes?index=${i}`, { method: "DELETE", headers },
+    (s) => `Removed route ${i + 1}; ${s.id} has ${s.routes}.`);
 }
 
 function updateStart() {
@@ -135,6 +225,8 @@ async function draw(behaviors, path) {
 async function chooseStart(nodeId) {
   state.start = nodeId;
   state.result = null;
+  state.shown = null;
+  showRoutes();
   updateStart();
   $("results").hidden = true;
   document.querySelector(".layout").classList.add("no-results");
@@ -158,7 +250,9 @@ async function plan(event) {
                              beam_size: Number($("beam").value), attention: true }),
     });
     state.result = result;
+    state.shown = result;
     showResult(result);
+    showRoutes();
     await draw(result.behaviors, result.path);
   } catch (err) {
     showMessage(err.message, err.problems);
@@ -203,6 +297,7 @@ async function showAlternative(i, button) {
   for (const b of document.querySelectorAll("#alternatives button")) b.setAttribute("aria-pressed", "false");
   button.setAttribute("aria-pressed", "true");
   const alt = state.choices[i];
+  state.shown = alt;
   await draw(alt.behaviors, alt.path);
 }
 
@@ -272,11 +367,8 @@ async function upload(event) {
   event.preventDefault();
   const file = $("upload-file").files[0];
   if (!file) return showMessage("Choose a JSON map file first.");
-  const headers = { "content-type": "application/json" };
-  const token = $("upload-token").value.trim();
-  if (token) headers.authorization = `Bearer ${token}`;
   try {
-    const summary = await api("/maps", { method: "POST", headers, body: await file.text() });
+    const summary = await api("/maps", { method: "POST", headers: writeHeaders(), body: await file.text() });
     await loadMaps(summary.id);
     showMessage(`Uploaded ${summary.id}: ${summary.nodes} places, ${summary.edges} triplets.`, [], true);
   } catch (err) {
@@ -287,6 +379,8 @@ async function upload(event) {
 window.addEventListener("DOMContentLoaded", () => {
   $("plan-form").addEventListener("submit", plan);
   $("upload-form").addEventListener("submit", upload);
+  $("driven-form").addEventListener("submit", addTypedRoutes);
+  $("keep-route").addEventListener("click", keepRoute);
   $("all-triplets").addEventListener("change", drawHeatmap);
   $("instruction").addEventListener("keydown", (e) => {
     if (e.key === "Enter" && (e.ctrlKey || e.metaKey)) $("plan-form").requestSubmit();
