@@ -17,8 +17,10 @@ from app.translator.config import (
     ConfigError,
     ModelConfig,
     TrainConfig,
+    row_averaged,
     row_config,
     row_embeddings,
+    row_runs,
     row_train_config,
 )
 from app.translator.table3 import carve_heldout
@@ -29,7 +31,7 @@ def test_rows_are_one_model_with_switches() -> None:
     assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
                           "edge-pointer-nomemory", "edge-pointer-routes",
-                          "edge-pointer-wordpiece"]
+                          "edge-pointer-wordpiece", "edge-pointer-averaged"]
     paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
     assert {c.decoder for c in paper} == {"behavior"}
     assert ROWS["edge-pointer"].decoder == "edge" and ROWS["edge-pointer"].cf_runs
@@ -38,6 +40,9 @@ def test_rows_are_one_model_with_switches() -> None:
     assert ROWS["edge-pointer-wordpiece"] == ROWS["edge-pointer-routes"]  # only its vectors differ
     assert row_embeddings("edge-pointer-wordpiece") == "wordpiece"
     assert row_embeddings("edge-pointer-routes") is None
+    assert ROWS["edge-pointer-averaged"] == ROWS["edge-pointer-wordpiece"]  # only its finish
+    assert row_runs("edge-pointer-averaged") == "edge-pointer-wordpiece"
+    assert row_averaged("edge-pointer-averaged") and not row_averaged("edge-pointer-wordpiece")
     assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in paper} == {
         (False, False, False, True), (False, False, False, False), (False, True, False, False),
         (True, False, False, False), (True, True, False, False), (True, False, True, False),

@@ -69,7 +69,14 @@ def train(
     from dataclasses import replace
 
     from app.data.dataset import load_split
-    from app.translator.config import row_config, row_embeddings, row_train_config
+    from app.translator.averaging import average_run
+    from app.translator.config import (
+        row_averaged,
+        row_config,
+        row_embeddings,
+        row_runs,
+        row_train_config,
+    )
     from app.translator.evaluate import evaluate_items
     from app.translator.store import save_model
     from app.translator.table3 import model_card
@@ -82,12 +89,16 @@ def train(
             tc = replace(tc, max_epochs=epochs, min_epochs=min(tc.min_epochs, epochs))
         tr = load_split(data, train_split, maps_dir=maps)
         dv = load_split(data, dev_split, maps_dir=maps)
-        folder = run_dir or ROOT / "runs" / "train" / f"{row}-s{seed}"
+        folder = run_dir or ROOT / "runs" / "train" / f"{row_runs(row)}-s{seed}"
         vectors = embeddings or row_embeddings(row)
         result = train_run(folder, mc, tc, tr, dv, embeddings=vectors)
+        averaging: dict[str, Any] = {}
+        if row_averaged(row):
+            result, averaging = average_run(result, result.featurizer.items(*dv))
         scores, _ = evaluate_items(result.model, result.featurizer.items(*dv))
         metrics = {dev_split: scores.headline() | {"invalid": scores.invalid},
-                   "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds}
+                   "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds,
+                   **({"averaging": averaging} if averaging else {})}
         save_model(out, result.model, result.featurizer, mc, tc, name=out.name,
                    metrics=metrics, card=model_card(row, mc, metrics, trained_on=train_split,
                                                     embeddings=vectors))
@@ -234,10 +245,11 @@ def table3(
 
 def routes_curve(
     runs: Annotated[list[Path] | None, typer.Option(
-        "--runs", help="finished held-out-maps run folders (repeatable; default ROW's "
-        "held-out runs under runs/table3)")] = None,
+        "--runs", help="finished held-out-maps run folders, scored with their best epoch's "
+        "weights (repeatable; default ROW's held-out runs under runs/table3, with the weights "
+        "ROW keeps)")] = None,
     row: Annotated[str, typer.Option(help="the row whose held-out runs to score")
-                   ] = "edge-pointer-wordpiece",
+                   ] = "edge-pointer-averaged",
     data: Annotated[Path, typer.Option(help="folder of the held-out split")
                     ] = ROOT / "runs" / "data" / "heldout",
     split: Annotated[str, typer.Option(help="the split of maps the runs never saw")
@@ -250,9 +262,14 @@ def routes_curve(
     """Score held-out-maps runs on their unseen maps given 0, 5, 10, ... driven routes each."""
     import json
 
+    from app.translator.config import row_averaged, row_runs
     from app.translator.routecurve import COUNTS, curve_markdown, route_curve
 
-    dirs = runs or sorted(d for d in (ROOT / "runs" / "table3" / row).glob("s*/heldout")
+    try:
+        shared = row_runs(row)
+    except _errors() as err:
+        _fail(str(err), 2)
+    dirs = runs or sorted(d for d in (ROOT / "runs" / "table3" / shared).glob("s*/heldout")
                           if (d / "done.json").exists())
     if not dirs:
         _fail("no finished run folders: give --runs, or run make table3 first")
@@ -260,7 +277,8 @@ def routes_curve(
     if bad := [n for n in chosen if n < 0]:
         _fail(f"--counts takes 0 or more, not {bad[0]}", 2)
     try:
-        doc = route_curve([Path(d) for d in dirs], data, split, counts=chosen, seed=seed)
+        doc = route_curve([Path(d) for d in dirs], data, split, counts=chosen, seed=seed,
+                          averaged=runs is None and row_averaged(row))
     except _errors() as err:
         _fail(str(err))
     from app.translator.results import shown_path

@@ -19,8 +19,9 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Literal, TypeVar
 
-__all__ = ["ROWS", "ROW_EMBEDDINGS", "ROW_TITLES", "ROW_TRAIN", "ConfigError", "ModelConfig",
-           "TrainConfig", "row_config", "row_embeddings", "row_train_config"]
+__all__ = ["ROWS", "ROW_EMBEDDINGS", "ROW_RUNS", "ROW_TITLES", "ROW_TRAIN", "ConfigError",
+           "ModelConfig", "TrainConfig", "row_averaged", "row_config", "row_embeddings",
+           "row_runs", "row_train_config"]
 
 
 class ConfigError(ValueError):
@@ -174,7 +175,13 @@ ROWS["edge-pointer-routes"] = replace(ROWS["edge-pointer"], route_memory=True)
 # The same model, its word vectors started from a packaged pretrained table
 # (ROW_EMBEDDINGS; needs the optional "pretrained" install).
 ROWS["edge-pointer-wordpiece"] = ROWS["edge-pointer-routes"]
-ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece"}
+# The same runs again, finished differently: the final weights are the mean of the run's
+# best and last epochs (app.translator.averaging). The row trains exactly as the row it
+# names in ROW_RUNS, and shares that row's run folders, so it costs no training.
+ROWS["edge-pointer-averaged"] = ROWS["edge-pointer-wordpiece"]
+ROW_RUNS: dict[str, str] = {"edge-pointer-averaged": "edge-pointer-wordpiece"}
+ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece",
+                                  "edge-pointer-averaged": "wordpiece"}
 
 ROW_TRAIN: dict[str, dict[str, Any]] = {
     "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
@@ -189,6 +196,7 @@ for _row, _config in ROWS.items():
 ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
+ROW_TRAIN["edge-pointer-averaged"] = dict(ROW_TRAIN["edge-pointer"])
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
@@ -202,7 +210,19 @@ ROW_TITLES: dict[str, str] = {
     "edge-pointer-nomemory": "navplan edge pointer without the map memory",
     "edge-pointer-routes": "navplan edge pointer with the route memory",
     "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
+    "edge-pointer-averaged": "the same, its best and last epochs' weights averaged",
 }
+
+
+def row_runs(name: str) -> str:
+    """The row whose training runs ``name`` uses: itself, or the one ROW_RUNS names."""
+    row_config(name)
+    return ROW_RUNS.get(name, name)
+
+
+def row_averaged(name: str) -> bool:
+    """Whether the row's final weights average its run's best and last epochs."""
+    return row_runs(name) != name
 
 
 def row_embeddings(name: str) -> str | None:

@@ -19,7 +19,7 @@ from app.report import (
     position_accuracy_plot,
     results_markdown,
 )
-from app.translator.config import ROW_TITLES, ROWS
+from app.translator.config import ROW_TITLES, ROWS, row_averaged, row_runs
 
 if TYPE_CHECKING:
     from app.translator.table3 import Table3
@@ -261,8 +261,9 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
              "## Run times", "",
              "Wall time on the 2-core CPU, where two to four runs (`--kinds`, `--rows`) "
              "shared the two cores, one thread each; CPU time is what the run itself "
-             "used.", "",
-             *_times(plan, docs, rows), "",
+             "used." + "".join(f" `{r}` reuses the runs of `{row_runs(r)}`, so it is not "
+                               "listed." for r in rows if row_averaged(r)), "",
+             *_times(plan, docs, [r for r in rows if not row_averaged(r)]), "",
              *_rebuilt(docs),
              "## Decoder attention", "", heat or "_No graph row finished yet._", "",
              "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]

@@ -18,6 +18,7 @@ from typing import Any
 from app.data.dataset import load_split
 from app.data.driven import split_for_routes
 from app.report import format_mean_std
+from app.translator.averaging import load_averaged_run
 from app.translator.evaluate import evaluate_items
 from app.translator.train import load_run
 
@@ -27,12 +28,14 @@ COUNTS = (0, 5, 10, 20, 40, 80)
 
 
 def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
-                counts: Sequence[int] = COUNTS, seed: int = 0) -> dict[str, Any]:
-    """Scores of every run at every count: ``{"runs": [...], "points": [...]}``."""
+                counts: Sequence[int] = COUNTS, seed: int = 0, averaged: bool = False
+                ) -> dict[str, Any]:
+    """Scores of every run at every count: ``{"runs": [...], "points": [...]}``; with
+    ``averaged``, each run's averaged weights (:mod:`app.translator.averaging`)."""
     examples, maps = load_split(data_dir, split)
     points = []
     for run_dir in run_dirs:
-        run = load_run(run_dir)
+        run = load_averaged_run(run_dir) if averaged else load_run(run_dir)
         for n in counts:
             scored, driven = split_for_routes(examples, maps, per_map=n, seed=seed)
             scores, _ = evaluate_items(run.model, run.featurizer.items(scored, driven))

@@ -28,13 +28,16 @@ from typing import Any
 
 from app.data.dataset import Example, load_split, write_split
 from app.maps.schema import NavMap
+from app.translator.averaging import average_run
 from app.translator.config import (
     ROW_TITLES,
     ROWS,
     ModelConfig,
     TrainConfig,
+    row_averaged,
     row_config,
     row_embeddings,
+    row_runs,
     row_train_config,
 )
 from app.translator.evaluate import evaluate_items
@@ -46,7 +49,8 @@ __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "
 PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.decoder == "behavior"}
 # Order of work: navplan's rows, then the paper's best row and the map-free rows, so
 # that a partial table already answers the main comparisons.
-ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-routes", "edge-pointer",
+ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-routes",
+             "edge-pointer",
              "edge-pointer-nomemory",
              "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
              "ours-nomask-ordered", "ours-nomask", "baseline")
@@ -138,8 +142,13 @@ def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on
                 f"memory {mc.route_memory}." if mc.decoder == "edge" else "."),
              _word_vectors(embeddings),
              "- Figures (EM/F1/GM in %, ED mean count):"]
+    if avg := metrics.get("averaging"):
+        lines.insert(-1, f"- Weights: the mean of epoch {avg['best_epoch']} (the best, dev EM "
+                     f"{avg['best_dev_em']:.2f}) and epoch {avg['last_epoch']} (the last), "
+                     f"dev EM {avg['averaged_dev_em']:.2f}; "
+                     + ("kept." if avg["kept"] else "not kept, the best epoch's are used."))
     for split, vals in metrics.items():
-        if isinstance(vals, dict):
+        if isinstance(vals, dict) and split != "averaging":
             lines.append(f"  - {split}: " + ", ".join(f"{k} {v:.2f}" for k, v in vals.items()))
     lines += ["- Limits: maps are the dataset's reconstruction (place-level, no landmark "
               "attributes); instructions over 150 words and maps over 300 triplets are "
@@ -172,18 +181,28 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
     if plan.max_epochs is not None:
         tc = replace(tc, max_epochs=plan.max_epochs,
                      min_epochs=min(tc.min_epochs, plan.max_epochs))
-    if kind == "full" and seed == 0 and not (folder / "checkpoint.pt").exists():
+    train_dir = plan.run_dir(row_runs(row), seed, kind)  # another row's, when it shares them
+    if (kind == "full" and seed == 0 and not row_averaged(row)
+            and not (train_dir / "checkpoint.pt").exists()):
         stored = _from_store(plan, row, mc, tc, data, log)
         if stored is not None:
             folder.mkdir(parents=True, exist_ok=True)
             eval_path.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
             return stored
-    log(f"[{time.strftime('%H:%M:%S')}] {row} seed {seed} {kind}: training in {folder}")
-    result = train_run(folder, mc, tc, data["train"], data["dev"],
+    log(f"[{time.strftime('%H:%M:%S')}] {row} seed {seed} {kind}: training in {train_dir}")
+    result = train_run(train_dir, mc, tc, data["train"], data["dev"],
                        embeddings=row_embeddings(row),
                        on_epoch=lambda r: log(f"  epoch {r['epoch']}: loss {r['loss']:.3f} "
                                               f"dev EM {r['dev_em']:.2f} ({r['seconds']:.0f}s)"))
+    averaging: dict[str, Any] = {}
+    if row_averaged(row):
+        result, averaging = average_run(result, result.featurizer.items(*data["dev"]))
+        log(f"  {row} {kind}: averaged weights dev EM {averaging['averaged_dev_em']:.2f} "
+            f"against {averaging['best_dev_em']:.2f} at the best epoch; "
+            f"{'kept' if averaging['kept'] else 'not kept'}")
     doc: dict[str, Any] = {"row": row, "seed": seed, "kind": kind,
+                           **({"runs_of": row_runs(row), "averaging": averaging}
+                              if averaging else {}),
                            "best_epoch": result.best_epoch, "epochs": len(result.history),
                            "wall_seconds": result.wall_seconds,
                            "epoch_seconds": [h["seconds"] for h in result.history],
@@ -193,10 +212,12 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
             doc["splits"][split] = _scores(result.model, result.featurizer, data[split])
     if kind == "full" and seed == 0:
         metrics = {"dev": doc["splits"]["dev"]["headline"], "best_epoch": result.best_epoch,
-                   "wall_seconds": result.wall_seconds}
+                   "wall_seconds": result.wall_seconds,
+                   **({"averaging": averaging} if averaging else {})}
         save_model(plan.model_dir(row), result.model, result.featurizer, mc, tc, name=row,
                    metrics=metrics, card=model_card(row, mc, metrics, trained_on="train",
                                                     embeddings=row_embeddings(row)))
+    folder.mkdir(parents=True, exist_ok=True)
     eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     log(f"  {row} {kind}: " + ", ".join(
         f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))

@@ -1,0 +1,70 @@
+"""Weight averaging of a run's best and last epochs, and the table row that uses it."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+from test_translator_config import _two_map_data
+from translator_fixture import SMALL, TINY_TRAIN
+
+from app.translator import config
+from app.translator.averaging import AVERAGED, RECORD, load_averaged_run, mean_state
+from app.translator.store import load_model
+from app.translator.table3 import Table3, run_table3
+from app.translator.train import RunMismatch
+
+ROWS = ("edge-pointer-wordpiece", "edge-pointer-averaged")
+
+
+@pytest.fixture
+def learned_vectors(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The two rows with learned word vectors: the word-piece table is an optional extra."""
+    for row in ROWS:
+        monkeypatch.delitem(config.ROW_EMBEDDINGS, row)
+
+
+def test_mean_state_refuses_weights_of_another_model() -> None:
+    with pytest.raises(RunMismatch, match="differ"):
+        mean_state({"a": torch.zeros(1)}, {"b": torch.zeros(1)})
+
+
+def test_the_averaged_row_reuses_the_runs_and_keeps_the_mean_only_when_dev_allows(
+        tmp_path: Path, learned_vectors: None) -> None:
+    data = _two_map_data(tmp_path / "data")
+    plan = Table3(data_dir=data, runs_dir=tmp_path / "runs", results=tmp_path / "docs" / "r.md",
+                  store_dir=tmp_path / "store" / "table3", rows=ROWS, heldout_maps=1,
+                  max_epochs=3, train_config=replace(TINY_TRAIN, batch_size=16, patience=1),
+                  model_changes=tuple(SMALL.items()))
+    lines: list[str] = []
+    text = run_table3(plan, log=lines.append).read_text()
+    runs = plan.runs_dir / "table3"
+    for kind in ("full", "heldout"):
+        shared = runs / "edge-pointer-wordpiece" / "s0" / kind
+        own = runs / "edge-pointer-averaged" / "s0" / kind
+        assert (shared / AVERAGED).exists() and not (own / "done.json").exists()
+        record = json.loads((shared / RECORD).read_text())
+        assert record["kept"] == (record["averaged_dev_em"] >= record["best_dev_em"])
+        doc = json.loads((own / "eval.json").read_text())
+        assert doc["runs_of"] == "edge-pointer-wordpiece" and doc["averaging"] == record
+        expected = torch.load(shared / (AVERAGED if record["kept"] else "best.pt"))
+        loaded = load_averaged_run(shared).model.state_dict()
+        assert all(torch.equal(loaded[k], v) for k, v in expected.items())
+    assert sum("epoch 1:" in line for line in lines) == 2  # one training per kind, not two
+    card = (plan.store_dir.parent / "edge-pointer-averaged" / "MODEL_CARD.md").read_text()
+    assert "- Weights: the mean of epoch" in card
+    _, _, stored = load_model(plan.store_dir.parent / "edge-pointer-averaged")
+    assert stored.metrics["averaging"]["best_epoch"] >= 1
+    assert "`edge-pointer-averaged` reuses the runs of `edge-pointer-wordpiece`" in text
+    times = text.split("## Run times")[1].split("\n## ")[0]
+    assert "| edge-pointer-wordpiece | full |" in times
+    assert "| edge-pointer-averaged | full |" not in times  # no run time of its own
+
+
+def test_an_unaveraged_run_is_not_loaded_as_averaged(tmp_path: Path) -> None:
+    (tmp_path / "run.json").write_text("{}")
+    with pytest.raises(RunMismatch):
+        load_averaged_run(tmp_path)
