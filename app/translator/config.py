@@ -210,7 +210,8 @@ ROW_TITLES: dict[str, str] = {
     "edge-pointer-nomemory": "navplan edge pointer without the map memory",
     "edge-pointer-routes": "navplan edge pointer with the route memory",
     "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
-    "edge-pointer-averaged": "the same, its best and last epochs' weights averaged",
+    "edge-pointer-averaged": "navplan edge pointer with the route memory, word-piece vectors, "
+                             "best and last epochs averaged",
 }
 
 
