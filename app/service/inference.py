@@ -33,6 +33,7 @@ from typing import Any
 from app.lite.translator import LiteTranslator
 from app.maps.schema import NavMap
 from app.service.catalog import MapRecord
+from app.text.lexicon import lexicon
 from app.translator.api import PlanRequest as PlanJob
 from app.translator.api import PlanResult, Translator
 
@@ -131,9 +132,11 @@ class ModelInfo:
 
 
 def warm_up(translator: Translator | LiteTranslator, navmap: NavMap) -> float:
-    """Run one plan (and one batch) so that the first request pays no lazy set-up."""
+    """Run one plan (and one batch) so that the first request pays no lazy set-up; load the
+    English tables too, which only an instruction with an unseen word reads."""
     starts = [e.source for e in navmap.edges] or [navmap.nodes[0].id]
     t0 = time.perf_counter()
+    lexicon()
     translator.plan(navmap, starts[0], WARMUP_INSTRUCTION)
     translator.plan_batch([PlanJob(navmap, s, WARMUP_INSTRUCTION) for s in starts[:2]])
     return time.perf_counter() - t0

@@ -2,7 +2,7 @@
 
 Spelling uses the English word-frequency list that ships inside ``pyspellchecker``;
 lemmas come from the lookup tables that ship inside ``lemminflect``. Neither
-downloads anything.
+downloads anything; :mod:`app.text.lexicon` reads both and caches them on disk.
 
 Correction is conservative, and only ever applied to a token that is neither
 protected nor in the dictionary, with three or more letters:
@@ -32,20 +32,13 @@ word itself, so the result is deterministic.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from functools import lru_cache
-from typing import Any
+
+from app.text.lexicon import lexicon
 
 __all__ = ["SpellingCorrector", "edit_kind", "lemmatize", "osa_distance"]
 
 MIN_LENGTH = 3  # shorter tokens ("o", "rm") are left alone: too many words lie one edit away
 MIN_LENGTH_LOOSE = 4  # two edits (towards protected words) and plain dictionary words: longer only
-
-
-@lru_cache(maxsize=1)
-def _spellchecker() -> Any:
-    from spellchecker import SpellChecker  # loads its bundled English frequency list (~0.4 s)
-
-    return SpellChecker(language="en", distance=1)
 
 
 def osa_distance(a: str, b: str) -> int:
@@ -101,7 +94,7 @@ class SpellingCorrector:
                 self._by_length.setdefault(len(word), []).append(word)
 
     def _freq(self, word: str) -> int:
-        return int(_spellchecker().word_frequency[word])
+        return lexicon().frequency(word)
 
     def _rank(self, word: str) -> tuple[int, int, str]:
         return (-self.counts.get(word, 0), -self._freq(word), word)
@@ -110,10 +103,10 @@ class SpellingCorrector:
         """The corrected token; two space-separated words when it was a run-together pair."""
         if token in self.counts or len(token) < MIN_LENGTH or not token.isalpha():
             return token
-        spell = _spellchecker()
-        if token in spell.word_frequency:
+        english = lexicon()
+        if token in english.words:
             return token
-        edits1: set[str] = set(spell.edit_distance_1(token))
+        edits1 = english.edits1(token)
         near = sorted((edit_kind(token, w), *self._rank(w)) for w in edits1 if w in self.counts)
         if near and near[0][0] < 3:
             return near[0][-1]
@@ -127,7 +120,7 @@ class SpellingCorrector:
         far = self._protected_within(token, 2)
         if far is not None:
             return far
-        known = sorted(self._rank(w) for w in spell.known(edits1))
+        known = sorted(self._rank(w) for w in edits1 if w in english.words)
         return known[0][-1] if known else token
 
     def _split(self, token: str) -> tuple[int, str] | None:
@@ -161,9 +154,7 @@ def lemmatize(word: str) -> str:
     Words ending in -ing/-ed take their verb lemma when they have one, so "turning"
     and "turned" meet "turn"; "left" stays "left" (its noun and adjective reading).
     """
-    from lemminflect import getAllLemmas  # bundled lookup tables, loaded on first use
-
-    lemmas: dict[str, tuple[str, ...]] = getAllLemmas(word)
+    lemmas = lexicon().lemmas(word)
     order = ("VERB", "NOUN", "ADJ", "ADV") if word.endswith(("ing", "ed")) else (
         "NOUN", "VERB", "ADJ", "ADV")
     for upos in order:
