@@ -66,11 +66,16 @@ class Lexicon:
                 | {a + c + b for a, b in splits for c in letters})
 
 
-def cache_dir() -> Path:
+def cache_dir() -> Path | None:
+    """Where the cache file goes; None when there is no home folder to put it in."""
     if env := os.environ.get("NAVPLAN_CACHE_DIR"):
         return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME")
-    return (Path(base) if base else Path.home() / ".cache") / "navplan"
+    if base := os.environ.get("XDG_CACHE_HOME"):
+        return Path(base) / "navplan"
+    try:
+        return Path.home() / ".cache" / "navplan"
+    except (RuntimeError, KeyError):  # no HOME and no password entry
+        return None
 
 
 _lock = threading.Lock()
@@ -80,8 +85,11 @@ _lock = threading.Lock()
 def lexicon() -> Lexicon:
     """The tables: from the cache file when it is readable, else from the packages."""
     with _lock:
-        path = cache_dir() / (f"lexicon-v{FORMAT}-pyspellchecker-{version('pyspellchecker')}"
-                              f"-lemminflect-{version('lemminflect')}.marshal")
+        folder = cache_dir()
+        if folder is None:
+            return _from_doc(_from_packages())
+        path = folder / (f"lexicon-v{FORMAT}-pyspellchecker-{version('pyspellchecker')}"
+                         f"-lemminflect-{version('lemminflect')}.marshal")
         try:
             return _from_doc(marshal.loads(path.read_bytes()))
         except (OSError, ValueError, EOFError, TypeError, KeyError):

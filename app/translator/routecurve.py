@@ -46,7 +46,7 @@ def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
                            "cf_counts_only": scores.cf_counts_only})
     return {"data": str(data_dir), "split": split, "seed": seed,
             "maps": len({e.map_id for e in examples}), "runs": [str(d) for d in run_dirs],
-            "points": points}
+            "weights": "averaged" if averaged else "best", "points": points}
 
 
 def curve_markdown(doc: dict[str, Any], command: str) -> str:
@@ -57,7 +57,10 @@ def curve_markdown(doc: dict[str, Any], command: str) -> str:
         "",
         f"Written by `{command}` on {time.strftime('%Y-%m-%d')}.",
         "",
-        f"- Runs (trained without these maps): {', '.join(f'`{r}`' for r in doc['runs'])}.",
+        f"- Runs (trained without these maps): {', '.join(f'`{r}`' for r in doc['runs'])}; "
+        + ("each with the mean of its best and last epochs' weights where that was kept "
+           "(`app/translator/averaging.py`)." if doc.get("weights") == "averaged" else
+           "each with its best epoch's weights."),
         f"- Data: split `{doc['split']}` of `{doc['data']}` ({doc['maps']} maps). Each map's "
         f"examples are shuffled (seed {doc['seed']}) and halved; the map gets up to N plans of "
         "the first half as driven routes (`NavMap.routes`), and the second half is scored, "
