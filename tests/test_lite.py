@@ -50,7 +50,10 @@ def _same(a: PlanResult, b: PlanResult) -> None:
     assert abs(a.score - b.score) < 1e-3
     assert a.decode_steps == b.decode_steps and a.warnings == b.warnings
     np.testing.assert_allclose(np.array(a.attention), np.array(b.attention), atol=1e-4)
+    assert len(a.choices) == a.decode_steps and len(b.choices) == b.decode_steps
+    np.testing.assert_allclose(np.array(a.choices), np.array(b.choices), atol=1e-4)
     assert [x.behaviors for x in a.alternatives] == [x.behaviors for x in b.alternatives]
+    assert [len(x.choices) for x in a.alternatives] == [x.decode_steps for x in a.alternatives]
     assert [x.path for x in a.alternatives] == [x.path for x in b.alternatives]
 
 
@@ -263,6 +266,9 @@ def test_plan_command_prints_the_same_in_both_engines(tmp_path: Path) -> None:
         assert result.exit_code == 0, result.output
         outputs.append(result.output)
     assert outputs[0] == outputs[1] and outputs[0].startswith("plan: ")
+    lines = outputs[0].splitlines()
+    steps = [line for line in lines if line.lstrip().split(".")[0].isdigit()]
+    assert steps and len([line for line in lines if line.startswith("      chose  ")]) == len(steps)
 
 
 def test_plan_command_falls_back_to_torch_for_behavior_decoders(tmp_path: Path) -> None:
@@ -303,3 +309,22 @@ def test_evaluate_command_scores_alike_in_both_engines(tmp_path: Path) -> None:
         assert result.exit_code == 0, result.output
         outputs.append(result.output)
     assert outputs[0] == outputs[1] and "EM " in outputs[0]
+
+
+def test_choices_put_mass_only_on_edges_leaving_the_current_node() -> None:
+    from app.maps.validate import load_map
+
+    navmap = load_map(ROOT / "maps" / "office-floor.json")
+    lite = LiteTranslator.load(DEFAULT_MODEL)
+    result = lite.plan(navmap, "O-1", "go out of the office, turn left and enter the second "
+                       "room on the right", beam_size=3)
+    for plan in (result, *result.alternatives):
+        assert len(plan.choices) == len(plan.behaviors) + 1  # one row per step, and stop
+        for node, row in zip(plan.path, plan.choices, strict=True):
+            taken = [t for t, p in zip(plan.triplets, row, strict=True) if p > 1e-6]
+            assert all(t.split()[0] == node for t in taken)  # the rest is stop's
+            assert sum(row) <= 1 + 1e-6
+        for i, behavior in enumerate(plan.behaviors):  # each edge taken had some mass
+            if behavior != "cf":  # a run's mass is on the edge that ends it
+                step = plan.triplets.index(f"{plan.path[i]} {behavior} {plan.path[i + 1]}")
+                assert plan.choices[i][step] > 1e-6

@@ -176,6 +176,11 @@ def evaluate(
         json_out.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
 
 
+def _top(triplets: list[str], row: list[float], top: int) -> str:
+    best = sorted(range(len(row)), key=lambda j: -row[j])[:top]
+    return ", ".join(f"{triplets[j]} ({row[j]:.2f})" for j in best)
+
+
 def plan(
     instruction: Annotated[str, typer.Argument(help="the navigation instruction")],
     model: Annotated[Path, typer.Option(help="model folder (or model_store/default)")],
@@ -199,11 +204,16 @@ def plan(
         _fail(str(err))
     typer.echo(f"plan: {' '.join(result.behaviors) or '(empty)'}   (log-prob {result.score:.3f})")
     typer.echo(f"path: {' -> '.join(result.path)}   goal: {result.goal}")
+    if result.choices:
+        typer.echo("per step: the most attended triplets, then (chose) the likeliest edges "
+                   "to take")
     for t, row in enumerate(result.attention):
         label = result.behaviors[t] if t < len(result.behaviors) else "<stop>"
-        best = sorted(range(len(row)), key=lambda j: -row[j])[:top]
-        shown = ", ".join(f"{result.triplets[j]} ({row[j]:.2f})" for j in best)
-        typer.echo(f"  {t + 1:>2}. {label:<6} {shown}")
+        typer.echo(f"  {t + 1:>2}. {label:<6} {_top(result.triplets, row, top)}")
+        if t < len(result.choices):
+            likely = min(top, sum(p > 0.005 for p in result.choices[t]))
+            typer.echo(f"      chose  {_top(result.triplets, result.choices[t], likely)}"
+                       if likely else "      chose  stop")
     for i, alt in enumerate(result.alternatives, 2):
         typer.echo(f"#{i}: {' '.join(alt.behaviors)}   (log-prob {alt.score:.3f})")
     for w in result.warnings:

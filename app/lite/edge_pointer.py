@@ -87,6 +87,7 @@ class Hypothesis:
     tokens: list[int]
     score: float
     attention: list[Array]  # (L,) per step, the stop step included
+    log_probs: list[Array]  # (V,) per step: the masked distribution the token came from
 
 
 class EdgePointerNet:
@@ -326,6 +327,7 @@ def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGra
     current = np.full(k, graph.index[start], dtype=np.int64)
     tokens = np.zeros((k, 0), dtype=np.int64)
     attention = np.zeros((k, 0, len(encoding.triplets)), dtype=np.float32)
+    history: list[tuple[Array, Array]] = []  # per step: (parent beam of each beam, logp)
     for _ in range(max_steps):
         allowed = moves.allowed(current)  # (R, V)
         logits, att, state = net.step(state, prev, moves.leaving(current))
@@ -342,6 +344,7 @@ def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGra
         current = moves.advance(current[src], tok)
         tokens = np.concatenate([tokens[src], tok[:, None]], 1)
         attention = np.concatenate([attention[src], att[src][:, None]], 1)
+        history.append((src, logp))
         done = done[src] | (tok == STOP)
         prev = tok
         if done.all():
@@ -353,5 +356,15 @@ def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGra
         toks = tokens[i].tolist()
         n = toks.index(STOP) if STOP in toks else len(toks)
         steps = n + 1 if STOP in toks else n
-        out.append(Hypothesis(toks[:n], float(scores[i]), list(attention[i, :steps])))
+        out.append(Hypothesis(toks[:n], float(scores[i]), list(attention[i, :steps]),
+                              _log_probs(history, i)[:steps]))
     return out
+
+
+def _log_probs(history: list[tuple[Array, Array]], beam: int) -> list[Array]:
+    """The log-probability rows beam ``beam`` chose its tokens from, first step first."""
+    rows = []
+    for src, logp in reversed(history):
+        beam = int(src[beam])
+        rows.append(logp[beam])
+    return rows[::-1]

@@ -30,7 +30,7 @@ from app.translator.plans import (
     reads_driven_routes,
     route_warnings,
 )
-from app.translator.runtokens import expand, split_token
+from app.translator.runtokens import edge_choices, expand, split_token
 from app.translator.storefiles import StoredModel, read_model_folder
 
 __all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples"]
@@ -97,7 +97,8 @@ class LiteTranslator:
         warnings = [*item.warnings, *route_warnings(navmap, self.reads_routes)]
         if not item.encoding.triplets:  # nothing to point at: the one step is stop
             return PlanResult(behaviors=[], path=[start], goal=start, score=0.0, triplets=[],
-                              attention=[[]], decode_steps=1, warnings=warnings)
+                              attention=[[]], choices=[[]], decode_steps=1,
+                              warnings=warnings)
         edges, known, moves = self._graph_parts(item)
         state = self.net.start(item.word_ids, edges, known)
         hyps = beam_search(self.net, state, item.graph, item.encoding, start,
@@ -134,14 +135,19 @@ class LiteTranslator:
         if path is None:  # the search follows edges, so a chain always holds
             raise TranslatorError("the decoded edges do not form a path")
         attention: list[list[float]] = []
+        choices: list[list[float]] = []
         rows = hyp.attention if hyp is not None else []
-        for row, n in zip(rows, repeats, strict=False):
+        logps = hyp.log_probs if hyp is not None else []
+        for row, logp, n in zip(rows, logps, repeats, strict=False):
             attention.extend([np.asarray(row, dtype=float).tolist()] * n)
+            choices.extend([edge_choices(logp, len(triplets), runs=self.net.runs)] * n)
         attention.extend(np.asarray(row, dtype=float).tolist() for row in rows[len(tokens):])
+        choices.extend(edge_choices(logp, len(triplets), runs=self.net.runs)
+                       for logp in logps[len(tokens):])
         return PlanResult(behaviors=behaviors, path=path, goal=path[-1],
                           score=hyp.score if hyp is not None else 0.0,
                           triplets=[" ".join(t.tokens) for t in triplets], attention=attention,
-                          decode_steps=len(attention))
+                          decode_steps=len(attention), choices=choices)
 
 
 def evaluate_examples(lite: LiteTranslator, examples: Sequence[Example],

@@ -155,4 +155,4 @@ class Translator:
         return PlanResult(behaviors=list(d.behaviors), path=path, goal=path[-1],
                           score=float(d.score), triplets=[" ".join(t) for t in triplets],
                           attention=attention, alternatives=alternatives, warnings=warnings,
-                          decode_steps=len(d.attention))
+                          decode_steps=len(d.attention), choices=d.choices)

@@ -23,7 +23,14 @@ from app.graph.triplets import TripletEncoding
 from app.translator.batch import IGNORE
 from app.translator.decode import Decoded, Hypothesis, select_graph_rows
 from app.translator.plans import edge_plan
-from app.translator.runtokens import MAX_RUN, RUN_CHOICES, expand, split_token, token
+from app.translator.runtokens import (
+    MAX_RUN,
+    RUN_CHOICES,
+    edge_choices,
+    expand,
+    split_token,
+    token,
+)
 
 __all__ = ["MAX_RUN", "RUN_CHOICES", "RunConstraint", "expand", "run_targets", "self_loops",
            "split_token", "token"]
@@ -113,11 +120,16 @@ def runs_decoded(hyps: list[Hypothesis], encoding: TripletEncoding, start: str) 
         behaviors, path = edge_plan(start, [encoding.triplets[i].edge for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
         attention: list[list[float]] = []
+        choices: list[list[float]] = []
         for step, tok in enumerate(h.tokens):
-            row = h.attention[step][:memory]
-            attention.extend([row] * (1 + split_token(tok)[1]))
+            repeat = 1 + split_token(tok)[1]
+            attention.extend([h.attention[step][:memory]] * repeat)
+            choices.extend([edge_choices(h.log_probs[step], memory, runs=True)] * repeat)
         attention.extend(row[:memory] for row in h.attention[len(h.tokens):])
-        out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx))
+        choices.extend(edge_choices(row, memory, runs=True)
+                       for row in h.log_probs[len(h.tokens):])
+        out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
+                           choices=choices))
     if not out:
         return Decoded([], [start], frozenset([start]), 0.0, [], "triplets", edges=[])
     return out[0].with_alternatives(out[1:])

@@ -63,6 +63,8 @@ class Decoded:
     alternatives: list[Decoded] = field(default_factory=list)  # n-best after this one
     edges: list[int] | None = None  # edge decoders: the row's triplet index of each step
     changed: int = 0  # behaviors changed by the baseline's path verification
+    # edge decoders: per step (as attention), the probability of each triplet being taken
+    choices: list[list[float]] = field(default_factory=list)
 
     @property
     def valid(self) -> bool:

@@ -31,6 +31,7 @@ from app.graph.mask import OUTPUT_VOCAB
 from app.graph.triplets import TripletEncoding
 from app.translator.decode import Decoded, Hypothesis
 from app.translator.plans import edge_plan
+from app.translator.runtokens import edge_choices
 from app.translator.verify import verify_plan
 
 __all__ = ["behavior_decoded", "edge_decoded", "edge_plan", "most_likely_path", "plan_nodes"]
@@ -123,7 +124,9 @@ def edge_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
         behaviors, path = edge_plan(start, [encoding.triplets[i].edge for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
         attention = [row[:memory] for row in h.attention]
-        out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx))
+        choices = [edge_choices(row, memory, runs=False) for row in h.log_probs]
+        out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
+                           choices=choices))
     if not out:
         return Decoded([], [start], frozenset([start]), 0.0, [], "triplets", edges=[])
     return out[0].with_alternatives(out[1:])

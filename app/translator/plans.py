@@ -60,6 +60,9 @@ class PlanResult:
     alternatives: list[PlanResult] = field(default_factory=list)  # n-best, best first
     warnings: list[str] = field(default_factory=list)  # e.g. truncated instruction or map
     decode_steps: int = 0
+    # Edge pointers: per step (rows as in ``attention``), the probability that the step
+    # takes each triplet (a cf run's mass on the edge that ends it); empty for the others.
+    choices: list[list[float]] = field(default_factory=list)
 
 
 def edge_plan(start: str, edges: Sequence[Edge]) -> tuple[list[str], list[str] | None]:

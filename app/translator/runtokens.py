@@ -10,9 +10,13 @@ Tokens of a row with L triplets: 0 is stop, ``1 + e * RUN_CHOICES + k`` is
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+import numpy as np
+
 from app.graph.triplets import TripletEncoding
 
-__all__ = ["MAX_RUN", "RUN_CHOICES", "expand", "split_token", "token"]
+__all__ = ["MAX_RUN", "RUN_CHOICES", "edge_choices", "expand", "split_token", "token"]
 
 MAX_RUN = 5  # the longest run of cf in the dataset
 RUN_CHOICES = MAX_RUN + 1
@@ -25,6 +29,24 @@ def token(*, edge: int, run: int) -> int:
 def split_token(tok: int) -> tuple[int, int]:
     """(edge, run) of a non-stop token."""
     return (tok - 1) // RUN_CHOICES, (tok - 1) % RUN_CHOICES
+
+
+def edge_choices(log_probs: Sequence[float] | np.ndarray, triplets: int, *, runs: bool
+                 ) -> list[float]:
+    """The probability that a step takes each of a row's ``triplets`` edges, from that
+    step's masked log-probabilities over tokens (stop first, then ``1 + e * RUN_CHOICES +
+    k`` with runs, ``1 + e`` without): a run's mass goes to the edge that ends it, and
+    stop's to none.
+
+    >>> import math
+    >>> row = [math.log(0.1)] + [math.log(0.3), math.log(0.1)] + [-1e9] * 4 + [math.log(0.5)]
+    >>> [round(p, 3) for p in edge_choices(row + [-1e9] * 5, 2, runs=True)]
+    [0.4, 0.5]
+    """
+    width = RUN_CHOICES if runs else 1
+    p = np.exp(np.asarray(log_probs, dtype=np.float64)[1: 1 + triplets * width])
+    out: list[float] = p.reshape(triplets, width).sum(1).tolist()
+    return out
 
 
 def expand(tokens: list[int], encoding: TripletEncoding, start: str) -> list[int]:

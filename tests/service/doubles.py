@@ -78,8 +78,9 @@ class FirstValidPlannerDouble:
         for k in range(1, beam_size):
             alt_b, alt_p = self._walk(graph, start, max(self.steps - k, 0))
             alternatives.append(PlanResult(alt_b, alt_p, alt_p[-1], -0.5 * (k + 1), triplets, []))
+        choices = [*attention[:-1], [0.0] * len(triplets)]  # each step sure of its edge
         best = PlanResult(behaviors, path, path[-1], -0.1 * len(behaviors), triplets, attention,
-                          warnings=warnings, decode_steps=len(behaviors) + 1)
+                          warnings=warnings, decode_steps=len(behaviors) + 1, choices=choices)
         if alternatives:
             best.alternatives = [PlanResult(behaviors, path, path[-1], best.score, triplets, []),
                                  *alternatives]

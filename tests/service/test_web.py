@@ -53,6 +53,14 @@ def test_pick_map_and_start_then_plan_shows_the_route(page) -> None:  # type: ig
     assert len(steps) == 4 and "oor" in steps[1] and "ior" in steps[3]  # start + 3 behaviors
     assert page.get_attribute("#drawing svg", "data-goal") == "O-2"
     assert page.locator("#heatmap rect.cell").count() == 4 * 8  # 4 steps x 8 triplets
+    assert page.is_visible("#heat-kind") and page.input_value("#heat-kind") == "choices"
+    assert "likely" in page.inner_text("#heat-hint")
+    cell = page.locator("#heatmap rect.cell title").nth(3)  # the first triplet's stop step
+    stop_cell = cell.text_content() or ""
+    assert "stop" in stop_cell and stop_cell.endswith("0.000")  # the double's stop row
+    page.select_option("#heat-kind", "weights")
+    assert "attention" in page.inner_text("#heat-hint")
+    assert (cell.text_content() or "").endswith("0.125")  # 1/8 at stop, the double's
     assert page.locator("#status.ready").count() == 1
 
 

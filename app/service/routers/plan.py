@@ -67,7 +67,8 @@ def to_response(result: PlanResult, record: MapRecord, model: str, *, attention:
                 ) -> PlanResponse:
     return PlanResponse(
         behaviors=result.behaviors, path=result.path, goal=result.goal, score=result.score,
-        attention=Attention(triplets=result.triplets, weights=result.attention)
+        attention=Attention(triplets=result.triplets, weights=result.attention,
+                            choices=result.choices or None)
         if attention else None,
         alternatives=[Alternative(behaviors=a.behaviors, path=a.path, goal=a.goal, score=a.score)
                       for a in result.alternatives],

@@ -309,17 +309,27 @@ function heat(t) {
   return `rgb(${c0.map((v, k) => mix(v, c1[k], x - i)).join(",")})`;
 }
 
+const HEAT_HINTS = {
+  choices: "At each step, how likely the model was to take each edge leaving where the robot is: darker is more likely (a corridor run's share is on the edge that ends it, the rest of a step is stopping).",
+  weights: "Decoder attention over the map's triplets at each step: darker is more attention.",
+};
+
 function drawHeatmap() {
   const box = $("heatmap");
   const att = state.result && state.result.attention;
+  const hasChoices = Boolean(att && att.choices && att.choices.length);
+  $("heat-kind-label").hidden = !hasChoices;
+  const kind = hasChoices ? $("heat-kind").value : "weights";
+  $("heat-hint").textContent = HEAT_HINTS[kind];
   if (!att || !att.weights.length) {
     box.replaceChildren(el("p", { class: "hint" }, "No attention weights for this plan."));
     return;
   }
-  const steps = att.weights.length;
+  const weights = att[kind];
+  const steps = weights.length;
   const labels = [...state.result.behaviors, "stop"].slice(0, steps);
   while (labels.length < steps) labels.push(`step ${labels.length + 1}`);
-  const peak = att.triplets.map((_, j) => Math.max(...att.weights.map((row) => row[j] || 0)));
+  const peak = att.triplets.map((_, j) => Math.max(...weights.map((row) => row[j] || 0)));
   let order = att.triplets.map((_, j) => j);
   if (!$("all-triplets").checked) order = order.sort((a, b) => peak[b] - peak[a]).slice(0, TOP_TRIPLETS);
   const max = Math.max(1e-9, ...peak);
@@ -349,7 +359,7 @@ function drawHeatmap() {
     const label = att.triplets[j].length > 24 ? att.triplets[j].slice(0, 23) + "…" : att.triplets[j];
     add("text", { x: left - 8, y: y + ch / 2 + 3.5, "text-anchor": "end", "font-size": 10.5 }, label);
     for (let s = 0; s < steps; s++) {
-      const w = att.weights[s][j] || 0;
+      const w = weights[s][j] || 0;
       const cell = add("rect", { x: left + s * cw + 1, y: y + 1, width: cw - 2, height: ch - 2, rx: 3,
                                  fill: heat(w / max), class: "cell" });
       const title = document.createElementNS(ns, "title");
@@ -382,6 +392,7 @@ window.addEventListener("DOMContentLoaded", () => {
   $("driven-form").addEventListener("submit", addTypedRoutes);
   $("keep-route").addEventListener("click", keepRoute);
   $("all-triplets").addEventListener("change", drawHeatmap);
+  $("heat-kind").addEventListener("change", drawHeatmap);
   $("instruction").addEventListener("keydown", (e) => {
     if (e.key === "Enter" && (e.ctrlKey || e.metaKey)) $("plan-form").requestSubmit();
   });
