@@ -57,9 +57,10 @@ def average_run(result: RunResult, dev_items: Sequence[Item]) -> tuple[RunResult
                                    batch_size=result.train_config.eval_batch_size)
         result.model.load_state_dict(best)
         torch.save(mean, run_dir / AVERAGED)
+        em = round(scores.em, 3)  # as the run's history rounds it
         record = {"best_epoch": result.best_epoch, "last_epoch": len(result.history),
-                  "best_dev_em": result.best_dev_em, "averaged_dev_em": round(scores.em, 3),
-                  "kept": scores.em >= result.best_dev_em}
+                  "best_dev_em": result.best_dev_em, "averaged_dev_em": em,
+                  "kept": em >= result.best_dev_em}
         record_path.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     if record["kept"]:
         result.model.load_state_dict(averaged_weights(run_dir))
