@@ -31,7 +31,8 @@ def test_rows_are_one_model_with_switches() -> None:
     assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
                           "edge-pointer-nomemory", "edge-pointer-routes",
-                          "edge-pointer-wordpiece", "edge-pointer-averaged"]
+                          "edge-pointer-wordpiece", "edge-pointer-averaged",
+                          "edge-pointer-routes-averaged"]
     paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
     assert {c.decoder for c in paper} == {"behavior"}
     assert ROWS["edge-pointer"].decoder == "edge" and ROWS["edge-pointer"].cf_runs

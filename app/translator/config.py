@@ -179,7 +179,9 @@ ROWS["edge-pointer-wordpiece"] = ROWS["edge-pointer-routes"]
 # best and last epochs (app.translator.averaging). The row trains exactly as the row it
 # names in ROW_RUNS, and shares that row's run folders, so it costs no training.
 ROWS["edge-pointer-averaged"] = ROWS["edge-pointer-wordpiece"]
-ROW_RUNS: dict[str, str] = {"edge-pointer-averaged": "edge-pointer-wordpiece"}
+ROWS["edge-pointer-routes-averaged"] = ROWS["edge-pointer-routes"]  # the same, other vectors
+ROW_RUNS: dict[str, str] = {"edge-pointer-averaged": "edge-pointer-wordpiece",
+                            "edge-pointer-routes-averaged": "edge-pointer-routes"}
 ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece",
                                   "edge-pointer-averaged": "wordpiece"}
 
@@ -197,6 +199,7 @@ ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-averaged"] = dict(ROW_TRAIN["edge-pointer"])
+ROW_TRAIN["edge-pointer-routes-averaged"] = dict(ROW_TRAIN["edge-pointer"])
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
@@ -212,6 +215,8 @@ ROW_TITLES: dict[str, str] = {
     "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
     "edge-pointer-averaged": "navplan edge pointer with the route memory, word-piece vectors, "
                              "best and last epochs averaged",
+    "edge-pointer-routes-averaged": "navplan edge pointer with the route memory, best and "
+                                    "last epochs averaged",
 }
 
 
