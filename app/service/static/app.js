@@ -369,7 +369,7 @@ function drawHeatmap() {
   });
   box.replaceChildren(svg);
   if (!$("all-triplets").checked && att.triplets.length > order.length) {
-    box.append(el("p", { class: "hint" }, `The ${order.length} most attended of ${att.triplets.length} triplets.`));
+    box.append(el("p", { class: "hint" }, `The ${order.length} ${kind === "choices" ? "likeliest" : "most attended"} of ${att.triplets.length} triplets.`));
   }
 }
 
