@@ -35,13 +35,15 @@ $(PRETRAINED): $(STAMP)
 table3: $(PRETRAINED)
 	$(BIN)/navplan table3
 
-# Seeds 1 and 2 of the held-out-maps runs that the unseen-map comparison rests on; then the
-# report again, over every record.
+# Seeds 1 and 2 of the held-out-maps runs that the unseen-map comparison rests on, and of the
+# default's full runs; then the report again, over every record.
 SEED_ROWS := --rows edge-pointer-wordpiece --rows edge-pointer-averaged \
 	--rows edge-pointer-routes --rows edge-pointer-routes-averaged --rows edge-pointer \
 	--rows ours-mask-ordered
 table3-seeds: $(PRETRAINED)
 	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(SEED_ROWS) --kinds heldout --out runs/seeds.md
+	$(BIN)/navplan table3 --seeds 1 --seeds 2 --rows edge-pointer-wordpiece \
+		--rows edge-pointer-averaged --kinds full --out runs/seeds-full.md
 	$(BIN)/navplan table3 --report-only
 
 bench: $(STAMP)

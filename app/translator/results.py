@@ -271,26 +271,25 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
     return out
 
 
-def _extra_seeds(docs: Sequence[dict[str, Any]]) -> dict[int, tuple[list[str], list[str]]]:
-    """Seed → (rows, kinds) of the records beyond seed 0."""
-    out: dict[int, tuple[list[str], list[str]]] = {}
+def _extra_seeds(docs: Sequence[dict[str, Any]]) -> list[tuple[list[int], tuple[str, ...], str]]:
+    """(seeds, rows, kind) of the records beyond seed 0: seeds with the same rows of one
+    kind together, so that each entry is one command that made exactly those records."""
+    by_run: dict[tuple[int, str], set[str]] = {}
     for d in docs:
         if d["seed"] != 0:
-            rows, kinds = out.setdefault(d["seed"], ([], []))
-            if d["row"] not in rows:
-                rows.append(d["row"])
-            if d["kind"] not in kinds:
-                kinds.append(d["kind"])
-    return dict(sorted(out.items()))
+            by_run.setdefault((d["seed"], d["kind"]), set()).add(d["row"])
+    grouped: dict[tuple[tuple[str, ...], str], list[int]] = {}
+    for (seed, kind), rows in sorted(by_run.items()):
+        grouped.setdefault((tuple(sorted(rows)), kind), []).append(seed)
+    return sorted(((seeds, rows, kind) for (rows, kind), seeds in grouped.items()),
+                  key=lambda e: (e[2], e[0]))
 
 
 def _extra_commands(docs: Sequence[dict[str, Any]]) -> str:
     """The commands that made the records of seeds beyond 0 (none: empty)."""
-    cmds = []
-    for seed, (rows, kinds) in _extra_seeds(docs).items():
-        cmds.append("`navplan table3 --seeds " + str(seed) + "".join(
-            f" --rows {r}" for r in sorted(rows)) + "".join(
-            f" --kinds {k}" for k in sorted(kinds)) + "`")
+    cmds = ["`navplan table3" + "".join(f" --seeds {s}" for s in seeds)
+            + "".join(f" --rows {r}" for r in rows) + f" --kinds {kind}`"
+            for seeds, rows, kind in _extra_seeds(docs)]
     return f", with the runs of {' and '.join(cmds)} beside its own" if cmds else ""
 
 
@@ -298,10 +297,10 @@ def _seed_note(docs: Sequence[dict[str, Any]]) -> str:
     extra = _extra_seeds(docs)
     if not extra:
         return "0 for every run; the CPU budget allowed one seed per run."
-    parts = [f"{seed} for the {'/'.join(sorted(kinds))} runs of {', '.join(sorted(rows))}"
-             for seed, (rows, kinds) in extra.items()]
-    return ("0 for every run, and " + "; ".join(parts) + ": the comparison on unseen maps "
-            "is where the margins are small enough to need a spread.")
+    parts = [f"{' and '.join(map(str, seeds))} for the {kind} runs of {', '.join(rows)}"
+             for seeds, rows, kind in extra]
+    return ("0 for every run, and " + "; ".join(parts) + ": the comparisons where the "
+            "margins are small enough to need a spread.")
 
 
 def _command(plan: Table3) -> list[str]:
