@@ -69,14 +69,8 @@ def train(
     from dataclasses import replace
 
     from app.data.dataset import load_split
-    from app.translator.averaging import average_run
-    from app.translator.config import (
-        row_averaged,
-        row_config,
-        row_embeddings,
-        row_runs,
-        row_train_config,
-    )
+    from app.translator.averaging import finish_run
+    from app.translator.config import row_config, row_embeddings, row_runs, row_train_config
     from app.translator.evaluate import evaluate_items
     from app.translator.store import save_model
     from app.translator.table3 import model_card
@@ -92,9 +86,7 @@ def train(
         folder = run_dir or ROOT / "runs" / "train" / f"{row_runs(row)}-s{seed}"
         vectors = embeddings or row_embeddings(row)
         result = train_run(folder, mc, tc, tr, dv, embeddings=vectors)
-        averaging: dict[str, Any] = {}
-        if row_averaged(row):
-            result, averaging = average_run(result, result.featurizer.items(*dv))
+        result, averaging = finish_run(row, result, result.featurizer.items(*dv))
         scores, _ = evaluate_items(result.model, result.featurizer.items(*dv))
         metrics = {dev_split: scores.headline() | {"invalid": scores.invalid},
                    "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds,

@@ -30,7 +30,7 @@ from app.translator.plans import (
     reads_driven_routes,
     route_warnings,
 )
-from app.translator.runtokens import edge_choices, expand, split_token
+from app.translator.runtokens import edge_choices, expand, step_rows
 from app.translator.storefiles import StoredModel, read_model_folder
 
 __all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples"]
@@ -125,25 +125,18 @@ class LiteTranslator:
     def _result(self, item: Item, hyp: Hypothesis | None) -> PlanResult:
         triplets = item.encoding.triplets
         tokens = hyp.tokens if hyp is not None else []
-        if self.net.runs:
-            idx = expand(tokens, item.encoding, item.start)
-            repeats = [1 + split_token(t)[1] for t in tokens]
-        else:
-            idx = [t - 1 for t in tokens if 0 < t <= len(triplets)]
-            repeats = [1] * len(tokens)
+        runs = self.net.runs
+        idx = (expand(tokens, item.encoding, item.start) if runs
+               else [t - 1 for t in tokens if 0 < t <= len(triplets)])
         behaviors, path = edge_plan(item.start, [triplets[i].edge for i in idx])
         if path is None:  # the search follows edges, so a chain always holds
             raise TranslatorError("the decoded edges do not form a path")
-        attention: list[list[float]] = []
-        choices: list[list[float]] = []
         rows = hyp.attention if hyp is not None else []
         logps = hyp.log_probs if hyp is not None else []
-        for row, logp, n in zip(rows, logps, repeats, strict=False):
-            attention.extend([np.asarray(row, dtype=float).tolist()] * n)
-            choices.extend([edge_choices(logp, len(triplets), runs=self.net.runs)] * n)
-        attention.extend(np.asarray(row, dtype=float).tolist() for row in rows[len(tokens):])
-        choices.extend(edge_choices(logp, len(triplets), runs=self.net.runs)
-                       for logp in logps[len(tokens):])
+        attention = step_rows([np.asarray(row, dtype=float).tolist() for row in rows], tokens,
+                              runs=runs)
+        choices = step_rows([edge_choices(lp, len(triplets), runs=runs) for lp in logps],
+                            tokens, runs=runs)
         return PlanResult(behaviors=behaviors, path=path, goal=path[-1],
                           score=hyp.score if hyp is not None else 0.0,
                           triplets=[" ".join(t.tokens) for t in triplets], attention=attention,

@@ -23,12 +23,13 @@ from typing import Any
 
 import torch
 
+from app.translator.config import row_averaged
 from app.translator.evaluate import evaluate_items
 from app.translator.item import Item
 from app.translator.train import RunMismatch, RunResult, load_run
 
-__all__ = ["AVERAGED", "RECORD", "average_run", "averaged_weights", "load_averaged_run",
-           "mean_state"]
+__all__ = ["AVERAGED", "RECORD", "average_run", "averaged_weights", "finish_run",
+           "load_averaged_run", "mean_state"]
 
 AVERAGED = "averaged.pt"
 RECORD = "averaged.json"
@@ -41,6 +42,13 @@ def mean_state(a: Mapping[str, torch.Tensor], b: Mapping[str, torch.Tensor]
         raise RunMismatch(f"the two weight sets differ in {sorted(set(a) ^ set(b))[:5]}")
     return {k: ((v.float() + b[k].float()) / 2).to(v.dtype) if v.is_floating_point() else v
             for k, v in a.items()}
+
+
+def finish_run(row: str, result: RunResult, dev_items: Sequence[Item]
+               ) -> tuple[RunResult, dict[str, Any]]:
+    """A trained run with the weights its row keeps, and the averaging record ({} for a
+    row that keeps the best epoch's)."""
+    return average_run(result, dev_items) if row_averaged(row) else (result, {})
 
 
 def average_run(result: RunResult, dev_items: Sequence[Item]) -> tuple[RunResult, dict[str, Any]]:
@@ -62,9 +70,7 @@ def average_run(result: RunResult, dev_items: Sequence[Item]) -> tuple[RunResult
                   "best_dev_em": result.best_dev_em, "averaged_dev_em": em,
                   "kept": em >= result.best_dev_em}
         record_path.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
-    if record["kept"]:
-        result.model.load_state_dict(averaged_weights(run_dir))
-    return replace(result, model=result.model.eval()), record
+    return _kept(result, record), record
 
 
 def load_averaged_run(run_dir: str | Path) -> RunResult:
@@ -75,9 +81,14 @@ def load_averaged_run(run_dir: str | Path) -> RunResult:
     if not record_path.exists():
         raise RunMismatch(f"{run_dir} has not been averaged yet ({RECORD}); run navplan "
                           "table3 for the averaged row first")
-    if json.loads(record_path.read_text("utf-8"))["kept"]:
-        result.model.load_state_dict(averaged_weights(run_dir))
-    return result
+    return _kept(result, json.loads(record_path.read_text("utf-8")))
+
+
+def _kept(result: RunResult, record: dict[str, Any]) -> RunResult:
+    """``result`` with the weights ``record`` says were kept (the averaged or the best)."""
+    if record["kept"]:
+        result.model.load_state_dict(averaged_weights(result.run_dir))
+    return replace(result, model=result.model.eval())
 
 
 def averaged_weights(run_dir: Path) -> dict[str, torch.Tensor]:

@@ -29,6 +29,7 @@ from app.translator.runtokens import (
     edge_choices,
     expand,
     split_token,
+    step_rows,
     token,
 )
 
@@ -119,15 +120,9 @@ def runs_decoded(hyps: list[Hypothesis], encoding: TripletEncoding, start: str) 
         idx = expand(h.tokens, encoding, start)
         behaviors, path = edge_plan(start, [encoding.triplets[i].edge for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
-        attention: list[list[float]] = []
-        choices: list[list[float]] = []
-        for step, tok in enumerate(h.tokens):
-            repeat = 1 + split_token(tok)[1]
-            attention.extend([h.attention[step][:memory]] * repeat)
-            choices.extend([edge_choices(h.log_probs[step], memory, runs=True)] * repeat)
-        attention.extend(row[:memory] for row in h.attention[len(h.tokens):])
-        choices.extend(edge_choices(row, memory, runs=True)
-                       for row in h.log_probs[len(h.tokens):])
+        attention = step_rows([row[:memory] for row in h.attention], h.tokens, runs=True)
+        choices = step_rows([edge_choices(row, memory, runs=True) for row in h.log_probs],
+                            h.tokens, runs=True)
         out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
                            choices=choices))
     if not out:

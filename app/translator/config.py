@@ -175,15 +175,13 @@ ROWS["edge-pointer-routes"] = replace(ROWS["edge-pointer"], route_memory=True)
 # The same model, its word vectors started from a packaged pretrained table
 # (ROW_EMBEDDINGS; needs the optional "pretrained" install).
 ROWS["edge-pointer-wordpiece"] = ROWS["edge-pointer-routes"]
+ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece"}
 # The same runs again, finished differently: the final weights are the mean of the run's
-# best and last epochs (app.translator.averaging). The row trains exactly as the row it
-# names in ROW_RUNS, and shares that row's run folders, so it costs no training.
-ROWS["edge-pointer-averaged"] = ROWS["edge-pointer-wordpiece"]
-ROWS["edge-pointer-routes-averaged"] = ROWS["edge-pointer-routes"]  # the same, other vectors
+# best and last epochs (app.translator.averaging). Such a row shares the run folders of the
+# row ROW_RUNS names, so it costs no training, and it takes that row's model, training
+# settings and word vectors (below), so that the runs it reads are its own.
 ROW_RUNS: dict[str, str] = {"edge-pointer-averaged": "edge-pointer-wordpiece",
                             "edge-pointer-routes-averaged": "edge-pointer-routes"}
-ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece",
-                                  "edge-pointer-averaged": "wordpiece"}
 
 ROW_TRAIN: dict[str, dict[str, Any]] = {
     "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
@@ -198,8 +196,11 @@ for _row, _config in ROWS.items():
 ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
-ROW_TRAIN["edge-pointer-averaged"] = dict(ROW_TRAIN["edge-pointer"])
-ROW_TRAIN["edge-pointer-routes-averaged"] = dict(ROW_TRAIN["edge-pointer"])
+for _row, _runs_of in ROW_RUNS.items():
+    ROWS[_row] = ROWS[_runs_of]
+    ROW_TRAIN[_row] = dict(ROW_TRAIN[_runs_of])
+    if _runs_of in ROW_EMBEDDINGS:
+        ROW_EMBEDDINGS[_row] = ROW_EMBEDDINGS[_runs_of]
 
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",

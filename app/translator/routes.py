@@ -66,10 +66,6 @@ def run_pairs(start: str, plan: Sequence[Step], *, corridors: Iterable[str]
     return corridor_runs(start, [(s.behavior, s.target) for s in plan], corridors=corridors)
 
 
-def _corridors(graph: BehavioralGraph) -> set[str]:
-    return corridors(graph.map)
-
-
 def _consistent(runs: Iterable[tuple[int, int]]) -> tuple[dict[int, int], dict[int, int]]:
     """Counts and support of (route key, count) observations; keys that disagree dropped."""
     seen: dict[int, set[int]] = {}
@@ -86,7 +82,7 @@ def driven_counts(graph: BehavioralGraph, map_key: int) -> Mapping[int, int]:
     routes = graph.map.routes
     if not routes:
         return {}
-    return _driven(map_key, frozenset(_corridors(graph)), tuple(r.plan for r in routes))
+    return _driven(map_key, frozenset(corridors(graph.map)), tuple(r.plan for r in routes))
 
 
 @functools.lru_cache(maxsize=256)
@@ -156,7 +152,7 @@ class RouteTable:
             for ex in examples:
                 graph = graphs[ex.map_id]
                 for entry, exit_, run in run_pairs(ex.start, ex.plan,
-                                                   corridors=_corridors(graph)):
+                                                   corridors=corridors(graph.map)):
                     yield route_key(map_key[ex.map_id], entry, exit_), run
         return cls(*_consistent(runs()))
 
@@ -164,7 +160,7 @@ class RouteTable:
         """Keys that only ``example`` supports: what leaving it out makes unknown."""
         keys = [route_key(map_key, a, b)
                 for a, b, _ in run_pairs(example.start, example.plan,
-                                         corridors=_corridors(graph))]
+                                         corridors=corridors(graph.map))]
         return {k for k in keys if self.support.get(k, 0) <= keys.count(k)}
 
     def known(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str,
@@ -176,7 +172,7 @@ class RouteTable:
         driven = driven_counts(graph, map_key)
         if not self.counts and not driven:
             return KnownCounts(len(triplets), (), (), (), ())
-        halls = _corridors(graph)
+        halls = corridors(graph.map)
         names = [_edge(t.edge.source, t.edge.behavior, t.edge.target) for t in triplets]
         loop = [t.edge.behavior == CF and t.edge.source == t.edge.target for t in triplets]
         into: dict[str, list[int]] = {}

@@ -11,12 +11,16 @@ Tokens of a row with L triplets: 0 is stop, ``1 + e * RUN_CHOICES + k`` is
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TypeVar
 
 import numpy as np
 
 from app.graph.triplets import TripletEncoding
 
-__all__ = ["MAX_RUN", "RUN_CHOICES", "edge_choices", "expand", "split_token", "token"]
+__all__ = ["MAX_RUN", "RUN_CHOICES", "edge_choices", "expand", "split_token", "step_rows",
+           "token"]
+
+T = TypeVar("T")
 
 MAX_RUN = 5  # the longest run of cf in the dataset
 RUN_CHOICES = MAX_RUN + 1
@@ -46,6 +50,21 @@ def edge_choices(log_probs: Sequence[float] | np.ndarray, triplets: int, *, runs
     width = RUN_CHOICES if runs else 1
     p = np.exp(np.asarray(log_probs, dtype=np.float64)[1: 1 + triplets * width])
     out: list[float] = p.reshape(triplets, width).sum(1).tolist()
+    return out
+
+
+def step_rows(rows: Sequence[T], tokens: Sequence[int], *, runs: bool) -> list[T]:
+    """Rows kept per decoding step (attention, choices) spelled out per plan step: with runs,
+    a token's row repeats for each of its cf loops and for the edge after them; the rows
+    past the tokens (the stop step) follow as they are.
+
+    >>> step_rows(["a", "b", "stop"], [token(edge=0, run=2), token(edge=1, run=0)], runs=True)
+    ['a', 'a', 'a', 'b', 'stop']
+    """
+    out: list[T] = []
+    for row, tok in zip(rows, tokens, strict=False):
+        out.extend([row] * (1 + split_token(tok)[1] if runs else 1))
+    out.extend(rows[len(tokens):])
     return out
 
 

@@ -28,7 +28,7 @@ from typing import Any
 
 from app.data.dataset import Example, load_split, write_split
 from app.maps.schema import NavMap
-from app.translator.averaging import average_run
+from app.translator.averaging import finish_run
 from app.translator.config import (
     ROW_TITLES,
     ROWS,
@@ -194,9 +194,8 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
                        embeddings=row_embeddings(row),
                        on_epoch=lambda r: log(f"  epoch {r['epoch']}: loss {r['loss']:.3f} "
                                               f"dev EM {r['dev_em']:.2f} ({r['seconds']:.0f}s)"))
-    averaging: dict[str, Any] = {}
-    if row_averaged(row):
-        result, averaging = average_run(result, result.featurizer.items(*data["dev"]))
+    result, averaging = finish_run(row, result, result.featurizer.items(*data["dev"]))
+    if averaging:
         log(f"  {row} {kind}: averaged weights dev EM {averaging['averaged_dev_em']:.2f} "
             f"against {averaging['best_dev_em']:.2f} at the best epoch; "
             f"{'kept' if averaging['kept'] else 'not kept'}")

@@ -146,10 +146,9 @@ function showRoutes() {
 }
 
 async function afterRouteChange(text) {
-  await loadDoc();
   state.maps = await api("/maps");
   renderMapList();
-  showRoutes();
+  await loadDoc();
   showMessage(text, [], true);
 }
 
