@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import torch
 from translator_fixture import (
-    featurized,
     fixture_data,
     fixture_map,
-    small,
+    same_plans,
+    save_tiny,
     write_fixture_dataset,
 )
 from typer.testing import CliRunner
@@ -29,44 +29,16 @@ from app.lite.torchfile import TorchFileError, read_state_dict
 from app.lite.translator import LiteTranslator, LiteUnsupported
 from app.maps.schema import NavMap
 from app.translator.api import Translator
-from app.translator.config import TrainConfig
 from app.translator.errors import EmptyInstruction, ModelStoreError, UnknownStart
-from app.translator.interface import build_model
 from app.translator.mapkeys import map_key
-from app.translator.plans import PlanRequest, PlanResult
+from app.translator.plans import PlanRequest
 from app.translator.routes import driven_counts, route_key, run_pairs
-from app.translator.store import save_model
 from app.translator.storefiles import CONTENT_FILES, sha256
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MODEL = ROOT / "model_store" / "default"
 needs_data = pytest.mark.skipif(not (DEFAULT_DATA_DIR / "dev.instruction").exists(),
                                 reason=f"dataset not found at {DEFAULT_DATA_DIR}")
-
-
-def _same(a: PlanResult, b: PlanResult) -> None:
-    """The two engines' answers agree: plans exactly, numbers to float32 rounding."""
-    assert (a.behaviors, a.path, a.goal, a.triplets) == (b.behaviors, b.path, b.goal, b.triplets)
-    assert abs(a.score - b.score) < 1e-3
-    assert a.decode_steps == b.decode_steps and a.warnings == b.warnings
-    np.testing.assert_allclose(np.array(a.attention), np.array(b.attention), atol=1e-4)
-    assert len(a.choices) == a.decode_steps and len(b.choices) == b.decode_steps
-    np.testing.assert_allclose(np.array(a.choices), np.array(b.choices), atol=1e-4)
-    assert [x.behaviors for x in a.alternatives] == [x.behaviors for x in b.alternatives]
-    assert [len(x.choices) for x in a.alternatives] == [x.decode_steps for x in a.alternatives]
-    assert [x.path for x in a.alternatives] == [x.path for x in b.alternatives]
-
-
-def _save_tiny(tmp_path: Path, row: str, **changes: object) -> Path:
-    config = small(row, **changes)
-    fz, _ = featurized(config)
-    torch.manual_seed(0)
-    model = build_model(config, fz)
-    if config.route_memory:
-        model.learn_routes(*fixture_data())
-    if config.decoder == "edge":  # the map memory knows the fixture map
-        model._remember(torch.tensor([model.features.key(fz.graph(fixture_map()))]))
-    return save_model(tmp_path / row, model, fz, config, TrainConfig(), name=row)
 
 
 # --- the weights reader -------------------------------------------------------------
@@ -113,12 +85,12 @@ def test_both_engines_mask_with_one_constant() -> None:
 ])
 def test_tiny_models_plan_alike_in_both_engines(tmp_path: Path, row: str,
                                                 changes: dict[str, object]) -> None:
-    folder = _save_tiny(tmp_path, row, **changes)
+    folder = save_tiny(tmp_path, row, **changes)
     lite, ref = LiteTranslator.load(folder), Translator.load(folder)
     examples, maps = fixture_data()
     for ex in examples:
         for beam in (1, 3):
-            _same(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam),
+            same_plans(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam),
                   ref.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam))
 
 
@@ -127,10 +99,10 @@ def test_the_default_model_plans_dev_alike_in_both_engines() -> None:
     lite, ref = LiteTranslator.load(DEFAULT_MODEL), Translator.load(DEFAULT_MODEL)
     examples, maps = load_split(DEFAULT_DATA_DIR, "dev")
     for ex in examples[:: len(examples) // 40]:
-        _same(lite.plan(maps[ex.map_id], ex.start, ex.instruction),
+        same_plans(lite.plan(maps[ex.map_id], ex.start, ex.instruction),
               ref.plan(maps[ex.map_id], ex.start, ex.instruction))
     for ex in examples[1:: len(examples) // 8]:
-        _same(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=4),
+        same_plans(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=4),
               ref.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=4))
 
 
@@ -146,7 +118,8 @@ def test_on_a_map_it_has_not_seen_both_engines_plan_without_memory() -> None:
     graph = lite.featurizer.graph(edited)
     assert not lite.net.keeps_memory(graph)
     assert not lite.net.known(graph, lite.featurizer.encoding(graph, ex.start), ex.start).any()
-    _same(lite.plan(edited, ex.start, ex.instruction), ref.plan(edited, ex.start, ex.instruction))
+    same_plans(lite.plan(edited, ex.start, ex.instruction),
+               ref.plan(edited, ex.start, ex.instruction))
 
 
 @needs_data
@@ -166,7 +139,7 @@ def test_both_engines_read_a_new_maps_driven_routes_alike() -> None:
     fixed = 0
     for other in [e for e in examples if e.map_id == ex.map_id][:6]:
         a, b = (t.plan(driven, other.start, other.instruction) for t in (lite, ref))
-        _same(a, b)
+        same_plans(a, b)
         steps = [Step(beh, node) for beh, node in zip(a.behaviors, a.path[1:], strict=True)]
         corridors = {e.source for e in driven.edges if e.behavior == "cf" and e.source == e.target}
         for entry, exit_, run in run_pairs(other.start, steps, corridors=corridors):
@@ -181,7 +154,7 @@ def test_both_engines_read_a_new_maps_driven_routes_alike() -> None:
 
 
 def test_bad_requests_get_the_translator_errors(tmp_path: Path) -> None:
-    lite = LiteTranslator.load(_save_tiny(tmp_path, "edge-pointer"))
+    lite = LiteTranslator.load(save_tiny(tmp_path, "edge-pointer"))
     with pytest.raises(UnknownStart, match="X-9"):
         lite.plan(fixture_map(), "X-9", "go left")
     with pytest.raises(EmptyInstruction):
@@ -191,7 +164,7 @@ def test_bad_requests_get_the_translator_errors(tmp_path: Path) -> None:
 
 
 def test_both_engines_name_the_bad_request_of_a_batch(tmp_path: Path) -> None:
-    folder = _save_tiny(tmp_path, "edge-pointer")
+    folder = save_tiny(tmp_path, "edge-pointer")
     good = PlanRequest(fixture_map(), "O-1", "go left")
     batch = [good, PlanRequest(fixture_map(), "O-1", "go left", beam_size=99), good]
     for engine in (LiteTranslator.load(folder), Translator.load(folder)):
@@ -207,18 +180,18 @@ def test_both_engines_name_the_bad_request_of_a_batch(tmp_path: Path) -> None:
 ])
 def test_maps_with_nothing_to_take_plan_empty_in_both_engines(tmp_path: Path,
                                                               edges: list[object]) -> None:
-    folder = _save_tiny(tmp_path, "edge-pointer-routes")
+    folder = save_tiny(tmp_path, "edge-pointer-routes")
     lite, ref = LiteTranslator.load(folder), Translator.load(folder)
     navmap = NavMap.model_validate({"id": "bare", "edges": edges, "nodes": [
         {"id": "O-1", "type": "office"}, {"id": "C-1", "type": "corridor"}]})
     for beam in (1, 2):
         a = lite.plan(navmap, "O-1", "exit the office", beam_size=beam)
-        _same(a, ref.plan(navmap, "O-1", "exit the office", beam_size=beam))
+        same_plans(a, ref.plan(navmap, "O-1", "exit the office", beam_size=beam))
         assert a.behaviors == [] and a.path == ["O-1"]
 
 
 def test_behavior_decoders_are_refused_by_name(tmp_path: Path) -> None:
-    folder = _save_tiny(tmp_path, "ours-mask")
+    folder = save_tiny(tmp_path, "ours-mask")
     with pytest.raises(LiteUnsupported, match="'behavior' decoder"):
         LiteTranslator.load(folder)
 
@@ -230,7 +203,7 @@ def _rewrite(folder: Path, name: str, data: bytes) -> None:
 
 
 def test_corrupted_or_mismatched_weights_are_store_errors(tmp_path: Path) -> None:
-    folder = _save_tiny(tmp_path, "edge-pointer-routes")
+    folder = save_tiny(tmp_path, "edge-pointer-routes")
     weights = (folder / "weights.pt").read_bytes()
     (folder / "weights.pt").write_bytes(weights[:-10] + b"0123456789")
     with pytest.raises(ModelStoreError, match="corrupted"):
@@ -256,7 +229,7 @@ def _plan_args(model: Path, map_file: Path, *extra: str) -> list[str]:
 
 
 def test_plan_command_prints_the_same_in_both_engines(tmp_path: Path) -> None:
-    folder = _save_tiny(tmp_path, "edge-pointer")
+    folder = save_tiny(tmp_path, "edge-pointer")
     map_file = tmp_path / "map.json"
     map_file.write_text(json.dumps(fixture_map().model_dump(mode="json")), encoding="utf-8")
     runner = CliRunner()
@@ -272,7 +245,7 @@ def test_plan_command_prints_the_same_in_both_engines(tmp_path: Path) -> None:
 
 
 def test_plan_command_falls_back_to_torch_for_behavior_decoders(tmp_path: Path) -> None:
-    folder = _save_tiny(tmp_path, "ours-mask")
+    folder = save_tiny(tmp_path, "ours-mask")
     map_file = tmp_path / "map.json"
     map_file.write_text(json.dumps(fixture_map().model_dump(mode="json")), encoding="utf-8")
     runner = CliRunner()
@@ -299,7 +272,7 @@ def test_planning_with_the_default_model_never_imports_torch() -> None:
 
 
 def test_evaluate_command_scores_alike_in_both_engines(tmp_path: Path) -> None:
-    folder = _save_tiny(tmp_path, "edge-pointer-routes")
+    folder = save_tiny(tmp_path, "edge-pointer-routes")
     data = write_fixture_dataset(tmp_path / "data")
     runner = CliRunner()
     outputs = []

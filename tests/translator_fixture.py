@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
+import numpy as np
+import torch
 from map_factory import place_level_doc
 
 from app.data.dataset import Example, write_split
@@ -13,6 +16,9 @@ from app.maps.schema import NavMap
 from app.translator.batch import Item
 from app.translator.config import ROWS, ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
+from app.translator.interface import build_model
+from app.translator.plans import PlanResult
+from app.translator.store import save_model
 
 SMALL = dict(hidden=16, word_dim=8, graph_dim=8, dropout=0.0, max_decode_steps=8)
 TINY_TRAIN = TrainConfig(batch_size=4, lr=1e-2, max_epochs=3, min_epochs=1, patience=2,
@@ -74,3 +80,37 @@ def featurized(config: ModelConfig) -> tuple[Featurizer, list[Item]]:
     examples, maps = fixture_data()
     fz = Featurizer.build(examples, maps, ordered=config.ordered_triplets)
     return fz, fz.items(examples, maps)
+
+
+def tiny_model(row: str, *, seed: int = 0, **changes: object) -> tuple[Any, Featurizer,
+                                                                       ModelConfig]:
+    """An untrained tiny model of ``row`` whose memories know the fixture map."""
+    config = small(row, **changes)
+    fz, _ = featurized(config)
+    torch.manual_seed(seed)
+    model = build_model(config, fz)
+    if config.route_memory:
+        model.learn_routes(*fixture_data())
+    if config.decoder == "edge":  # the map memory knows the fixture map
+        model._remember(torch.tensor([model.features.key(fz.graph(fixture_map()))]))
+    return model, fz, config
+
+
+def save_tiny(tmp_path: Path, row: str, *, seed: int = 0, **changes: object) -> Path:
+    """:func:`tiny_model` saved as a model folder ``tmp_path/<row>[-s<seed>]``."""
+    model, fz, config = tiny_model(row, seed=seed, **changes)
+    name = row if seed == 0 else f"{row}-s{seed}"
+    return save_model(tmp_path / name, model, fz, config, TrainConfig(seed=seed), name=name)
+
+
+def same_plans(a: PlanResult, b: PlanResult) -> None:
+    """The two answers agree: plans exactly, numbers to float32 rounding."""
+    assert (a.behaviors, a.path, a.goal, a.triplets) == (b.behaviors, b.path, b.goal, b.triplets)
+    assert abs(a.score - b.score) < 1e-3
+    assert a.decode_steps == b.decode_steps and a.warnings == b.warnings
+    np.testing.assert_allclose(np.array(a.attention), np.array(b.attention), atol=1e-4)
+    assert len(a.choices) == a.decode_steps and len(b.choices) == b.decode_steps
+    np.testing.assert_allclose(np.array(a.choices), np.array(b.choices), atol=1e-4)
+    assert [x.behaviors for x in a.alternatives] == [x.behaviors for x in b.alternatives]
+    assert [len(x.choices) for x in a.alternatives] == [x.decode_steps for x in a.alternatives]
+    assert [x.path for x in a.alternatives] == [x.path for x in b.alternatives]

@@ -1,8 +1,10 @@
-"""``navplan train | evaluate | plan | table3``: the translator's commands."""
+"""``navplan train | evaluate | plan | table3 | routes-curve | ensemble``: the translator's
+commands."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -11,7 +13,7 @@ import typer
 from app.data.dataset import DEFAULT_DATA_DIR, DatasetError
 from app.maps.validate import MapInvalid
 
-__all__ = ["evaluate", "plan", "register", "table3", "train"]
+__all__ = ["ensemble", "evaluate", "plan", "register", "table3", "train"]
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -66,8 +68,6 @@ def train(
         help="checkpoint folder (default runs/train/<row>-s<seed>); rerun to resume")] = None,
 ) -> None:
     """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
-    from dataclasses import replace
-
     from app.data.dataset import load_split
     from app.translator.averaging import finish_run
     from app.translator.config import row_config, row_embeddings, row_runs, row_train_config
@@ -298,6 +298,51 @@ def routes_curve(
     typer.echo(f"wrote {out}")
 
 
+def ensemble(
+    members: Annotated[list[Path], typer.Argument(
+        help="member folders: finished run folders (averaged weights where averaging kept "
+             "them, else the best epoch's) or model_store folders, all of one row")],
+    out: Annotated[Path, typer.Option(help="model folder to write (model_store layout)")],
+    data: Annotated[Path, typer.Option(help="dataset folder to score the ensemble on")
+                    ] = DEFAULT_DATA_DIR,
+    split: Annotated[list[str] | None, typer.Option(
+        "--split", help="splits to score and record in metrics.json (repeatable; default "
+        "dev)")] = None,
+    maps: Annotated[Path | None, typer.Option(help="maps folder (default DATA/maps)")] = None,
+) -> None:
+    """Join trained edge pointers of one row into an ensemble folder, and score it."""
+    from app.data.dataset import load_split
+    from app.translator.ensemble import ensemble_card, ensemble_of, load_member
+    from app.translator.evaluate import evaluate_items
+    from app.translator.store import save_model
+
+    if len(members) < 2:
+        _fail("an ensemble needs at least two member folders", 2)
+    try:
+        loaded = [load_member(m) for m in members]
+        model = ensemble_of(loaded)
+        first = loaded[0]
+        scores = {}
+        for name in split or ["dev"]:
+            examples, split_maps = load_split(data, name, maps_dir=maps)
+            result, _ = evaluate_items(model, first.featurizer.items(examples, split_maps))
+            scores[name] = result.headline()
+            typer.echo(f"{name}: EM {result.em:.2f}  F1 {result.f1:.2f}  ED {result.ed:.3f}  "
+                       f"GM {result.gm:.2f}  ({result.n} examples)")
+        from app.translator.results import shown_path
+
+        metrics = {"members": [{"source": shown_path(Path(m.source)),
+                                "seed": m.train_config.seed, "weights": m.weights}
+                               for m in loaded],
+                   "data": shown_path(data), "scores": scores}
+        loaded = [replace(m, source=shown_path(Path(m.source))) for m in loaded]
+        save_model(out, model, first.featurizer, first.model_config, first.train_config,
+                   name=out.name, metrics=metrics, card=ensemble_card(out.name, loaded, metrics))
+    except _errors() as err:
+        _fail(str(err))
+    typer.echo(f"saved an ensemble of {len(loaded)} members to {out}")
+
+
 def register(app: typer.Typer) -> None:
     """Add the translator commands to the root ``navplan`` app."""
     app.command("train")(train)
@@ -305,3 +350,4 @@ def register(app: typer.Typer) -> None:
     app.command("plan")(plan)
     app.command("table3")(table3)
     app.command("routes-curve")(routes_curve)
+    app.command("ensemble")(ensemble)

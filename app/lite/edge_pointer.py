@@ -14,8 +14,9 @@ L triplets, N nodes, H hidden, R beams, K run choices.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from app.translator.mapkeys import map_key, memory_slot
 from app.translator.routes import RouteTable
 from app.translator.runtokens import RUN_CHOICES
 
-__all__ = ["EdgePointerNet", "Hypothesis", "beam_search", "gru_cell"]
+__all__ = ["EdgePointerNet", "Hypothesis", "Net", "beam_search", "gru_cell"]
 
 Array = np.ndarray
 TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
@@ -50,15 +51,30 @@ def _softmax(x: Array) -> Array:
     return e / e.sum(axis=-1, keepdims=True)
 
 
-def gru_cell(gi: Array, h: Array, w_hh: Array, b_hh: Array) -> Array:
-    """One GRU step given the input part ``gi = x W_ih^T + b_ih`` (gates r, z, n)."""
-    gh = h @ w_hh.T + b_hh
+def gru_cell(gi: Array, gh: Array, h: Array) -> Array:
+    """One GRU step from its input part ``gi = x W_ih^T + b_ih`` and hidden part
+    ``gh = h W_hh^T + b_hh`` (gates r, z, n)."""
     size = h.shape[-1]
     rz = _sigmoid(gi[..., : 2 * size] + gh[..., : 2 * size])
     r, z = rz[..., :size], rz[..., size:]
     n = np.tanh(gi[..., 2 * size:] + r * gh[..., 2 * size:])
     out: Array = n + z * (h - n)  # (1 - z) * n + z * h
     return out
+
+
+def _matmul(x: Array, wt: Array) -> Array:
+    """``x (M, ..., D) @ wt (M, D, O)`` member by member: ``(M, ..., O)``."""
+    m, d = x.shape[0], x.shape[-1]
+    out: Array = np.matmul(x.reshape(m, -1, d), wt).reshape(*x.shape[:-1], wt.shape[-1])
+    return out
+
+
+def _same_memory(name: str, a: Array, b: Array) -> bool:
+    """Whether two members hold the same memory buffer (``seen_maps`` lists the maps in
+    the order training met them, which the seed shuffles)."""
+    if name == "seen_maps":
+        return set(a.tolist()) == set(b.tolist())
+    return bool(np.array_equal(a, b))
 
 
 def _required(config: ModelConfig) -> list[str]:
@@ -91,66 +107,95 @@ class Hypothesis:
 
 
 class EdgePointerNet:
-    """The weights of a stored edge pointer and its forward pass."""
+    """The weights of a stored edge pointer, or of an ensemble of them, and the forward pass.
 
-    def __init__(self, state: dict[str, Array], config: ModelConfig, featurizer: Featurizer):
-        missing = [k for k in _required(config) if k not in state]
-        if missing:
-            raise KeyError(", ".join(missing[:5]))
-        vocab = state["word_embed.weight"].shape[0]
-        if vocab != len(featurizer.words):
-            raise ValueError(f"word_embed has {vocab} rows; vocab.json has "
-                             f"{len(featurizer.words)} words")
+    Every weight carries a leading member axis M (1 for one model), and so does every
+    activation, so that the members of an ensemble (:mod:`app.translator.ensemble`)
+    step together in the same NumPy calls. What they share, the route and map
+    memories learned from the same training data, is kept once.
+    """
+
+    def __init__(self, states: Sequence[dict[str, Array]], config: ModelConfig,
+                 featurizer: Featurizer):
+        for i, state in enumerate(states):
+            missing = [k for k in _required(config) if k not in state]
+            if missing:
+                raise KeyError(", ".join(missing[:5]) + (f" (member {i})" if i else ""))
+            vocab = state["word_embed.weight"].shape[0]
+            if vocab != len(featurizer.words):
+                raise ValueError(f"word_embed has {vocab} rows; vocab.json has "
+                                 f"{len(featurizer.words)} words")
+            if set(state) != set(states[0]):
+                raise ValueError(f"member {i} has other weights than member 0")
+        self.members = len(states)
         self.config = config
         self.featurizer = featurizer
-        self.w = {k: (v.astype(np.float32) if v.dtype.kind == "f" else v)
-                  for k, v in state.items()}
+        shared = [k for k, v in states[0].items() if v.dtype.kind != "f"]
+        for name in shared:
+            if any(not _same_memory(name, s[name], states[0][name]) for s in states[1:]):
+                raise ValueError(f"the members' {name} differ: the members of an ensemble "
+                                 "must be trained on the same data")
+        self.shared = {k: states[0][k] for k in shared}
+        self.w = {k: np.stack([s[k] for s in states]).astype(np.float32)
+                  for k in states[0] if k not in self.shared}  # (M, ...)
+        # Every matrix a layer multiplies by, as (M, in, out); embeddings stay (M, V, H).
+        self.wt = {k: np.ascontiguousarray(np.swapaxes(v, -1, -2)) for k, v in self.w.items()
+                   if v.ndim == 3 and (not k.endswith("embed.weight")
+                                       or k == "known_embed.weight")}
         self.rounds = sum(1 for k in self.w if k.startswith("graph.messages.")
                           and k.endswith(".weight"))
         self.runs = config.cf_runs
-        self.routes = (RouteTable.from_arrays(self.w["route_keys"], self.w["route_counts"],
-                                              self.w["route_support"])
+        self.routes = (RouteTable.from_arrays(self.shared["route_keys"],
+                                              self.shared["route_counts"],
+                                              self.shared["route_support"])
                        if config.route_memory else None)
-        self.seen_maps = {int(k) for k in self.w["seen_maps"].tolist() if k >= 0}
-        self.bigru_hh = (np.stack([self.w[f"instruction.{d}.weight_hh_l0"].T
-                                   for d in ("fwd", "bwd")]),
-                         np.stack([self.w[f"instruction.{d}.bias_hh_l0"] for d in ("fwd", "bwd")]))
+        self.seen_maps = {int(k) for k in self.shared["seen_maps"].tolist() if k >= 0}
+        # Both directions of the instruction's GRU, for every member, step as one batch.
+        directions, rows = ("fwd", "bwd"), 2 * self.members
+        w_hh = np.stack([self.wt[f"instruction.{d}.weight_hh_l0"] for d in directions], 1)
+        b_hh = np.stack([self.w[f"instruction.{d}.bias_hh_l0"] for d in directions], 1)
+        self.bigru_hh = (w_hh.reshape(rows, *w_hh.shape[2:]),
+                         b_hh.reshape(rows, -1))  # (2M, H, 3H), (2M, 3H)
         if self.routes is not None:  # the known-count embedding, through both of its uses
-            self.known_run = self.w["known_embed.weight"] @ self.w["run_k.weight"].T  # (7, H)
+            self.known_run = np.matmul(self.w["known_embed.weight"], self.wt["run_k.weight"])
 
     def _linear(self, name: str, x: Array) -> Array:
-        out: Array = x @ self.w[f"{name}.weight"].T
+        """``nn.Linear`` for every member: ``x (M, ..., in)`` → ``(M, ..., out)``."""
+        out = _matmul(x, self.wt[f"{name}.weight"])
         bias = self.w.get(f"{name}.bias")
-        return out if bias is None else out + bias
+        if bias is None:
+            return out
+        result: Array = out + bias.reshape(self.members, *([1] * (x.ndim - 2)), -1)
+        return result
 
     def _cell(self, name: str, x: Array, h: Array) -> Array:
-        """An ``nn.GRUCell`` step."""
-        w = self.w
-        gi = x @ w[f"{name}.weight_ih"].T + w[f"{name}.bias_ih"]
-        return gru_cell(gi, h, w[f"{name}.weight_hh"], w[f"{name}.bias_hh"])
+        """An ``nn.GRUCell`` step for every member: ``x (M, R, in)``, ``h (M, R, H)``."""
+        w, wt = self.w, self.wt
+        return gru_cell(_matmul(x, wt[f"{name}.weight_ih"]) + w[f"{name}.bias_ih"][:, None],
+                        _matmul(h, wt[f"{name}.weight_hh"]) + w[f"{name}.bias_hh"][:, None], h)
 
     def _bigru(self, x: Array) -> tuple[Array, Array]:
-        """The instruction's ``BiGRU`` over ``x (T, D)``: outputs (T, 2H), final state (2H,).
+        """The instruction's ``BiGRU`` over ``x (M, T, D)``: outputs (M, T, 2H), final (M, 2H).
 
-        Both directions step together, as a batch of two: the backward GRU reads the
-        words reversed, and its outputs are turned back to the words' order.
+        Both directions of every member step together, as a batch of 2M: the backward
+        GRU reads the words reversed, and its outputs are turned back to the words' order.
         """
-        w = self.w
-        names = ("instruction.fwd", "instruction.bwd")
-        gi = np.stack([x @ w[f"{n}.weight_ih_l0"].T + w[f"{n}.bias_ih_l0"] for n in names], 1)
-        gi[:, 1] = gi[::-1, 1].copy()  # (T, 2, 3H): step t reads word t forward, T-1-t back
-        w_hh, b_hh = self.bigru_hh  # (2, H, 3H), (2, 3H)
+        w, m = self.w, self.members
+        gi = np.stack([_matmul(x, self.wt[f"instruction.{d}.weight_ih_l0"])
+                       + w[f"instruction.{d}.bias_ih_l0"][:, None] for d in ("fwd", "bwd")], 1)
+        gi[:, 1] = gi[:, 1, ::-1].copy()  # (M, 2, T, 3H): step t reads word t, and T-1-t back
+        gi = gi.reshape(2 * m, *gi.shape[2:])  # (2M, T, 3H)
+        w_hh, b_hh = self.bigru_hh  # (2M, H, 3H), (2M, 3H)
         size = w_hh.shape[1]
-        h = np.zeros((2, size), dtype=np.float32)
-        out = np.empty((len(x), 2, size), dtype=np.float32)
-        for t in range(len(x)):
-            gh = np.matmul(h[:, None], w_hh)[:, 0] + b_hh  # (2, 3H)
-            rz = _sigmoid(gi[t, :, : 2 * size] + gh[:, : 2 * size])
-            n = np.tanh(gi[t, :, 2 * size:] + rz[:, :size] * gh[:, 2 * size:])
-            h = n + rz[:, size:] * (h - n)
-            out[t] = h
-        enc = np.concatenate([out[:, 0], out[::-1, 1]], -1)
-        return enc, h.reshape(-1)
+        h = np.zeros((2 * m, size), dtype=np.float32)
+        out = np.empty((2 * m, x.shape[1], size), dtype=np.float32)
+        for t in range(x.shape[1]):
+            gh = np.matmul(h[:, None], w_hh)[:, 0] + b_hh  # (2M, 3H)
+            h = gru_cell(gi[:, t], gh, h)
+            out[:, t] = h
+        both = out.reshape(m, 2, -1, size)
+        enc = np.concatenate([both[:, 0], both[:, 1, ::-1]], -1)  # (M, T, 2H)
+        return enc, h.reshape(m, 2 * size)
 
     def keeps_memory(self, graph: BehavioralGraph) -> bool:
         """Whether the map memory holds this map (a map seen in training)."""
@@ -158,33 +203,35 @@ class EdgePointerNet:
 
     def encode_graph(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str
                      ) -> Array:
-        """Edge encodings ``(L, H)``; they depend on the map and start, not the words."""
+        """Edge encodings ``(M, L, H)``; they depend on the map and start, not the words."""
         w, words = self.w, self.featurizer.words
         nodes = graph.node_ids
         types = [TYPE_INDEX[graph.nodes[n].type] for n in nodes]
         numbers = [words.encode([n.rsplit("-", 1)[-1]])[0] if "-" in n else 1 for n in nodes]
-        node = (w["graph.type_embed.weight"][types]
-                + w["graph.start_embed.weight"][[int(n == start) for n in nodes]]
-                + self._linear("graph.number_proj", w["graph.word_embed.weight"][numbers]))
+        node = (w["graph.type_embed.weight"][:, types]
+                + w["graph.start_embed.weight"][:, [int(n == start) for n in nodes]]
+                + self._linear("graph.number_proj", w["graph.word_embed.weight"][:, numbers]))
         if "graph.id_embed.weight" in w:
             node = node + w["graph.id_embed.weight"][
-                self.featurizer.graph_tokens.encode(list(nodes))]
+                :, self.featurizer.graph_tokens.encode(list(nodes))]
         if self.keeps_memory(graph):
             key = map_key(graph)
-            node = node + w["graph.memory_embed.weight"][[memory_slot(key, n) for n in nodes]]
+            node = node + w["graph.memory_embed.weight"][:, [memory_slot(key, n) for n in nodes]]
         edges = [t.edge for t in encoding.triplets]
         src = np.array([graph.index[e.source] for e in edges], dtype=np.int64)  # (L,)
         dst = np.array([graph.index[e.target] for e in edges], dtype=np.int64)
-        behavior = w["graph.behavior_embed.weight"][[BEHAVIOR_INDEX[e.behavior] for e in edges]]
+        behavior = w["graph.behavior_embed.weight"][
+            :, [BEHAVIOR_INDEX[e.behavior] for e in edges]]  # (M, L, H)
+        every = slice(None)
         for r in range(self.rounds):
             msg = np.maximum(self._linear(f"graph.messages.{r}", np.concatenate(
-                [node[src], behavior, node[dst]], -1)), 0.0)  # (L, H)
-            incoming = np.zeros_like(node)  # (N, H)
-            np.add.at(incoming, dst, msg)
-            np.add.at(incoming, src, msg)
+                [node[:, src], behavior, node[:, dst]], -1)), 0.0)  # (M, L, H)
+            incoming = np.zeros_like(node)  # (M, N, H)
+            np.add.at(incoming, (every, dst), msg)  # type: ignore[arg-type]
+            np.add.at(incoming, (every, src), msg)  # type: ignore[arg-type]
             node = self._cell(f"graph.updates.{r}", incoming, node)
         out: Array = np.tanh(self._linear("graph.edge_proj", np.concatenate(
-            [node[src], behavior, node[dst]], -1)))
+            [node[:, src], behavior, node[:, dst]], -1)))
         return out
 
     def known(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str) -> Array:
@@ -196,24 +243,29 @@ class EdgePointerNet:
 
     def start(self, word_ids: list[int], edges: Array, known: Array | None) -> dict[str, Any]:
         """The decoding state of one request (one row; :func:`beam_search` repeats it)."""
-        enc, final = self._bigru(self.w["word_embed.weight"][word_ids])  # (T, 2H), (2H,)
+        enc, final = self._bigru(self.w["word_embed.weight"][:, word_ids])  # (M, T, 2H)
         state: dict[str, Any] = {
-            "h": np.tanh(self._linear("init", final))[None],  # (1, H)
-            "ctx": enc.mean(0)[None],  # (1, 2H)
-            "enc": enc, "enc_keys": self._linear("words_att.key", enc),  # (T, H)
-            "edges": edges, "edge_keys": self._linear("graph_att.key", edges),  # (L, H)
-            "edge_cands": self._linear("candidate", edges),  # (L, H)
+            "h": np.tanh(self._linear("init", final[:, None])),  # (M, 1, H)
+            "ctx": enc.mean(1)[:, None],  # (M, 1, 2H)
+            "enc": enc, "enc_keys": self._linear("words_att.key", enc),  # (M, T, H)
+            "edges": edges, "edge_keys": self._linear("graph_att.key", edges),  # (M, L, H)
+            "edge_cands": self._linear("candidate", edges),  # (M, L, H)
             "known": known,
         }
         if self.runs:
-            state["run_e"] = edges @ self.w["run_e.weight"].T  # (L, H)
+            state["run_e"] = self._linear("run_e", edges)  # (M, L, H)
         return state
 
+    def select_beams(self, state: dict[str, Any], index: Array) -> dict[str, Any]:
+        """The decoding state of beams ``index``: per-beam rows picked, the rest shared."""
+        return {name: (v[:, index] if name in ("h", "ctx") else v) for name, v in state.items()}
+
     def _attend(self, name: str, h: Array, keys: Array, values: Array) -> tuple[Array, Array]:
-        q = h @ self.w[f"{name}.query.weight"].T  # (R, H)
-        e = np.tanh(q[:, None] + keys[None]) @ self.w[f"{name}.v.weight"][0]  # (R, M)
+        q = _matmul(h, self.wt[f"{name}.query.weight"])  # (M, R, H)
+        e = np.matmul(np.tanh(q[:, :, None] + keys[:, None]),
+                      self.wt[f"{name}.v.weight"][:, None])[..., 0]  # (M, R, T)
         a = _softmax(e)
-        return a @ values, a  # (R, D), (R, M)
+        return np.matmul(a, values), a  # (M, R, D), (M, R, T)
 
     def step(self, state: dict[str, Any], prev: Array, cols: Array | None = None
              ) -> tuple[Array, Array, dict[str, Any]]:
@@ -221,48 +273,68 @@ class EdgePointerNet:
 
         ``cols`` lists the edges worth scoring (those the mask allows for some row);
         the others get ``NEG_INF`` without being computed, which the mask would give
-        them anyway. None scores every edge, as the torch model does.
+        them anyway. None scores every edge, as the torch model does. An ensemble's
+        logits are the mean of its members' log-probabilities, and its attention
+        their mean.
         """
-        w, edges = self.w, state["edges"]
+        w, edges, m = self.w, state["edges"], self.members
         col = np.maximum(prev - 1, 0)
         run = col % RUN_CHOICES if self.runs else None
         if self.runs:
             col = col // RUN_CHOICES
         moved = (prev > 0)[:, None]
-        x = np.where(moved, edges[col], w["go"])  # (R, H)
+        x = np.where(moved, edges[:, col], w["go"][:, None])  # (M, R, H)
         if run is not None:
-            x = x + w["run_embed.weight"][run] * moved
-        h = self._cell("cell", np.concatenate([x, state["ctx"]], -1), state["h"])  # (R, H)
-        ctx, _ = self._attend("words_att", h, state["enc_keys"], state["enc"])  # (R, 2H)
-        gctx, gatt = self._attend("graph_att", h, state["edge_keys"], edges)  # (R, H)
-        z = np.concatenate([h, ctx, gctx], -1)  # (R, 4H)
-        n_edges = len(edges)
+            x = x + w["run_embed.weight"][:, run] * moved
+        h = self._cell("cell", np.concatenate([x, state["ctx"]], -1), state["h"])  # (M, R, H)
+        ctx, _ = self._attend("words_att", h, state["enc_keys"], state["enc"])  # (M, R, 2H)
+        gctx, gatt = self._attend("graph_att", h, state["edge_keys"], edges)  # (M, R, H)
+        z = np.concatenate([h, ctx, gctx], -1)  # (M, R, 4H)
+        n_edges, rows = edges.shape[1], len(prev)
         cols = np.arange(n_edges) if cols is None else cols  # (S,)
-        q = self._linear("query", z)  # (R, H)
-        scores = q @ state["edge_cands"][cols].T  # (R, S)
+        q = self._linear("query", z)  # (M, R, H)
+        scores = np.matmul(q, np.swapaxes(state["edge_cands"][:, cols], -1, -2))  # (M, R, S)
         known = None
         if self.routes is not None:
             entry = np.where(prev > 0, 1 + col, 0)
             known = state["known"][entry][:, cols]  # (R, S): 0 unknown, 1 + k
-            scores = scores + np.take_along_axis(q @ w["known_embed.weight"].T, known, 1)
+            scores = scores + np.take_along_axis(
+                _matmul(q, self.wt["known_embed.weight"]),
+                np.broadcast_to(known, (m, *known.shape)), -1)
         if self.runs:
-            run_in = self._linear("run_z", z)[:, None] + state["run_e"][cols][None]  # (R, S, H)
+            run_in = (self._linear("run_z", z)[:, :, None]
+                      + state["run_e"][:, cols][:, None])  # (M, R, S, H)
             if known is not None:
-                run_in = run_in + self.known_run[known]
-            run_logp = _log_softmax(self._linear("run_out", np.tanh(run_in)))  # (R, S, K)
+                run_in = run_in + self.known_run[:, known]
+            run_logp = _log_softmax(self._linear("run_out", np.tanh(run_in)))  # (M, R, S, K)
             if known is not None:  # a known count is the count
                 forced = np.arange(RUN_CHOICES) == (np.maximum(known, 1) - 1)[..., None]
                 exact = np.where(forced, 0.0, NEG_INF).astype(np.float32)
                 run_logp = np.where((known > 0)[..., None], exact, run_logp)
-            pairs = scores[:, :, None] + run_logp  # (R, S, K)
+            pairs = scores[..., None] + run_logp  # (M, R, S, K)
         else:
-            pairs = scores[:, :, None]
-        full = np.full((len(prev), n_edges, pairs.shape[2]), NEG_INF, dtype=np.float32)
-        full[:, cols] = pairs
-        scores = full.reshape(len(prev), -1)  # (R, L*K) or (R, L)
-        stop = self._linear("stop.2", np.tanh(self._linear("stop.0", z)))  # (R, 1)
-        logits = np.concatenate([stop, scores], -1)
-        return logits, gatt, dict(state, h=h, ctx=ctx)
+            pairs = scores[..., None]
+        full = np.full((m, rows, n_edges, pairs.shape[-1]), NEG_INF, dtype=np.float32)
+        full[:, :, cols] = pairs
+        stop = self._linear("stop.2", np.tanh(self._linear("stop.0", z)))  # (M, R, 1)
+        logits = np.concatenate([stop, full.reshape(m, rows, -1)], -1)  # (M, R, V)
+        new = dict(state, h=h, ctx=ctx)
+        if m == 1:
+            return logits[0], gatt[0], new
+        mean_logp: Array = _log_softmax(logits).mean(0)
+        mean_att: Array = gatt.mean(0)
+        return mean_logp, mean_att, new
+
+
+class Net(Protocol):
+    """What :func:`beam_search` needs of a network: one member or an ensemble of them."""
+
+    runs: bool
+
+    def step(self, state: dict[str, Any], prev: Array, cols: Array | None = None
+             ) -> tuple[Array, Array, dict[str, Any]]: ...
+
+    def select_beams(self, state: dict[str, Any], index: Array) -> dict[str, Any]: ...
 
 
 @dataclass(frozen=True)
@@ -308,7 +380,7 @@ class Moves:
         return out
 
 
-def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGraph,
+def beam_search(net: Net, state: dict[str, Any], graph: BehavioralGraph,
                 encoding: TripletEncoding, start: str, *, beam_size: int, max_steps: int,
                 moves: Moves | None = None) -> list[Hypothesis]:
     """The ``beam_size`` best plans, best first; finished beams extend only with stop.
@@ -318,8 +390,7 @@ def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGra
     if moves is None:
         moves = Moves.of(graph, encoding, net.runs)
     k = beam_size
-    state = {name: (np.repeat(v, k, 0) if name in ("h", "ctx") else v)
-             for name, v in state.items()}
+    state = net.select_beams(state, np.zeros(k, dtype=np.int64))  # the one row, k times
     scores = np.full(k, NEG_INF * 1e3)
     scores[0] = 0.0  # only the first beam is live at the first step
     done = np.zeros(k, dtype=bool)
@@ -340,7 +411,7 @@ def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGra
         top = np.argsort(-cand, kind="stable")[:k]
         scores = cand[top]
         src, tok = top // v, top % v
-        state = {name: (val[src] if name in ("h", "ctx") else val) for name, val in state.items()}
+        state = net.select_beams(state, src)
         current = moves.advance(current[src], tok)
         tokens = np.concatenate([tokens[src], tok[:, None]], 1)
         attention = np.concatenate([attention[src], att[src][:, None]], 1)

@@ -33,9 +33,24 @@ from app.translator.plans import (
 from app.translator.runtokens import edge_choices, expand, step_rows
 from app.translator.storefiles import StoredModel, read_model_folder
 
-__all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples"]
+__all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples", "split_members"]
 
 GRAPH_CACHE = 128
+
+
+def split_members(state: dict[str, Any], members: int) -> list[dict[str, Any]]:
+    """An ensemble's one state dict (``members.<i>.<name>``) as one per member."""
+    out: list[dict[str, Any]] = [{} for _ in range(members)]
+    for key, value in state.items():
+        head, _, rest = key.partition(".")
+        index, _, name = rest.partition(".")
+        if head != "members" or not index.isdigit() or not name:
+            raise KeyError(f"{key} (an ensemble's weights are named members.<i>.<name>)")
+        if int(index) >= members:
+            raise ValueError(f"{key} belongs to member {index}, and config.json names "
+                             f"{members} members")
+        out[int(index)][name] = value
+    return out
 
 
 class LiteUnsupported(TranslatorError):
@@ -66,7 +81,9 @@ class LiteTranslator:
                                   "the NumPy engine runs edge-pointer models only")
         try:
             state = read_state_dict(folder.weights)
-            net = EdgePointerNet(state, mc, folder.featurizer)
+            members = folder.stored.members
+            net = EdgePointerNet(split_members(state, members) if members > 1 else [state],
+                                 mc, folder.featurizer)
         except TorchFileError as err:
             raise ModelStoreError(f"{folder.stored.directory / 'weights.pt'}: {err}") from err
         except KeyError as err:

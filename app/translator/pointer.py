@@ -40,19 +40,30 @@ from app.maps.schema import NODE_TYPES, NavMap
 from app.translator.batch import IGNORE, Batch
 from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
 from app.translator.config import ModelConfig
-from app.translator.decode import Decoded, EdgeConstraint, State, make_search
+from app.translator.decode import Decoded, EdgeConstraint, State, StepFunction, make_search
 from app.translator.featurizer import _LRU, Featurizer
 from app.translator.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
 from app.translator.model import BiGRU
 from app.translator.paths import edge_decoded
 from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
 
-__all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures"]
+__all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures", "search_edges"]
 
 TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
 N_BEHAVIORS = 13  # OUTPUT_VOCAB: stop + 12 behaviors
 MAX_SEEN_MAPS = 4096  # how many training maps the memory can know
 KNOWN_CACHE = 4096  # (map, start) pairs whose known route counts stay cached
+
+
+def search_edges(step: StepFunction, state: State, batch: Batch, *, runs: bool,
+                 beam_size: int, max_steps: int) -> list[Decoded]:
+    """Search plans of edges (or cf-run tokens) under the mask, one per row of ``batch``."""
+    start = RunConstraint.start if runs else EdgeConstraint.start
+    hyps = make_search(beam_size).search(step, state, start(batch.gt, batch.starts),
+                                         rows=batch.size, max_steps=max_steps,
+                                         start_token=STOP)
+    to_plan = runs_decoded if runs else edge_decoded
+    return [to_plan(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
 
 
 class NodeFeatures:
@@ -394,13 +405,9 @@ class EdgePointerModel(nn.Module):
     @torch.no_grad()
     def decode(self, batch: Batch, *, beam_size: int = 1,
                graph_encoding: torch.Tensor | None = None) -> list[Decoded]:
-        state = self._start(batch, graph_encoding)
-        start = RunConstraint.start if self.runs else EdgeConstraint.start
-        hyps = make_search(beam_size).search(
-            self.step, state, start(batch.gt, batch.starts), rows=batch.size,
-            max_steps=self.config.max_decode_steps, start_token=STOP)
-        to_plan = runs_decoded if self.runs else edge_decoded
-        return [to_plan(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
+        return search_edges(self.step, self._start(batch, graph_encoding), batch,
+                            runs=self.runs, beam_size=beam_size,
+                            max_steps=self.config.max_decode_steps)
 
     def extra_state(self) -> dict[str, Any]:
         return {"rounds": len(self.graph.messages), "use_ids": self.graph.id_embed is not None}

@@ -3,7 +3,9 @@
 Files:
 
 - ``config.json``: format version, name, the model and training configs and the
-  featurizer settings (triplet order and limit);
+  featurizer settings (triplet order and limit); ``members``, when more than 1,
+  makes the folder an ensemble (:mod:`app.translator.ensemble`) whose members'
+  weights sit under ``members.<i>.`` in the one state dict;
 - ``weights.pt``: ``torch.save`` of the state dict in float16 (loaded as float32);
 - ``vocab.json``: the word and graph-token vocabularies;
 - ``preprocess.json``: the preprocessing settings, protected words and corrections;
@@ -62,12 +64,14 @@ def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featur
     buf = io.BytesIO()
     torch.save(half, buf)
     fz = featurizer.to_dict()
+    members = len(getattr(model, "members", ())) or 1
     contents = {
         "config.json": _dump({"format": FORMAT, "name": name, "model": model_config.to_dict(),
                               "train": train_config.to_dict(),
                               "featurizer": {"ordered": fz["ordered"],
                                              "max_triplets": fz["max_triplets"]},
-                              "weights_dtype": "float16"}),
+                              "weights_dtype": "float16",
+                              **({"members": members} if members > 1 else {})}),
         "weights.pt": buf.getvalue(),
         "vocab.json": _dump({"words": fz["words"], "graph_tokens": fz["graph_tokens"]}),
         "preprocess.json": _dump(fz["preprocess"]),
@@ -88,6 +92,11 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, Featurizer, StoredMod
     directory = stored.directory
     try:
         model = build_model(stored.model_config, featurizer)
+        if stored.members > 1:
+            from app.translator.ensemble import EnsembleModel
+
+            model = EnsembleModel([model, *(build_model(stored.model_config, featurizer)
+                                            for _ in range(stored.members - 1))])
         state = torch.load(io.BytesIO(folder.weights), weights_only=True)
         model.load_state_dict({k: v.float() if v.is_floating_point() else v
                                for k, v in state.items()})

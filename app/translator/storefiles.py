@@ -22,14 +22,15 @@ from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.errors import ModelStoreError
 from app.translator.featurizer import Featurizer
 
-__all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "ModelFolder", "StoredModel",
-           "read_model_folder", "resolve_model_dir", "sha256"]
+__all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "MAX_MEMBERS", "ModelFolder",
+           "StoredModel", "read_model_folder", "resolve_model_dir", "sha256"]
 
 FORMAT = 1
 CONTENT_FILES = ("config.json", "weights.pt", "vocab.json", "preprocess.json", "metrics.json",
                  "MODEL_CARD.md")
 FILES = (*CONTENT_FILES, "SHA256SUMS")
 DEFAULT_POINTER = "default"
+MAX_MEMBERS = 8  # the most members an ensemble folder may hold
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ class StoredModel:
     model_config: ModelConfig
     train_config: TrainConfig
     metrics: dict[str, Any]
+    members: int = 1  # more than 1: an ensemble (app.translator.ensemble), one weights file
 
 
 def sha256(data: bytes) -> str:
@@ -129,8 +131,15 @@ def read_model_folder(path: str | Path) -> ModelFolder:
         raise ModelStoreError(f"{directory / 'config.json'}: featurizer order "
                               f"{featurizer.ordered} does not match the model's "
                               f"ordered_triplets={mc.ordered_triplets}")
+    members = config.get("members", 1)
+    if not isinstance(members, int) or isinstance(members, bool) or not 1 <= members <= MAX_MEMBERS:
+        raise ModelStoreError(f"{directory / 'config.json'}: members must be an integer "
+                              f"from 1 to {MAX_MEMBERS}, got {members!r}")
+    if members > 1 and mc.decoder != "edge":
+        raise ModelStoreError(f"{directory / 'config.json'}: an ensemble of {members} "
+                              f"members needs edge-pointer members, not {mc.decoder!r} ones")
     version = sha256(data["weights.pt"])[:12]
     name = str(config.get("name") or directory.name)
     stored = StoredModel(directory, name, version, config, mc, tc,
-                         metrics if isinstance(metrics, dict) else {})
+                         metrics if isinstance(metrics, dict) else {}, members)
     return ModelFolder(stored, featurizer, data["weights.pt"])

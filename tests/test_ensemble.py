@@ -1,0 +1,203 @@
+"""Ensembles of edge pointers: one folder, both engines, the mean of the members' steps."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from translator_fixture import (
+    fixture_data,
+    fixture_map,
+    same_plans,
+    save_tiny,
+    tiny_model,
+    write_fixture_dataset,
+)
+from typer.testing import CliRunner
+
+from app.cli import app as cli
+from app.lite.translator import LiteTranslator, split_members
+from app.translator.api import Translator
+from app.translator.config import TrainConfig
+from app.translator.ensemble import EnsembleModel, ensemble_of, load_member
+from app.translator.errors import ModelBuildError, ModelStoreError
+from app.translator.featurizer import Featurizer
+from app.translator.store import load_model, save_model
+from app.translator.storefiles import CONTENT_FILES, sha256
+
+ROW = "edge-pointer-routes"  # cf runs and the route memory: every part of the step
+
+
+def _save_ensemble(tmp_path: Path, members: list[torch.nn.Module], fz: Featurizer,
+                   name: str = "ensemble") -> Path:
+    model = EnsembleModel(members)
+    return save_model(tmp_path / name, model, fz, model.config, TrainConfig(), name=name)
+
+
+def _rewrite(folder: Path, fname: str, data: bytes) -> None:
+    """Replace one file of a model folder and its checksum (a folder still well formed)."""
+    (folder / fname).write_bytes(data)
+    sums = "".join(f"{sha256((folder / f).read_bytes())}  {f}\n" for f in CONTENT_FILES)
+    (folder / "SHA256SUMS").write_text(sums, encoding="utf-8")
+
+
+def test_an_ensemble_of_one_model_twice_plans_as_that_model(tmp_path: Path) -> None:
+    model, fz, config = tiny_model(ROW)
+    single = save_model(tmp_path / "single", model, fz, config, TrainConfig(), name="single")
+    twice = _save_ensemble(tmp_path, [model, tiny_model(ROW)[0]], fz)  # the same weights
+    examples, maps = fixture_data()
+    for engine in (Translator, LiteTranslator):
+        one, two = engine.load(single), engine.load(twice)
+        for ex in examples:
+            for beam in (1, 3):
+                same_plans(two.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam),
+                           one.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam))
+
+
+def test_members_of_different_seeds_plan_alike_in_both_engines(tmp_path: Path) -> None:
+    members = [tiny_model(ROW, seed=s)[0] for s in (0, 1, 2)]
+    fz = tiny_model(ROW)[1]
+    folder = _save_ensemble(tmp_path, members, fz)
+    lite, ref = LiteTranslator.load(folder), Translator.load(folder)
+    assert lite.stored.members == ref.stored.members == 3
+    examples, maps = fixture_data()
+    for ex in examples:
+        for beam in (1, 3):
+            same_plans(lite.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam),
+                       ref.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam))
+
+
+def test_each_step_takes_the_mean_of_the_members_log_probabilities(tmp_path: Path) -> None:
+    members = [tiny_model(ROW, seed=s)[0].eval() for s in (0, 1)]
+    fz = tiny_model(ROW)[1]
+    ensemble = EnsembleModel(members)
+    examples, maps = fixture_data()
+    batch = fz.batch([(maps[ex.map_id], ex.start, ex.instruction) for ex in examples])
+    prev = torch.zeros(batch.size, dtype=torch.long)
+    with torch.no_grad():
+        states = [m._start(batch, None) for m in members]
+        merged = {f"{i}:{k}": v for i, s in enumerate(states) for k, v in s.items()}
+        logits, _, _ = ensemble.step(merged, prev)
+        own = [torch.log_softmax(m.step(s, prev)[0], -1) for m, s in zip(members, states,
+                                                                          strict=True)]
+    torch.testing.assert_close(logits, (own[0] + own[1]) / 2)
+    assert not torch.allclose(own[0], own[1])  # the members do differ
+
+
+def test_the_folder_holds_one_weights_file_under_member_prefixes(tmp_path: Path) -> None:
+    members = [tiny_model(ROW, seed=s)[0] for s in (0, 1)]
+    folder = _save_ensemble(tmp_path, members, tiny_model(ROW)[1])
+    assert json.loads((folder / "config.json").read_text())["members"] == 2
+    state = torch.load(folder / "weights.pt", weights_only=True)
+    assert {k.split(".")[1] for k in state} == {"0", "1"}
+    model, _, stored = load_model(folder)
+    assert isinstance(model, EnsembleModel) and stored.members == 2
+
+
+@pytest.mark.parametrize("members", [0, 9, "2", True, 1.5])
+def test_a_bad_member_count_is_named(tmp_path: Path, members: object) -> None:
+    folder = _save_ensemble(tmp_path, [tiny_model(ROW, seed=s)[0] for s in (0, 1)],
+                            tiny_model(ROW)[1])
+    config = json.loads((folder / "config.json").read_text())
+    config["members"] = members
+    _rewrite(folder, "config.json", json.dumps(config).encode())
+    for engine in (Translator, LiteTranslator):
+        with pytest.raises(ModelStoreError, match="members must be an integer from 1 to 8"):
+            engine.load(folder)
+
+
+def test_weights_for_fewer_members_than_config_names_are_refused(tmp_path: Path) -> None:
+    folder = _save_ensemble(tmp_path, [tiny_model(ROW, seed=s)[0] for s in (0, 1)],
+                            tiny_model(ROW)[1])
+    config = json.loads((folder / "config.json").read_text())
+    config["members"] = 3
+    _rewrite(folder, "config.json", json.dumps(config).encode())
+    for engine in (Translator, LiteTranslator):
+        with pytest.raises(ModelStoreError, match=r"weights.pt (does not match|lacks the "
+                                                  r"weights .* \(member 2\)) .*config.json"):
+            engine.load(folder)
+
+
+def test_members_with_different_route_memories_are_refused_by_both_engines(
+        tmp_path: Path) -> None:
+    learned, fz, _ = tiny_model(ROW)
+    empty = tiny_model(ROW)[0]
+    empty.route_keys.fill_(-1)
+    folder = _save_ensemble(tmp_path, [learned, empty], fz)
+    with pytest.raises(ModelStoreError, match="route_keys differ"):
+        LiteTranslator.load(folder)
+    # The torch engine plans with each member's own memory; the NumPy one keeps one.
+    assert Translator.load(folder).stored.members == 2
+
+
+def test_members_that_met_the_maps_in_another_order_share_one_map_memory(
+        tmp_path: Path) -> None:
+    a, fz, _ = tiny_model(ROW)
+    b = tiny_model(ROW)[0]
+    a._remember(torch.tensor([11, 12]))
+    b.seen_maps.fill_(-1)
+    b._remember(torch.tensor([12, 11, int(a.seen_maps[0])]))
+    lite = LiteTranslator.load(_save_ensemble(tmp_path, [a, b], fz))
+    assert lite.net.seen_maps == {int(k) for k in a.seen_maps.tolist() if k >= 0}
+
+
+def test_split_members_names_a_weight_outside_the_members() -> None:
+    state = {"members.0.go": np.zeros(2), "members.1.go": np.ones(2)}
+    assert [s["go"].tolist() for s in split_members(state, 2)] == [[0, 0], [1, 1]]
+    with pytest.raises(KeyError, match="members.<i>.<name>"):
+        split_members({"go": np.zeros(2)}, 2)
+    with pytest.raises(ValueError, match="belongs to member 2"):
+        split_members({"members.2.go": np.zeros(2)}, 2)
+
+
+def test_members_that_read_input_differently_are_refused(tmp_path: Path) -> None:
+    a = load_member(save_tiny(tmp_path, ROW))
+    b = load_member(save_tiny(tmp_path, ROW, seed=1))
+    other = Featurizer.from_dict({**b.featurizer.to_dict(), "max_triplets": 7})
+    with pytest.raises(ModelBuildError, match="another vocabulary or preprocessing"):
+        ensemble_of([a, type(b)(b.model, other, b.model_config, b.train_config, "x", "stored")])
+    with pytest.raises(ModelBuildError, match="named twice"):
+        ensemble_of([a, a])
+
+
+def test_an_ensemble_needs_edge_pointers_of_one_config() -> None:
+    with pytest.raises(ModelBuildError, match="edge-pointer models only"):
+        EnsembleModel([tiny_model("ours-mask")[0], tiny_model("ours-mask", seed=1)[0]])
+    with pytest.raises(ModelBuildError, match="share one model config"):
+        EnsembleModel([tiny_model(ROW)[0], tiny_model("edge-pointer")[0]])
+    with pytest.raises(ModelBuildError, match="2 to 8 members"):
+        EnsembleModel([tiny_model(ROW)[0]])
+    with pytest.raises(NotImplementedError, match="not trained"):
+        EnsembleModel([tiny_model(ROW)[0], tiny_model(ROW, seed=1)[0]])(None)
+
+
+def test_ensemble_command_joins_members_scores_them_and_saves_a_folder(tmp_path: Path) -> None:
+    data = write_fixture_dataset(tmp_path / "data")
+    members = [save_tiny(tmp_path, ROW, seed=s) for s in (0, 1)]
+    out = tmp_path / "joined"
+    result = CliRunner().invoke(cli, ["ensemble", *map(str, members), "--out", str(out),
+                                      "--data", str(data), "--split", "dev"])
+    assert result.exit_code == 0, result.output
+    assert "dev: EM" in result.output and "2 members" in result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [m["seed"] for m in metrics["members"]] == [0, 1]
+    assert set(metrics["scores"]["dev"]) == {"EM", "F1", "ED", "GM"}
+    assert "seed 1, stored weights" in (out / "MODEL_CARD.md").read_text()
+    navmap = fixture_map()
+    same_plans(LiteTranslator.load(out).plan(navmap, "O-1", "exit left"),
+               Translator.load(out).plan(navmap, "O-1", "exit left"))
+
+
+def test_ensemble_command_needs_two_members_and_refuses_an_ensemble(tmp_path: Path) -> None:
+    one = save_tiny(tmp_path, ROW)
+    result = CliRunner().invoke(cli, ["ensemble", str(one), "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2 and "at least two member folders" in result.output
+    joined = _save_ensemble(tmp_path, [tiny_model(ROW, seed=s)[0] for s in (0, 1)],
+                            tiny_model(ROW)[1])
+    result = CliRunner().invoke(cli, ["ensemble", str(joined), str(one), "--out",
+                                      str(tmp_path / "y")])
+    assert result.exit_code == 1 and "is an ensemble already" in result.output
+    assert not (tmp_path / "y").exists()
