@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup test lint serve table3 table3-seeds bench clean
+.PHONY: setup test lint serve table3 table3-seeds ensemble bench clean
 
 setup: $(STAMP)
 
@@ -45,6 +45,16 @@ table3-seeds: $(PRETRAINED)
 	$(BIN)/navplan table3 --seeds 1 --seeds 2 --rows edge-pointer-wordpiece \
 		--rows edge-pointer-averaged --kinds full --out runs/seeds-full.md
 	$(BIN)/navplan table3 --report-only
+
+# The default model: the three full runs of the default's row (seeds 0-2, from make table3 and
+# make table3-seeds) as one ensemble; and the same of their held-out-maps runs, scored on the
+# maps they never saw and on dev without them.
+RUNS := runs/table3/edge-pointer-wordpiece
+ensemble: $(STAMP)
+	$(BIN)/navplan ensemble $(RUNS)/s0/full $(RUNS)/s1/full $(RUNS)/s2/full \
+		--out model_store/edge-pointer-ensemble
+	$(BIN)/navplan ensemble $(RUNS)/s0/heldout $(RUNS)/s1/heldout $(RUNS)/s2/heldout \
+		--out runs/ensemble/heldout --data runs/data/heldout --split heldout --split dev
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/translator_speed.py

@@ -4,6 +4,7 @@ commands."""
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
@@ -331,13 +332,17 @@ def ensemble(
                        f"GM {result.gm:.2f}  ({result.n} examples)")
         from app.translator.results import shown_path
 
-        metrics = {"members": [{"source": shown_path(Path(m.source)),
-                                "seed": m.train_config.seed, "weights": m.weights}
-                               for m in loaded],
-                   "data": shown_path(data), "scores": scores}
         loaded = [replace(m, source=shown_path(Path(m.source))) for m in loaded]
+        shown_data = os.path.relpath(data.resolve(), ROOT)
+        metrics = {"members": [{"source": m.source, "seed": m.train_config.seed,
+                                "weights": m.weights} for m in loaded],
+                   "data": shown_data, "scores": scores}
+        command = " ".join(["navplan ensemble", *(m.source for m in loaded),
+                            f"--out {shown_path(out)}", f"--data {shown_data}",
+                            *(f"--split {name}" for name in scores)])
         save_model(out, model, first.featurizer, first.model_config, first.train_config,
-                   name=out.name, metrics=metrics, card=ensemble_card(out.name, loaded, metrics))
+                   name=out.name, metrics=metrics,
+                   card=ensemble_card(out.name, loaded, metrics, command))
     except _errors() as err:
         _fail(str(err))
     typer.echo(f"saved an ensemble of {len(loaded)} members to {out}")

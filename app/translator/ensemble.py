@@ -136,12 +136,13 @@ def load_member(folder: str | Path) -> Member:
                   "averaged" if kept else "best epoch")
 
 
-def ensemble_card(name: str, members: Sequence[Member], metrics: Mapping[str, Any]) -> str:
-    """The model card of an ensemble folder."""
+def ensemble_card(name: str, members: Sequence[Member], metrics: Mapping[str, Any],
+                  command: str) -> str:
+    """The model card of an ensemble folder; ``command`` is the one that built it."""
     lines = [f"# {name}", "",
              f"An ensemble of {len(members)} edge pointers (`app/translator/ensemble.py`): at "
              "each decoding step the plan takes the mean of the members' log-probabilities, "
-             "under the same mask.", "", "Members:", ""]
+             "under the same mask.", "", f"Built by `{command}`.", "", "Members:", ""]
     lines += [f"- `{m.source}`: seed {m.train_config.seed}, {m.weights} weights"
               for m in members]
     for split, scores in metrics.get("scores", {}).items():
