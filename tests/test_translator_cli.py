@@ -132,3 +132,21 @@ def test_routes_curve_writes_one_row_per_count(routes_run: tuple[Path, Path, Pat
     unfinished = runner.invoke(app, ["routes-curve", "--runs", str(partial), "--data",
                                      str(data), "--split", "train", "--out", str(out)])
     assert unfinished.exit_code == 1 and "has not finished" in unfinished.output
+
+
+def test_routes_curve_scores_a_model_folder_as_its_run_does(routes_run: tuple[Path, Path, Path],
+                                                           tmp_path: Path) -> None:
+    data, model, run = routes_run  # the model folder holds the run's best weights
+    docs = []
+    for folder in (run, model):
+        out = tmp_path / f"{folder.name}.md"
+        result = runner.invoke(app, ["routes-curve", "--runs", str(folder), "--data",
+                                     str(data), "--split", "train", "--counts", "0",
+                                     "--counts", "3", "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        docs.append((out.read_text(), json.loads(out.with_suffix(".json").read_text())))
+    (_, by_run), (text, by_model) = docs
+    assert by_run["weights"] == "best" and by_model["weights"] == "stored"
+    assert "a model folder" in text
+    for a, b in zip(by_run["points"], by_model["points"], strict=True):
+        assert a["scored"] == b["scored"] and abs(a["em"] - b["em"]) < 1e-9

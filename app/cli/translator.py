@@ -249,8 +249,9 @@ def table3(
 def routes_curve(
     runs: Annotated[list[Path] | None, typer.Option(
         "--runs", help="finished held-out-maps run folders, scored with their best epoch's "
-        "weights (repeatable; default ROW's held-out runs under runs/table3, with the weights "
-        "ROW keeps)")] = None,
+        "weights, or model folders trained without the split's maps, such as an ensemble of "
+        "such runs (repeatable; default ROW's held-out runs under runs/table3, with the "
+        "weights ROW keeps)")] = None,
     row: Annotated[str, typer.Option(help="the row whose held-out runs to score")
                    ] = "edge-pointer-averaged",
     data: Annotated[Path, typer.Option(help="folder of the held-out split")

@@ -20,25 +20,36 @@ from app.data.driven import split_for_routes
 from app.report import format_mean_std
 from app.translator.averaging import load_averaged_run
 from app.translator.evaluate import evaluate_items
+from app.translator.store import load_model
 from app.translator.train import load_run
 
 __all__ = ["COUNTS", "route_curve", "curve_markdown"]
 
 COUNTS = (0, 5, 10, 20, 40, 80)
+WEIGHTS = {  # what the report says of the weights each kind of folder was scored with
+    "averaged": "each with the mean of its best and last epochs' weights where that was kept "
+                "(`app/translator/averaging.py`).",
+    "best": "each with its best epoch's weights.",
+    "stored": "each a model folder (an ensemble's members all trained without these maps), "
+              "with its stored weights.",
+    "mixed": "run folders with their best epoch's weights, and model folders with their "
+             "stored ones.",
+}
 
 
 def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
                 counts: Sequence[int] = COUNTS, seed: int = 0, averaged: bool = False
                 ) -> dict[str, Any]:
     """Scores of every run at every count: ``{"runs": [...], "points": [...]}``; with
-    ``averaged``, each run's averaged weights (:mod:`app.translator.averaging`)."""
+    ``averaged``, each run's averaged weights (:mod:`app.translator.averaging`). A model
+    folder (an ensemble's too) may stand in for a run folder."""
     examples, maps = load_split(data_dir, split)
     points = []
     for run_dir in run_dirs:
-        run = load_averaged_run(run_dir) if averaged else load_run(run_dir)
+        model, featurizer = _load(Path(run_dir), averaged)
         for n in counts:
             scored, driven = split_for_routes(examples, maps, per_map=n, seed=seed)
-            scores, _ = evaluate_items(run.model, run.featurizer.items(scored, driven))
+            scores, _ = evaluate_items(model, featurizer.items(scored, driven))
             points.append({"run": str(run_dir), "routes_per_map": n,
                            "routes": sum(len(m.routes or ()) for m in driven.values()),
                            "scored": scores.n, "em": scores.em, "f1": scores.f1,
@@ -46,7 +57,23 @@ def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
                            "cf_counts_only": scores.cf_counts_only})
     return {"data": str(data_dir), "split": split, "seed": seed,
             "maps": len({e.map_id for e in examples}), "runs": [str(d) for d in run_dirs],
-            "weights": "averaged" if averaged else "best", "points": points}
+            "weights": _weights(run_dirs, averaged), "points": points}
+
+
+def _weights(run_dirs: Sequence[Path], averaged: bool) -> str:
+    """Which weights the runs were scored with: averaged, best, stored, or mixed."""
+    kinds = {"stored" if (Path(d) / "SHA256SUMS").exists() else
+             "averaged" if averaged else "best" for d in run_dirs}
+    return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
+def _load(folder: Path, averaged: bool) -> tuple[Any, Any]:
+    """A model folder (``model_store`` layout, an ensemble too) or a finished run folder."""
+    if (folder / "SHA256SUMS").exists():
+        model, featurizer, _ = load_model(folder)
+        return model, featurizer
+    run = load_averaged_run(folder) if averaged else load_run(folder)
+    return run.model, run.featurizer
 
 
 def curve_markdown(doc: dict[str, Any], command: str) -> str:
@@ -58,9 +85,7 @@ def curve_markdown(doc: dict[str, Any], command: str) -> str:
         f"Written by `{command}` on {time.strftime('%Y-%m-%d')}.",
         "",
         f"- Runs (trained without these maps): {', '.join(f'`{r}`' for r in doc['runs'])}; "
-        + ("each with the mean of its best and last epochs' weights where that was kept "
-           "(`app/translator/averaging.py`)." if doc.get("weights") == "averaged" else
-           "each with its best epoch's weights."),
+        + WEIGHTS.get(str(doc.get("weights")), "each with its best epoch's weights."),
         f"- Data: split `{doc['split']}` of `{doc['data']}` ({doc['maps']} maps). Each map's "
         f"examples are shuffled (seed {doc['seed']}) and halved; the map gets up to N plans of "
         "the first half as driven routes (`NavMap.routes`), and the second half is scored, "
