@@ -12,6 +12,8 @@ from app.translator.metrics import (
     CorpusItem,
     MetricsError,
     alignment,
+    cf_run_pairs,
+    cf_run_summary,
     edit_distance,
     exact_match,
     f1,
@@ -160,3 +162,31 @@ def test_cf_count_errors_are_told_apart_from_other_errors() -> None:
             CorpusItem(("oor", "cf"), ("oor", "cf"), frozenset({"C-1"}), "C-1"),
             CorpusItem((), ("ool", "cf", "cf"), frozenset(), "C-1", valid=False)]
     assert score_corpus(rows).cf_counts_only == 25.0  # 1 of 4
+
+
+def test_cf_run_pairs_line_up_the_runs_of_plans_that_differ_only_in_counts() -> None:
+    assert cf_run_pairs(("oor", "cf", "cf", "lt", "cf", "iol"),
+                        ("oor", "cf", "lt", "cf", "cf", "cf", "iol")) == [(1, 2), (3, 1)]
+    assert cf_run_pairs(("oor", "iol"), ("oor", "iol")) == []  # no runs: nothing to count
+    assert cf_run_pairs(("oor", "cf", "ior"), ("oor", "cf", "iol")) is None
+    assert cf_run_pairs(("cf", "oor"), ("oor",)) is None
+    assert cf_run_pairs((), ()) == []
+
+
+def test_cf_run_summary_shares_and_exact_share_by_gold_length() -> None:
+    summary = cf_run_summary([(1, 1), (1, 2), (2, 1), (2, 2), (2, 2), (5, 3)])
+    assert summary["runs"] == 6
+    assert summary["exact"] == pytest.approx(50.0)  # 3 of 6
+    assert summary["short"] == pytest.approx(100 * 2 / 6) and summary["long"] == pytest.approx(
+        100 / 6)
+    assert summary["by_gold"] == [{"length": 1, "n": 2, "exact": 50.0},
+                                  {"length": 2, "n": 3, "exact": pytest.approx(200 / 3)},
+                                  {"length": 5, "n": 1, "exact": 0.0}]
+
+
+def test_score_corpus_counts_the_runs_of_exact_and_count_only_plans() -> None:
+    rows = [CorpusItem(("oor", "cf", "iol"), ("oor", "cf", "cf", "iol"), frozenset({"O-2"}), "O-2"),
+            CorpusItem(("ool", "cf", "ior"), ("ool", "cf", "ior"), frozenset({"O-3"}), "O-3"),
+            CorpusItem(("oor", "iol"), ("oor", "cf", "iol"), frozenset({"O-2"}), "O-2")]
+    runs = score_corpus(rows).cf_runs
+    assert (runs["runs"], runs["exact"], runs["short"], runs["long"]) == (2, 50.0, 50.0, 0.0)

@@ -157,6 +157,12 @@ def evaluate(
     typer.echo(f"EM {scores.em:.2f}  F1 {scores.f1:.2f}  ED {scores.ed:.3f}  GM {scores.gm:.2f}"
                f"  invalid {scores.invalid:.2f}%  wrong only in cf counts "
                f"{scores.cf_counts_only:.2f}%")
+    runs = scores.cf_runs
+    if runs["runs"]:
+        typer.echo(f"cf runs of the plans right but for their counts: {runs['runs']} runs, "
+                   f"{runs['exact']:.2f}% of the right length, {runs['short']:.2f}% too short, "
+                   f"{runs['long']:.2f}% too long; right by gold length: " + ", ".join(
+                       f"{r['length']}: {r['exact']:.1f}% (n={r['n']})" for r in runs["by_gold"]))
     typer.echo("accuracy (EM) by plan length:")
     for r in scores.by_length:
         typer.echo(f"  {r['length']:>3} behaviors: {r['em']:6.2f}%  (n={r['n']})")

@@ -35,6 +35,8 @@ __all__ = [
     "CorpusScores",
     "MetricsError",
     "alignment",
+    "cf_run_pairs",
+    "cf_run_summary",
     "edit_distance",
     "exact_match",
     "f1",
@@ -67,9 +69,35 @@ def only_cf_counts_differ(pred: Sequence[str], gold: Sequence[str]) -> bool:
     >>> only_cf_counts_differ(["oor", "cf"], ["oor", "cf"])  # right plans are not counted
     False
     """
-    def runs(plan: Sequence[str]) -> list[str]:
-        return [b for i, b in enumerate(plan) if not (b == "cf" and i and plan[i - 1] == "cf")]
-    return list(pred) != list(gold) and runs(list(pred)) == runs(list(gold))
+    return list(pred) != list(gold) and cf_run_pairs(pred, gold) is not None
+
+
+def _collapsed(plan: Sequence[str]) -> list[tuple[str, int]]:
+    """The plan with each run of ``cf`` as one ``("cf", length)``; other steps count 1."""
+    out: list[tuple[str, int]] = []
+    for b in plan:
+        if b == "cf" and out and out[-1][0] == "cf":
+            out[-1] = ("cf", out[-1][1] + 1)
+        else:
+            out.append((b, 1))
+    return out
+
+
+def cf_run_pairs(pred: Sequence[str], gold: Sequence[str]) -> list[tuple[int, int]] | None:
+    """``(gold length, predicted length)`` of each ``cf`` run, when the two plans agree
+    once every run counts as one; ``None`` when they differ in anything else.
+
+    >>> cf_run_pairs(["oor", "cf", "iol"], ["oor", "cf", "cf", "iol"])
+    [(2, 1)]
+    >>> cf_run_pairs(["ool", "cf", "lt", "cf", "ior"], ["ool", "cf", "lt", "cf", "ior"])
+    [(1, 1), (1, 1)]
+    >>> cf_run_pairs(["oor", "iol"], ["oor", "cf", "iol"]) is None  # a run missing entirely
+    True
+    """
+    p, g = _collapsed(pred), _collapsed(gold)
+    if [b for b, _ in p] != [b for b, _ in g]:
+        return None
+    return [(gk, pk) for (b, pk), (_, gk) in zip(p, g, strict=True) if b == "cf"]
 
 
 def f1(pred: Sequence[str], gold: Sequence[str]) -> float:
@@ -160,6 +188,27 @@ def predicted_goals(graph: BehavioralGraph, start: str, behaviors: Sequence[str]
     return graph.reachable_sets(start, behaviors)[-1]
 
 
+def cf_run_summary(pairs: Iterable[tuple[int, int]]) -> dict[str, Any]:
+    """How often predicted ``cf`` runs have the gold length: shares (%) exact, too short
+    and too long, and the exact share by gold length.
+
+    >>> cf_run_summary([(2, 1), (1, 1), (1, 1), (3, 4)])["exact"]
+    50.0
+    >>> cf_run_summary([])
+    {'runs': 0, 'exact': 0.0, 'short': 0.0, 'long': 0.0, 'by_gold': []}
+    """
+    rows = list(pairs)
+    n = len(rows)
+    by: Counter[int] = Counter(g for g, _ in rows)
+    ok: Counter[int] = Counter(g for g, p in rows if g == p)
+    return {"runs": n,
+            "exact": 100 * sum(g == p for g, p in rows) / n if n else 0.0,
+            "short": 100 * sum(p < g for g, p in rows) / n if n else 0.0,
+            "long": 100 * sum(p > g for g, p in rows) / n if n else 0.0,
+            "by_gold": [{"length": k, "n": by[k], "exact": 100 * ok[k] / by[k]}
+                        for k in sorted(by)]}
+
+
 @dataclass(frozen=True)
 class CorpusItem:
     """One scored example: predicted and gold behaviors, predicted end nodes, gold goal.
@@ -200,6 +249,8 @@ class CorpusScores:
     by_length: list[dict[str, Any]] = field(default_factory=list)  # gold length -> n, em
     by_position: list[dict[str, Any]] = field(default_factory=list)  # plan index -> n, accuracy
     confusions: list[dict[str, Any]] = field(default_factory=list)  # gold -> pred substitutions
+    # cf runs of the plans right but for their counts (exact ones too): cf_run_summary
+    cf_runs: dict[str, Any] = field(default_factory=dict)
     missed: dict[str, int] = field(default_factory=dict)  # gold behaviors the prediction lacks
     extra: dict[str, int] = field(default_factory=dict)  # predicted behaviors not in gold
 
@@ -233,6 +284,7 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
     subs: Counter[tuple[str, str]] = Counter()
     missed: Counter[str] = Counter()
     extra: Counter[str] = Counter()
+    run_pairs: list[tuple[int, int]] = []
     for it in rows:
         hit = exact_match(it.pred, it.gold)
         em += hit
@@ -240,7 +292,9 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
         ed += edit_distance(it.pred, it.gold)
         gm += goal_match(it.pred_goals, it.gold_goal) if it.is_valid else 0.0
         invalid += not it.is_valid
-        cf_only += only_cf_counts_differ(it.pred, it.gold)
+        pairs = cf_run_pairs(it.pred, it.gold)
+        cf_only += pairs is not None and it.pred != it.gold
+        run_pairs += pairs or []
         length_n[len(it.gold)] += 1
         length_em[len(it.gold)] += int(hit)
         for i, g in enumerate(it.gold):
@@ -264,6 +318,7 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
         confusions=[{"gold": g, "pred": p, "count": c}
                     for (g, p), c in sorted(subs.items(), key=lambda kv: (-kv[1], kv[0]))
                     [:top_confusions]],
+        cf_runs=cf_run_summary(run_pairs),
         missed=dict(sorted(missed.items(), key=lambda kv: (-kv[1], kv[0]))),
         extra=dict(sorted(extra.items(), key=lambda kv: (-kv[1], kv[0]))),
     )

@@ -103,6 +103,7 @@ def curve_markdown(doc: dict[str, Any], command: str) -> str:
                  for k in ("em", "f1", "ed", "gm", "cf_counts_only")]
         given = "/".join(sorted({str(p["routes"]) for p in pts}))
         lines.append(f"| {n} | {given} | {pts[0]['scored']} | " + " | ".join(cells) + " |")
-    lines += ["", "EM, F1, GM and the last column in %, ED a mean count; ± is the sample "
-              f"std over the {len(doc['runs'])} runs.", ""]
+    spread = (f"± is the sample std over the {len(doc['runs'])} runs." if len(doc["runs"]) > 1
+              else "one run or model, so no ±.")
+    lines += ["", f"EM, F1, GM and the last column in %, ED a mean count; {spread}", ""]
     return "\n".join(lines)
