@@ -127,6 +127,16 @@ def load_bundled(directory: Path) -> dict[str, NavMap]:
     return maps
 
 
+def _no_route(index: int, map_id: str, held: int) -> str:
+    """Why ``index`` names no driven route of a map that holds ``held`` of them."""
+    if index < 0:
+        return f"{index} is not a route position (0 or more)"
+    if not held:
+        return f"no route {index}: map {map_id!r} has no routes"
+    return (f"no route {index}: map {map_id!r} has {held} route{'s' if held > 1 else ''} "
+            f"(0 to {held - 1})")
+
+
 class MapCatalog:
     """Bundled maps (read-only, in memory) layered over a :class:`MapStore`."""
 
@@ -206,10 +216,8 @@ class MapCatalog:
                 return []
             missing = sorted({i for i in indices if not 0 <= i < len(held)})
             if missing:
-                raise MapInvalid([Problem("query.index", f"no route {i}: map {map_id!r} has "
-                                          f"{len(held)} routes (0 to {len(held) - 1})"
-                                          if held else f"no route {i}: map {map_id!r} has "
-                                          "no routes") for i in missing])
+                raise MapInvalid([Problem("query.index", _no_route(i, map_id, len(held)))
+                                  for i in missing])
             drop = set(indices)
             return [r for i, r in enumerate(held) if i not in drop]
         return self._edit_routes(map_id, keep, if_match=if_match, attempts=attempts)

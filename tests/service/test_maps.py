@@ -276,10 +276,12 @@ def test_bad_route_positions_are_422_and_change_nothing(client: TestClient) -> N
     r = client.delete("/maps/floor-5/routes", params={"index": [0, 3]})
     assert r.status_code == 422
     assert r.json()["problems"] == [{"location": "query.index", "severity": "error",
-                                     "message": "no route 3: map 'floor-5' has 1 routes "
+                                     "message": "no route 3: map 'floor-5' has 1 route "
                                                 "(0 to 0)"}]
-    negative = client.delete("/maps/floor-5/routes", params={"index": -1})
-    assert negative.status_code == 422 and "0 or more" in negative.text
+    negative = client.delete("/maps/floor-5/routes", params={"index": [-1, 0]})
+    assert negative.status_code == 422
+    assert [p["message"] for p in negative.json()["problems"]] == [
+        "-1 is not a route position (0 or more)"]
     assert client.delete("/maps/floor-5/routes", params={"index": "x"}).status_code == 422
     assert client.get("/maps/floor-5").json()["routes"] == [plan]
     assert client.delete("/maps/test-floor/routes").status_code == 403

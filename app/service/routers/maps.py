@@ -169,10 +169,6 @@ async def remove_routes(map_id: MapIdPath, catalog: CatalogDep, _writer: WriterD
                             max_length=MAX_ROUTES, description="position of a route to "
                             "remove in the map's routes (0 first); repeat for several")] = None,
                         if_match: IfMatch = None) -> MapSummary:
-    for i in index or ():
-        if i < 0:
-            raise MapInvalid([Problem("query.index", f"{i} is not a route position (0 or "
-                                      "more)")])
     return summary(await asyncio.to_thread(catalog.remove_routes, map_id, index,
                                            if_match=_version(if_match)))
 
