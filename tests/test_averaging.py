@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
 import torch
 from test_translator_config import _two_map_data
-from translator_fixture import SMALL, TINY_TRAIN
+from translator_fixture import tiny_table3
 
 from app.translator import config
 from app.translator.averaging import AVERAGED, RECORD, load_averaged_run, mean_state
 from app.translator.store import load_model
-from app.translator.table3 import Table3, run_table3
+from app.translator.table3 import run_table3
 from app.translator.train import RunMismatch
 
 ROWS = ("edge-pointer-wordpiece", "edge-pointer-averaged")
@@ -35,10 +34,7 @@ def test_mean_state_refuses_weights_of_another_model() -> None:
 def test_the_averaged_row_reuses_the_runs_and_keeps_the_mean_only_when_dev_allows(
         tmp_path: Path, learned_vectors: None) -> None:
     data = _two_map_data(tmp_path / "data")
-    plan = Table3(data_dir=data, runs_dir=tmp_path / "runs", results=tmp_path / "docs" / "r.md",
-                  store_dir=tmp_path / "store" / "table3", rows=ROWS, heldout_maps=1,
-                  max_epochs=3, train_config=replace(TINY_TRAIN, batch_size=16, patience=1),
-                  model_changes=tuple(SMALL.items()))
+    plan = tiny_table3(tmp_path, data, ROWS)
     lines: list[str] = []
     text = run_table3(plan, log=lines.append).read_text()
     runs = plan.runs_dir / "table3"

@@ -8,25 +8,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from test_translator_config import _two_map_data
 from translator_fixture import (
     fixture_data,
     fixture_map,
     same_plans,
     save_tiny,
     tiny_model,
+    tiny_table3,
     write_fixture_dataset,
 )
 from typer.testing import CliRunner
 
 from app.cli import app as cli
+from app.data.dataset import load_split
 from app.lite.translator import LiteTranslator, split_members
+from app.translator import config
 from app.translator.api import Translator
 from app.translator.config import TrainConfig
 from app.translator.ensemble import EnsembleModel, ensemble_of, load_member
 from app.translator.errors import ModelBuildError, ModelStoreError
+from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
 from app.translator.store import load_model, save_model
 from app.translator.storefiles import CONTENT_FILES, sha256
+from app.translator.table3 import run_table3
 
 ROW = "edge-pointer-routes"  # cf runs and the route memory: every part of the step
 
@@ -201,3 +207,41 @@ def test_ensemble_command_needs_two_members_and_refuses_an_ensemble(tmp_path: Pa
                                       str(tmp_path / "y")])
     assert result.exit_code == 1 and "is an ensemble already" in result.output
     assert not (tmp_path / "y").exists()
+
+
+def test_the_ensemble_row_joins_three_seeds_and_reports_one_model(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    for row in ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-ensemble"):
+        monkeypatch.delitem(config.ROW_EMBEDDINGS, row, raising=False)  # learned vectors
+    data = _two_map_data(tmp_path / "data")
+    rows = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-ensemble")
+    plan = tiny_table3(tmp_path, data, rows, max_epochs=2)
+    lines: list[str] = []
+    text = run_table3(plan, log=lines.append).read_text()
+    runs = plan.runs_dir / "table3"
+    for kind in ("full", "heldout"):
+        for seed in (1, 2):  # trained for the ensemble, though the plan names seed 0 only
+            assert (runs / "edge-pointer-averaged" / f"s{seed}" / kind / "eval.json").exists()
+        doc = json.loads((runs / "edge-pointer-ensemble" / "s0" / kind / "eval.json").read_text())
+        assert doc["members"]["seeds"] == [0, 1, 2] and len(doc["members"]["runs"]) == 3
+        assert set(doc["splits"]) == ({"dev"} if kind == "full" else {"dev", "heldout"})
+    model, fz, stored = load_model(plan.store_dir.parent / "edge-pointer-ensemble")
+    assert stored.members == 3
+    examples, maps = load_split(data, "dev")
+    scores, _ = evaluate_items(model, fz.items(examples, maps))
+    full = json.loads((runs / "edge-pointer-ensemble" / "s0" / "full" / "eval.json").read_text())
+    assert abs(scores.em - full["splits"]["dev"]["em"]) < 1e-9  # float16 on disk, same plans
+    assert "`edge-pointer-ensemble` is one model, not a mean over seeds" in text
+    assert "| `edge-pointer-ensemble` |" in text.split("## Summary")[1]
+    times = text.split("## Run times")[1].split("\n## ")[0]
+    assert "| edge-pointer-ensemble |" not in times and "joins runs of" in times
+    joined = sum("joining" in line for line in lines)
+    assert joined == 2
+    lines.clear()
+    run_table3(plan, log=lines.append)  # everything cached: nothing trained or joined
+    assert not any("joining" in line or "training in" in line for line in lines)
+
+
+def test_train_refuses_an_ensemble_row() -> None:
+    result = CliRunner().invoke(cli, ["train", "--row", "edge-pointer-ensemble", "--out", "x"])
+    assert result.exit_code == 2 and "is an ensemble of edge-pointer-averaged" in result.output

@@ -20,6 +20,7 @@ from app.translator.config import (
     row_averaged,
     row_config,
     row_embeddings,
+    row_ensemble,
     row_runs,
     row_train_config,
 )
@@ -32,7 +33,7 @@ def test_rows_are_one_model_with_switches() -> None:
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
                           "edge-pointer-nomemory", "edge-pointer-routes",
                           "edge-pointer-wordpiece", "edge-pointer-averaged",
-                          "edge-pointer-routes-averaged"]
+                          "edge-pointer-routes-averaged", "edge-pointer-ensemble"]
     paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
     assert {c.decoder for c in paper} == {"behavior"}
     assert ROWS["edge-pointer"].decoder == "edge" and ROWS["edge-pointer"].cf_runs
@@ -44,6 +45,9 @@ def test_rows_are_one_model_with_switches() -> None:
     assert ROWS["edge-pointer-averaged"] == ROWS["edge-pointer-wordpiece"]  # only its finish
     assert row_runs("edge-pointer-averaged") == "edge-pointer-wordpiece"
     assert row_averaged("edge-pointer-averaged") and not row_averaged("edge-pointer-wordpiece")
+    assert ROWS["edge-pointer-ensemble"] == ROWS["edge-pointer-averaged"]  # its members'
+    assert row_ensemble("edge-pointer-ensemble") == ("edge-pointer-averaged", (0, 1, 2))
+    assert row_ensemble("edge-pointer-averaged") is None
     assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in paper} == {
         (False, False, False, True), (False, False, False, False), (False, True, False, False),
         (True, False, False, False), (True, True, False, False), (True, False, True, False),

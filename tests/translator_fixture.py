@@ -19,6 +19,7 @@ from app.translator.featurizer import Featurizer
 from app.translator.interface import build_model
 from app.translator.plans import PlanResult
 from app.translator.store import save_model
+from app.translator.table3 import Table3
 
 SMALL = dict(hidden=16, word_dim=8, graph_dim=8, dropout=0.0, max_decode_steps=8)
 TINY_TRAIN = TrainConfig(batch_size=4, lr=1e-2, max_epochs=3, min_epochs=1, patience=2,
@@ -114,3 +115,13 @@ def same_plans(a: PlanResult, b: PlanResult) -> None:
     assert [x.behaviors for x in a.alternatives] == [x.behaviors for x in b.alternatives]
     assert [len(x.choices) for x in a.alternatives] == [x.decode_steps for x in a.alternatives]
     assert [x.path for x in a.alternatives] == [x.path for x in b.alternatives]
+
+
+def tiny_table3(tmp_path: Path, data: Path, rows: tuple[str, ...], *, max_epochs: int = 3
+                ) -> Table3:
+    """A Table 3 plan of tiny models on ``data``, one map held out, all under ``tmp_path``."""
+    return Table3(data_dir=data, runs_dir=tmp_path / "runs", results=tmp_path / "docs" / "r.md",
+                  store_dir=tmp_path / "store" / "table3", rows=rows, heldout_maps=1,
+                  max_epochs=max_epochs,
+                  train_config=replace(TINY_TRAIN, batch_size=16, patience=1),
+                  model_changes=tuple(SMALL.items()))

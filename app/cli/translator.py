@@ -71,13 +71,23 @@ def train(
     """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
     from app.data.dataset import load_split
     from app.translator.averaging import finish_run
-    from app.translator.config import row_config, row_embeddings, row_runs, row_train_config
+    from app.translator.config import (
+        row_config,
+        row_embeddings,
+        row_ensemble,
+        row_runs,
+        row_train_config,
+    )
     from app.translator.evaluate import evaluate_items
     from app.translator.store import save_model
     from app.translator.table3 import model_card
     from app.translator.train import train_run
 
     try:
+        if spec := row_ensemble(row):
+            _fail(f"{row} is an ensemble of {spec[0]}, seeds "
+                  f"{', '.join(map(str, spec[1]))}: train those (navplan train --row "
+                  f"{spec[0]} --seed N), then join them with navplan ensemble", 2)
         mc = row_config(row)
         tc = row_train_config(row, seed=seed)
         if epochs is not None:

@@ -19,9 +19,9 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Literal, TypeVar
 
-__all__ = ["ROWS", "ROW_EMBEDDINGS", "ROW_RUNS", "ROW_TITLES", "ROW_TRAIN", "ConfigError",
-           "ModelConfig", "TrainConfig", "row_averaged", "row_config", "row_embeddings",
-           "row_runs", "row_train_config"]
+__all__ = ["ROWS", "ROW_EMBEDDINGS", "ROW_ENSEMBLES", "ROW_RUNS", "ROW_TITLES", "ROW_TRAIN",
+           "ConfigError", "ModelConfig", "TrainConfig", "row_averaged", "row_config",
+           "row_embeddings", "row_ensemble", "row_runs", "row_train_config"]
 
 
 class ConfigError(ValueError):
@@ -202,6 +202,15 @@ for _row, _runs_of in ROW_RUNS.items():
     if _runs_of in ROW_EMBEDDINGS:
         ROW_EMBEDDINGS[_row] = ROW_EMBEDDINGS[_runs_of]
 
+# One model from one row's runs of several seeds (app.translator.ensemble): it trains
+# nothing of its own, and its one record sits under seed 0 of its own folder.
+ROW_ENSEMBLES: dict[str, tuple[str, tuple[int, ...]]] = {
+    "edge-pointer-ensemble": ("edge-pointer-averaged", (0, 1, 2)),
+}
+for _row, (_member, _) in ROW_ENSEMBLES.items():
+    ROWS[_row] = ROWS[_member]
+    ROW_TRAIN[_row] = dict(ROW_TRAIN[_member])
+
 ROW_TITLES: dict[str, str] = {
     "baseline": "Baseline (seq2seq + DFS path verification)",
     "ablation": "Ablation (instruction only)",
@@ -218,6 +227,8 @@ ROW_TITLES: dict[str, str] = {
                              "best and last epochs averaged",
     "edge-pointer-routes-averaged": "navplan edge pointer with the route memory, best and "
                                     "last epochs averaged",
+    "edge-pointer-ensemble": "navplan ensemble of edge-pointer-averaged, seeds 0, 1 and 2 "
+                             "(the default model)",
 }
 
 
@@ -230,6 +241,12 @@ def row_runs(name: str) -> str:
 def row_averaged(name: str) -> bool:
     """Whether the row's final weights average its run's best and last epochs."""
     return row_runs(name) != name
+
+
+def row_ensemble(name: str) -> tuple[str, tuple[int, ...]] | None:
+    """The (row, seeds) whose runs an ensemble row joins; None for a row that trains."""
+    row_config(name)
+    return ROW_ENSEMBLES.get(name)
 
 
 def row_embeddings(name: str) -> str | None:

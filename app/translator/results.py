@@ -19,7 +19,7 @@ from app.report import (
     position_accuracy_plot,
     results_markdown,
 )
-from app.translator.config import ROW_TITLES, ROWS, row_averaged, row_runs
+from app.translator.config import ROW_TITLES, ROWS, row_averaged, row_ensemble, row_runs
 
 if TYPE_CHECKING:
     from app.translator.table3 import Table3
@@ -234,6 +234,7 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         "of the held-out maps (our stand-in for test-new).",
         f"- Seeds: {_seed_note(docs)} Cells over several seeds give mean ± sample std; "
         "a cell of one seed carries no ± (no spread measured).",
+        *_ensemble_note(docs),
         "- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
         "end at (a behavior plan that fits several places on these place-level maps scores 0).",
         "",
@@ -261,14 +262,30 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
              "## Run times", "",
              "Wall time on the 2-core CPU, where two to four runs (`--kinds`, `--rows`) "
              "shared the two cores, one thread each; CPU time is what the run itself "
-             "used." + "".join(f" `{r}` reuses the runs of `{row_runs(r)}`, so it is not "
-                               "listed." for r in rows if row_averaged(r)), "",
-             *_times(plan, docs, [r for r in rows if not row_averaged(r)]), "",
+             "used." + "".join(_not_timed(rows)), "",
+             *_times(plan, docs, [r for r in rows
+                                  if not row_averaged(r) and not row_ensemble(r)]), "",
              *_rebuilt(docs),
              "## Decoder attention", "", heat or "_No graph row finished yet._", "",
              "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
     out.write_text("\n".join(text), encoding="utf-8")
     return out
+
+
+def _not_timed(rows: Sequence[str]) -> list[str]:
+    """Why the rows that train nothing of their own have no run times."""
+    notes = [f" `{r}` reuses the runs of `{row_runs(r)}`, so it is not listed."
+             for r in rows if row_averaged(r)]
+    return notes + [f" `{r}` joins runs of `{spec[0]}` (listed under that row), so it is not "
+                    "listed." for r in rows if (spec := row_ensemble(r))]
+
+
+def _ensemble_note(docs: Sequence[dict[str, Any]]) -> list[str]:
+    """A line for each ensemble row with a record: which runs it joins."""
+    seen: dict[str, dict[str, Any]] = {d["row"]: d["members"] for d in docs if "members" in d}
+    return [f"- `{row}` is one model, not a mean over seeds: the runs of `{m['row']}` with "
+            f"seeds {', '.join(map(str, m['seeds']))} planning together "
+            "(`app/translator/ensemble.py`), so its cells carry no ±." for row, m in seen.items()]
 
 
 def _extra_seeds(docs: Sequence[dict[str, Any]]) -> list[tuple[list[int], tuple[str, ...], str]]:

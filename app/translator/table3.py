@@ -37,6 +37,7 @@ from app.translator.config import (
     row_averaged,
     row_config,
     row_embeddings,
+    row_ensemble,
     row_runs,
     row_train_config,
 )
@@ -53,7 +54,8 @@ ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-ro
              "edge-pointer-routes-averaged", "edge-pointer",
              "edge-pointer-nomemory",
              "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
-             "ours-nomask-ordered", "ours-nomask", "baseline")
+             "ours-nomask-ordered", "ours-nomask", "baseline",
+             "edge-pointer-ensemble")  # last: it needs three seeds of edge-pointer-averaged
 COMMAND = "make table3   # = navplan table3 --seeds 0"
 
 
@@ -262,11 +264,59 @@ def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] =
                 continue
             for seed in plan.seeds:
                 for row in order:
+                    if row_ensemble(row) and seed != 0:
+                        continue  # one record, under seed 0, joins every seed's runs
+                    doc = (_run_ensemble(plan, row, kind, data, log) if row_ensemble(row)
+                           else _run_row(plan, row, seed, kind, data, log))
                     docs = [d for d in docs if (d["row"], d["seed"], d["kind"])
-                            != (row, seed, kind)]
-                    docs.append(_run_row(plan, row, seed, kind, data, log))
+                            != (row, seed, kind)] + [doc]
                     write_results(plan, docs, held, full, figures=kind == "full")
-    return write_results(plan, docs, held, full)
+    return write_results(plan, _cached(plan), held, full)
+
+
+def _run_ensemble(plan: Table3, row: str, kind: str, data: dict[str, Data],
+                  log: Callable[[str], None]) -> dict[str, Any]:
+    """The record of an ensemble row: its member row's runs of every seed (trained first
+    where missing) joined into one model, scored like a run; the ``full`` one saved."""
+    from app.translator.ensemble import ensemble_card, ensemble_of, load_member
+    from app.translator.results import shown_path
+
+    eval_path = plan.run_dir(row, 0, kind) / "eval.json"
+    if eval_path.exists():
+        cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
+        return cached
+    spec = row_ensemble(row)
+    assert spec is not None
+    member_row, seeds = spec
+    for seed in seeds:
+        if not (plan.run_dir(member_row, seed, kind) / "eval.json").exists():
+            _run_row(plan, member_row, seed, kind, data, log)
+    dirs = [plan.run_dir(row_runs(member_row), seed, kind) for seed in seeds]
+    log(f"[{time.strftime('%H:%M:%S')}] {row} {kind}: joining {member_row} seeds "
+        f"{', '.join(map(str, seeds))}")
+    members = [replace(load_member(d), source=shown_path(d)) for d in dirs]
+    model = ensemble_of(members)
+    featurizer = members[0].featurizer
+    doc: dict[str, Any] = {"row": row, "seed": 0, "kind": kind,
+                           "members": {"row": member_row, "seeds": list(seeds),
+                                       "runs": [m.source for m in members]},
+                           "best_epoch": None, "epochs": None, "wall_seconds": None,
+                           "epoch_seconds": [], "splits": {}}
+    for split in ("dev", "heldout"):
+        if split in data:
+            doc["splits"][split] = _scores(model, featurizer, data[split])
+    if kind == "full":
+        metrics = {"dev": doc["splits"]["dev"]["headline"], "members": doc["members"]}
+        command = f"navplan table3 --rows {row} --kinds full"
+        save_model(plan.model_dir(row), model, featurizer, members[0].model_config,
+                   members[0].train_config, name=row, metrics=metrics,
+                   card=ensemble_card(row, members, {"scores": {"dev": metrics["dev"]}},
+                                      command))
+    eval_path.parent.mkdir(parents=True, exist_ok=True)
+    eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    log(f"  {row} {kind}: " + ", ".join(
+        f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
+    return doc
 
 
 def _cached(plan: Table3) -> list[dict[str, Any]]:
