@@ -1,4 +1,5 @@
-"""The behavioral graph: a map as a networkx MultiDiGraph, and plan execution on it.
+"""The behavioral graph: a map with fast lookups, plan execution on it, and its networkx
+``MultiDiGraph`` view (:attr:`BehavioralGraph.nx`, built on first use).
 
 >>> from app.maps import NavMap
 >>> m = NavMap.model_validate({"id": "tiny", "nodes": [
@@ -20,11 +21,13 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import NamedTuple
-
-import networkx as nx
+from functools import cached_property
+from typing import TYPE_CHECKING, NamedTuple
 
 from app.maps.schema import Edge, NavMap, Node
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = ["BehavioralGraph", "PlanError", "Step", "UnknownNode"]
 
@@ -64,18 +67,28 @@ class BehavioralGraph:
         self.nodes: dict[str, Node] = navmap.node_index()
         self.node_ids: list[str] = sorted(self.nodes)
         self.index: dict[str, int] = {nid: i for i, nid in enumerate(self.node_ids)}
-        self.nx = nx.MultiDiGraph()
-        for node in navmap.nodes:
-            self.nx.add_node(node.id, type=node.type, name=node.name, place=node.place_id)
         self._out: dict[str, list[Edge]] = {nid: [] for nid in self.nodes}
-        for i, edge in enumerate(navmap.edges):
-            self.nx.add_edge(edge.source, edge.target, key=i, behavior=edge.behavior)
+        for edge in navmap.edges:
             self._out[edge.source].append(edge)
         for edges in self._out.values():
             edges.sort(key=lambda e: (e.behavior, e.target))
         self._step: dict[tuple[str, str], list[str]] = {}
         for e in navmap.edges:
             self._step.setdefault((e.source, e.behavior), []).append(e.target)
+
+    @cached_property
+    def nx(self) -> nx.MultiDiGraph:
+        """The map as a networkx ``MultiDiGraph`` (nodes with type, name and place; edges
+        keyed by their index, with their behavior), built on first use: planning never
+        needs it, and importing networkx takes a third of a second."""
+        import networkx
+
+        graph = networkx.MultiDiGraph()
+        for node in self.map.nodes:
+            graph.add_node(node.id, type=node.type, name=node.name, place=node.place_id)
+        for i, edge in enumerate(self.map.edges):
+            graph.add_edge(edge.source, edge.target, key=i, behavior=edge.behavior)
+        return graph
 
     @property
     def id(self) -> str:
