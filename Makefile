@@ -35,15 +35,22 @@ $(PRETRAINED): $(STAMP)
 table3: $(PRETRAINED)
 	$(BIN)/navplan table3
 
-# Seeds 1 and 2 of the held-out-maps runs that the unseen-map comparison rests on, and of the
-# default's full runs; then the report again, over every record.
+# Seeds 1 and 2 of the held-out-maps runs that the unseen-map comparison rests on, of the
+# default's full runs, and of every paper row; then the report again, over every record.
 SEED_ROWS := --rows edge-pointer-wordpiece --rows edge-pointer-averaged \
 	--rows edge-pointer-routes --rows edge-pointer-routes-averaged --rows edge-pointer \
 	--rows ours-mask-ordered
+# The paper's rows, the cheapest first after its best row.
+PAPER_ROWS := --rows ours-mask-ordered --rows ablation-mask --rows ablation --rows baseline \
+	--rows ours-mask --rows ours-nomask-ordered --rows ours-nomask
 table3-seeds: $(PRETRAINED)
 	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(SEED_ROWS) --kinds heldout --out runs/seeds.md
 	$(BIN)/navplan table3 --seeds 1 --seeds 2 --rows edge-pointer-wordpiece \
 		--rows edge-pointer-averaged --kinds full --out runs/seeds-full.md
+	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(PAPER_ROWS) --kinds full \
+		--out runs/seeds-paper-full.md
+	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(PAPER_ROWS) --kinds heldout \
+		--out runs/seeds-paper-heldout.md
 	$(BIN)/navplan table3 --report-only
 
 # The default model: the three full runs of the default's row (seeds 0-2, from make table3 and
