@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +30,7 @@ from app.translator.mapkeys import map_key, memory_slot
 from app.translator.routes import RouteTable
 from app.translator.runtokens import RUN_CHOICES
 
-__all__ = ["EdgePointerNet", "Hypothesis", "Net", "beam_search", "gru_cell"]
+__all__ = ["EdgePointerNet", "Hypothesis", "beam_search", "gru_cell"]
 
 Array = np.ndarray
 TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
@@ -326,17 +326,6 @@ class EdgePointerNet:
         return mean_logp, mean_att, new
 
 
-class Net(Protocol):
-    """What :func:`beam_search` needs of a network: one member or an ensemble of them."""
-
-    runs: bool
-
-    def step(self, state: dict[str, Any], prev: Array, cols: Array | None = None
-             ) -> tuple[Array, Array, dict[str, Any]]: ...
-
-    def select_beams(self, state: dict[str, Any], index: Array) -> dict[str, Any]: ...
-
-
 @dataclass(frozen=True)
 class Moves:
     """The tokens allowed at a node: stop, or (run, edge) leaving it (Eq. 8 for edges)."""
@@ -380,7 +369,7 @@ class Moves:
         return out
 
 
-def beam_search(net: Net, state: dict[str, Any], graph: BehavioralGraph,
+def beam_search(net: EdgePointerNet, state: dict[str, Any], graph: BehavioralGraph,
                 encoding: TripletEncoding, start: str, *, beam_size: int, max_steps: int,
                 moves: Moves | None = None) -> list[Hypothesis]:
     """The ``beam_size`` best plans, best first; finished beams extend only with stop.

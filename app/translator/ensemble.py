@@ -33,7 +33,7 @@ from app.translator.errors import ModelBuildError
 from app.translator.featurizer import Featurizer
 from app.translator.pointer import EdgePointerModel, search_edges
 from app.translator.store import load_model
-from app.translator.storefiles import MAX_MEMBERS
+from app.translator.storefiles import MAX_MEMBERS, is_model_folder
 from app.translator.train import load_run
 
 __all__ = ["MAX_MEMBERS", "EnsembleModel", "Member", "ensemble_card", "ensemble_of",
@@ -123,7 +123,7 @@ def load_member(folder: str | Path) -> Member:
     (:mod:`app.translator.averaging`), else its best epoch's.
     """
     path = Path(folder)
-    if (path / "SHA256SUMS").exists():
+    if is_model_folder(path):
         model, featurizer, stored = load_model(path)
         if stored.members > 1:
             raise ModelBuildError(f"{path} is an ensemble already; give its members' folders")

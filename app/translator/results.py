@@ -20,6 +20,7 @@ from app.report import (
     results_markdown,
 )
 from app.translator.config import ROW_TITLES, ROWS, row_averaged, row_ensemble, row_runs
+from app.translator.storefiles import is_model_folder
 
 if TYPE_CHECKING:
     from app.translator.table3 import Table3
@@ -161,7 +162,7 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
     from app.translator.evaluate import decode_items
     from app.translator.store import load_model
 
-    row = next((r for r in HEATMAP_ROWS if (plan.model_dir(r) / "SHA256SUMS").exists()), None)
+    row = next((r for r in HEATMAP_ROWS if is_model_folder(plan.model_dir(r))), None)
     if row is None:
         return None
     model, featurizer, _ = load_model(plan.model_dir(row))

@@ -21,6 +21,7 @@ from app.report import format_mean_std
 from app.translator.averaging import load_averaged_run
 from app.translator.evaluate import evaluate_items
 from app.translator.store import load_model
+from app.translator.storefiles import is_model_folder
 from app.translator.train import load_run
 
 __all__ = ["COUNTS", "route_curve", "curve_markdown"]
@@ -62,14 +63,14 @@ def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
 
 def _weights(run_dirs: Sequence[Path], averaged: bool) -> str:
     """Which weights the runs were scored with: averaged, best, stored, or mixed."""
-    kinds = {"stored" if (Path(d) / "SHA256SUMS").exists() else
+    kinds = {"stored" if is_model_folder(d) else
              "averaged" if averaged else "best" for d in run_dirs}
     return kinds.pop() if len(kinds) == 1 else "mixed"
 
 
 def _load(folder: Path, averaged: bool) -> tuple[Any, Any]:
     """A model folder (``model_store`` layout, an ensemble too) or a finished run folder."""
-    if (folder / "SHA256SUMS").exists():
+    if is_model_folder(folder):
         model, featurizer, _ = load_model(folder)
         return model, featurizer
     run = load_averaged_run(folder) if averaged else load_run(folder)

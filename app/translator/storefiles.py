@@ -23,7 +23,7 @@ from app.translator.errors import ModelStoreError
 from app.translator.featurizer import Featurizer
 
 __all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "MAX_MEMBERS", "ModelFolder",
-           "StoredModel", "read_model_folder", "resolve_model_dir", "sha256"]
+           "StoredModel", "is_model_folder", "read_model_folder", "resolve_model_dir", "sha256"]
 
 FORMAT = 1
 CONTENT_FILES = ("config.json", "weights.pt", "vocab.json", "preprocess.json", "metrics.json",
@@ -49,6 +49,12 @@ class StoredModel:
 
 def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
+
+
+def is_model_folder(path: str | Path) -> bool:
+    """Whether ``path`` looks like a model folder (it has ``SHA256SUMS``); loading checks
+    the rest."""
+    return (Path(path) / "SHA256SUMS").is_file()
 
 
 def resolve_model_dir(path: str | Path) -> Path:

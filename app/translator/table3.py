@@ -43,6 +43,7 @@ from app.translator.config import (
 )
 from app.translator.evaluate import evaluate_items
 from app.translator.store import load_model, save_model
+from app.translator.storefiles import is_model_folder
 from app.translator.train import train_run
 
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
@@ -171,13 +172,26 @@ def _scores(model: Any, featurizer: Any, data: Data) -> dict[str, Any]:
     return out
 
 
+def _read_record(path: Path) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads(path.read_text("utf-8"))
+    return doc
+
+
+def _record(path: Path, doc: dict[str, Any], log: Callable[[str], None]) -> dict[str, Any]:
+    """Write a run's record ``eval.json`` and log its EM on every split."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    log(f"  {doc['row']} {doc['kind']}: " + ", ".join(
+        f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
+    return doc
+
+
 def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data],
              log: Callable[[str], None]) -> dict[str, Any]:
     folder = plan.run_dir(row, seed, kind)
     eval_path = folder / "eval.json"
     if eval_path.exists():
-        cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
-        return cached
+        return _read_record(eval_path)
     mc = replace(row_config(row), **dict(plan.model_changes))
     tc = row_train_config(row, seed=seed, base=plan.train_config)
     if plan.max_epochs is not None:
@@ -218,11 +232,7 @@ def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data]
         save_model(plan.model_dir(row), result.model, result.featurizer, mc, tc, name=row,
                    metrics=metrics, card=model_card(row, mc, metrics, trained_on="train",
                                                     embeddings=row_embeddings(row)))
-    folder.mkdir(parents=True, exist_ok=True)
-    eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-    log(f"  {row} {kind}: " + ", ".join(
-        f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
-    return doc
+    return _record(eval_path, doc, log)
 
 
 def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
@@ -231,7 +241,7 @@ def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
     trained with exactly this row's settings: evaluated afresh, with the training time
     and best epoch its ``metrics.json`` recorded (per-epoch history is not stored)."""
     folder = plan.model_dir(row)
-    if not (folder / "SHA256SUMS").exists():
+    if not is_model_folder(folder):
         return None
     model, featurizer, stored = load_model(folder)
     if stored.model_config != mc or stored.train_config != tc:
@@ -283,8 +293,7 @@ def _run_ensemble(plan: Table3, row: str, kind: str, data: dict[str, Data],
 
     eval_path = plan.run_dir(row, 0, kind) / "eval.json"
     if eval_path.exists():
-        cached: dict[str, Any] = json.loads(eval_path.read_text("utf-8"))
-        return cached
+        return _read_record(eval_path)
     spec = row_ensemble(row)
     assert spec is not None
     member_row, seeds = spec
@@ -312,11 +321,7 @@ def _run_ensemble(plan: Table3, row: str, kind: str, data: dict[str, Data],
                    members[0].train_config, name=row, metrics=metrics,
                    card=ensemble_card(row, members, {"scores": {"dev": metrics["dev"]}},
                                       command))
-    eval_path.parent.mkdir(parents=True, exist_ok=True)
-    eval_path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-    log(f"  {row} {kind}: " + ", ".join(
-        f"{s} EM {v['em']:.2f}" for s, v in doc["splits"].items()))
-    return doc
+    return _record(eval_path, doc, log)
 
 
 def _cached(plan: Table3) -> list[dict[str, Any]]:
