@@ -202,8 +202,9 @@ class EdgePointerNet:
         return map_key(graph) in self.seen_maps and self.config.memory_dropout < 1.0
 
     def encode_graph(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str
-                     ) -> Array:
-        """Edge encodings ``(M, L, H)``; they depend on the map and start, not the words."""
+                     ) -> dict[str, Array]:
+        """Edge encodings ``(M, L, H)`` and what the decoder projects them to once: they
+        depend on the map and start, not the words, so a cache can keep them."""
         w, words = self.w, self.featurizer.words
         nodes = graph.node_ids
         types = [TYPE_INDEX[graph.nodes[n].type] for n in nodes]
@@ -230,8 +231,16 @@ class EdgePointerNet:
             np.add.at(incoming, (every, dst), msg)  # type: ignore[arg-type]
             np.add.at(incoming, (every, src), msg)  # type: ignore[arg-type]
             node = self._cell(f"graph.updates.{r}", incoming, node)
-        out: Array = np.tanh(self._linear("graph.edge_proj", np.concatenate(
+        edges = np.tanh(self._linear("graph.edge_proj", np.concatenate(
             [node[:, src], behavior, node[:, dst]], -1)))
+        return self._project(edges)
+
+    def _project(self, edges: Array) -> dict[str, Array]:
+        """The word-independent parts of the decoding state, each ``(M, L, H)``."""
+        out = {"edges": edges, "edge_keys": self._linear("graph_att.key", edges),
+               "edge_cands": self._linear("candidate", edges)}
+        if self.runs:
+            out["run_e"] = self._linear("run_e", edges)
         return out
 
     def known(self, graph: BehavioralGraph, encoding: TripletEncoding, start: str) -> Array:
@@ -241,20 +250,17 @@ class EdgePointerNet:
             return np.zeros((size + 1, max(size, 1)), dtype=np.int64)
         return self.routes.known(graph, encoding, start, map_key(graph)).matrix
 
-    def start(self, word_ids: list[int], edges: Array, known: Array | None) -> dict[str, Any]:
-        """The decoding state of one request (one row; :func:`beam_search` repeats it)."""
+    def start(self, word_ids: list[int], graph: dict[str, Array], known: Array | None
+              ) -> dict[str, Any]:
+        """The decoding state of one request (one row; :func:`beam_search` repeats it),
+        from the words and :meth:`encode_graph`'s arrays."""
         enc, final = self._bigru(self.w["word_embed.weight"][:, word_ids])  # (M, T, 2H)
-        state: dict[str, Any] = {
+        return {
             "h": np.tanh(self._linear("init", final[:, None])),  # (M, 1, H)
             "ctx": enc.mean(1)[:, None],  # (M, 1, 2H)
             "enc": enc, "enc_keys": self._linear("words_att.key", enc),  # (M, T, H)
-            "edges": edges, "edge_keys": self._linear("graph_att.key", edges),  # (M, L, H)
-            "edge_cands": self._linear("candidate", edges),  # (M, L, H)
-            "known": known,
+            **graph, "known": known,
         }
-        if self.runs:
-            state["run_e"] = self._linear("run_e", edges)  # (M, L, H)
-        return state
 
     def select_beams(self, state: dict[str, Any], index: Array) -> dict[str, Any]:
         """The decoding state of beams ``index``: per-beam rows picked, the rest shared."""

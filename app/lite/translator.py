@@ -116,8 +116,8 @@ class LiteTranslator:
             return PlanResult(behaviors=[], path=[start], goal=start, score=0.0, triplets=[],
                               attention=[[]], choices=[[]], decode_steps=1,
                               warnings=warnings)
-        edges, known, moves = self._graph_parts(item)
-        state = self.net.start(item.word_ids, edges, known)
+        graph, known, moves = self._graph_parts(item)
+        state = self.net.start(item.word_ids, graph, known)
         hyps = beam_search(self.net, state, item.graph, item.encoding, start,
                            beam_size=beam_size, max_steps=self.net.config.max_decode_steps,
                            moves=moves)
@@ -128,7 +128,8 @@ class LiteTranslator:
         return best
 
     def _graph_parts(self, item: Item) -> tuple[Any, Any, Moves]:
-        """Edge encodings, known route counts and allowed moves of the item's map and start."""
+        """Edge encodings (with their projections), known route counts and allowed moves
+        of the item's map and start."""
         # The featurizer caches one encoding per (map contents, start): key by it.
         enc = item.encoding
         hit = self._cache.get(id(enc))

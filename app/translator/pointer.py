@@ -294,12 +294,22 @@ class EdgePointerModel(nn.Module):
 
     def encode_graph(self, batch: Batch, generator: torch.Generator | None = None,
                      keep: torch.Tensor | None = None) -> torch.Tensor:
-        """Edge encodings ``(B, L, H)``: they depend on the map and start, not the words."""
+        """Edge encodings and what the decoder projects them to, side by side
+        ``(B, L, P * H)`` (:meth:`_project`): they depend on the map and start, not the
+        words, so a cache can keep them."""
         feats = self.features(batch)
         if keep is None:
             keep = self._keep(feats["keys"], generator)
         feats["memory"] = feats["memory"] * keep[:, None]
-        return self.graph(feats, batch)
+        return self._project(self.graph(feats, batch))
+
+    def _project(self, edges: torch.Tensor) -> torch.Tensor:
+        """``edges (B, L, H)`` with its attention keys, candidate vectors and (cf runs) its
+        part of the run-count input."""
+        parts = [edges, self.graph_att.key(edges), self.candidate(edges)]
+        if self.runs:
+            parts.append(self.run_e(edges))
+        return torch.cat(parts, -1)
 
     def knows_map(self, graph: BehavioralGraph) -> bool:
         """Whether the map memory holds this map (it was seen in training)."""
@@ -314,15 +324,16 @@ class EdgePointerModel(nn.Module):
         # Which rows read the memories (B,); drawn here so that both memories agree.
         keep = (self._keep(self.features.keys(batch), generator) if graph_encoding is None
                 else None)
-        edges = (graph_encoding if graph_encoding is not None
-                 else self.encode_graph(batch, generator, keep))
+        encoded = (graph_encoding if graph_encoding is not None
+                   else self.encode_graph(batch, generator, keep))
+        edges, edge_keys, edge_cands, *run_e = encoded.split(self.config.hidden, -1)
         mean = (enc * wmask[..., None]).sum(1) / wmask.sum(1, keepdim=True).clamp(min=1)
         return {
             "h": torch.tanh(self.init(final)),  # (B, H)
             "ctx": mean,  # (B, 2H) previous word context
             "enc": enc, "enc_keys": self.words_att.key(enc), "wmask": wmask,
-            "edges": edges, "edge_keys": self.graph_att.key(edges),
-            "edge_cands": self.candidate(edges),  # (B, L, H)
+            "edges": edges, "edge_keys": edge_keys, "edge_cands": edge_cands,  # (B, L, H)
+            **({"run_e": run_e[0]} if self.runs else {}),
             "emask": batch.gt.beh >= 0,  # (B, L)
             **({"known": self._known(batch, keep if self.training else None)}
                if self.route_memory else {}),
@@ -353,7 +364,7 @@ class EdgePointerModel(nn.Module):
             cands = cands + F.embedding(known, self.known_embed.weight)  # (R, L, H)
         scores = torch.bmm(cands, self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
         if self.runs:
-            run_in = self.run_z(z)[:, None] + self.run_e(edges)  # (R, L, H)
+            run_in = self.run_z(z)[:, None] + state["run_e"]  # (R, L, H)
             if known is not None:  # row 0 of known_embed (unknown) is zero
                 run_in = run_in + F.embedding(known, self.run_k(self.known_embed.weight))
             run_logp = torch.log_softmax(self.run_out(torch.tanh(run_in)), dim=-1)  # (R, L, K)
