@@ -82,6 +82,7 @@ def test_both_engines_mask_with_one_constant() -> None:
     ("edge-pointer", {}),  # cf runs, map memory
     ("edge-pointer", {"cf_runs": False}),  # one token per edge
     ("edge-pointer-routes", {}),  # route memory
+    ("edge-pointer-routes", {"count_attention": True}),  # the run count's own attention
 ])
 def test_tiny_models_plan_alike_in_both_engines(tmp_path: Path, row: str,
                                                 changes: dict[str, object]) -> None:

@@ -24,7 +24,7 @@ from app.translator.config import (
     row_runs,
     row_train_config,
 )
-from app.translator.table3 import carve_heldout
+from app.translator.table3 import ROW_ORDER, carve_heldout
 from app.translator.train import load_embeddings
 
 
@@ -32,7 +32,8 @@ def test_rows_are_one_model_with_switches() -> None:
     assert list(ROWS) == ["baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
                           "edge-pointer-nomemory", "edge-pointer-routes",
-                          "edge-pointer-wordpiece", "edge-pointer-averaged",
+                          "edge-pointer-wordpiece", "edge-pointer-countatt",
+                          "edge-pointer-averaged",
                           "edge-pointer-routes-averaged", "edge-pointer-ensemble"]
     paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
     assert {c.decoder for c in paper} == {"behavior"}
@@ -42,12 +43,16 @@ def test_rows_are_one_model_with_switches() -> None:
     assert ROWS["edge-pointer-wordpiece"] == ROWS["edge-pointer-routes"]  # only its vectors differ
     assert row_embeddings("edge-pointer-wordpiece") == "wordpiece"
     assert row_embeddings("edge-pointer-routes") is None
+    assert ROWS["edge-pointer-countatt"] == replace(ROWS["edge-pointer-wordpiece"],
+                                                    count_attention=True)
+    assert row_embeddings("edge-pointer-countatt") == "wordpiece"
     assert ROWS["edge-pointer-averaged"] == ROWS["edge-pointer-wordpiece"]  # only its finish
     assert row_runs("edge-pointer-averaged") == "edge-pointer-wordpiece"
     assert row_averaged("edge-pointer-averaged") and not row_averaged("edge-pointer-wordpiece")
     assert ROWS["edge-pointer-ensemble"] == ROWS["edge-pointer-averaged"]  # its members'
     assert row_ensemble("edge-pointer-ensemble") == ("edge-pointer-averaged", (0, 1, 2))
     assert row_ensemble("edge-pointer-averaged") is None
+    assert sorted(ROW_ORDER) == sorted(ROWS)  # table3 works through every row
     assert {(c.use_graph, c.mask, c.ordered_triplets, c.verify_dfs) for c in paper} == {
         (False, False, False, True), (False, False, False, False), (False, True, False, False),
         (True, False, False, False), (True, True, False, False), (True, False, True, False),
@@ -67,6 +72,8 @@ def test_config_round_trip_and_checks() -> None:
         ModelConfig(dropout=1.5)
     with pytest.raises(ConfigError, match="needs the graph"):
         ModelConfig(decoder="edge", use_graph=False)
+    with pytest.raises(ConfigError, match="count_attention needs"):
+        ModelConfig(decoder="edge", count_attention=True)  # no cf runs to count
     with pytest.raises(ConfigError, match="batch_size"):
         TrainConfig(batch_size=0)
 

@@ -90,6 +90,9 @@ def _required(config: ModelConfig) -> list[str]:
              "graph_att.query.weight", "graph_att.v.weight", "graph.messages.0.weight"]
     if config.cf_runs:
         names += ["run_embed.weight", "run_z.weight", "run_e.weight", "run_out.weight"]
+    if config.count_attention:
+        names += ["count_att.key.weight", "count_att.key.bias", "count_att.query.weight",
+                  "count_att.v.weight", "run_c.weight"]
     if config.route_memory:
         names += ["route_keys", "route_counts", "route_support", "known_embed.weight",
                   "run_k.weight"]
@@ -260,6 +263,8 @@ class EdgePointerNet:
             "ctx": enc.mean(1)[:, None],  # (M, 1, 2H)
             "enc": enc, "enc_keys": self._linear("words_att.key", enc),  # (M, T, H)
             **graph, "known": known,
+            **({"count_keys": self._linear("count_att.key", enc)}
+               if self.config.count_attention else {}),
         }
 
     def select_beams(self, state: dict[str, Any], index: Array) -> dict[str, Any]:
@@ -310,6 +315,9 @@ class EdgePointerNet:
         if self.runs:
             run_in = (self._linear("run_z", z)[:, :, None]
                       + state["run_e"][:, cols][:, None])  # (M, R, S, H)
+            if "count_keys" in state:  # the count's own look at the words
+                cctx, _ = self._attend("count_att", h, state["count_keys"], state["enc"])
+                run_in = run_in + self._linear("run_c", cctx)[:, :, None]
             if known is not None:
                 run_in = run_in + self.known_run[:, known]
             run_logp = _log_softmax(self._linear("run_out", np.tanh(run_in)))  # (M, R, S, K)

@@ -68,6 +68,8 @@ class ModelConfig:
     # memory; 1.0 turns the memory off (the model then plans every map as a new one)
     route_memory: bool = False  # edge decoder with cf_runs: cf counts between the entry and
     # exit edges of a corridor, remembered from training routes (app.translator.routes)
+    count_attention: bool = False  # edge decoder with cf_runs: the run count reads the words
+    # through an attention of its own, not only the one that chooses the edge
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
@@ -87,6 +89,8 @@ class ModelConfig:
                               f"got {self.verify_max_changes!r}")
         if self.route_memory and not (self.decoder == "edge" and self.cf_runs):
             raise ConfigError("route_memory needs the edge decoder with cf_runs")
+        if self.count_attention and not (self.decoder == "edge" and self.cf_runs):
+            raise ConfigError("count_attention needs the edge decoder with cf_runs")
         if self.decoder == "edge" and not self.use_graph:
             raise ConfigError("an edge-pointing decoder needs the graph (use_graph=True)")
 
@@ -176,6 +180,10 @@ ROWS["edge-pointer-routes"] = replace(ROWS["edge-pointer"], route_memory=True)
 # (ROW_EMBEDDINGS; needs the optional "pretrained" install).
 ROWS["edge-pointer-wordpiece"] = ROWS["edge-pointer-routes"]
 ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece"}
+# The same again, the run count reading the words through its own attention: the count
+# cue ("the third door") need not be where the choice of the door looks.
+ROWS["edge-pointer-countatt"] = replace(ROWS["edge-pointer-wordpiece"], count_attention=True)
+ROW_EMBEDDINGS["edge-pointer-countatt"] = "wordpiece"
 # The same runs again, finished differently: the final weights are the mean of the run's
 # best and last epochs (app.translator.averaging). Such a row shares the run folders of the
 # row ROW_RUNS names, so it costs no training, and it takes that row's model, training
@@ -196,6 +204,7 @@ for _row, _config in ROWS.items():
 ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
+ROW_TRAIN["edge-pointer-countatt"] = dict(ROW_TRAIN["edge-pointer"])
 for _row, _runs_of in ROW_RUNS.items():
     ROWS[_row] = ROWS[_runs_of]
     ROW_TRAIN[_row] = dict(ROW_TRAIN[_runs_of])
@@ -223,6 +232,8 @@ ROW_TITLES: dict[str, str] = {
     "edge-pointer-nomemory": "navplan edge pointer without the map memory",
     "edge-pointer-routes": "navplan edge pointer with the route memory",
     "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
+    "edge-pointer-countatt": "navplan edge pointer with the route memory, word-piece vectors, "
+                             "the run count's own word attention",
     "edge-pointer-averaged": "navplan edge pointer with the route memory, word-piece vectors, "
                              "best and last epochs averaged",
     "edge-pointer-routes-averaged": "navplan edge pointer with the route memory, best and "

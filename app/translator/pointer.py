@@ -208,6 +208,9 @@ class EdgePointerModel(nn.Module):
             self.run_z = nn.Linear(4 * h, h)
             self.run_e = nn.Linear(h, h, bias=False)
             self.run_out = nn.Linear(h, RUN_CHOICES)
+        self.count_att = WordAttention(h, 2 * h) if config.count_attention else None
+        if self.count_att is not None:
+            self.run_c = nn.Linear(2 * h, h, bias=False)
         self.memory_dropout = config.memory_dropout
         self.route_memory = config.route_memory
         if self.route_memory:  # app.translator.routes: 0 unknown, 1 + k a known count k
@@ -335,6 +338,7 @@ class EdgePointerModel(nn.Module):
             "edges": edges, "edge_keys": edge_keys, "edge_cands": edge_cands,  # (B, L, H)
             **({"run_e": run_e[0]} if self.runs else {}),
             "emask": batch.gt.beh >= 0,  # (B, L)
+            **({"count_keys": self.count_att.key(enc)} if self.count_att is not None else {}),
             **({"known": self._known(batch, keep if self.training else None)}
                if self.route_memory else {}),
         }
@@ -365,6 +369,9 @@ class EdgePointerModel(nn.Module):
         scores = torch.bmm(cands, self.query(z)[:, :, None]).squeeze(-1)  # (R, L)
         if self.runs:
             run_in = self.run_z(z)[:, None] + state["run_e"]  # (R, L, H)
+            if self.count_att is not None:  # the count's own look at the words
+                cctx, _ = self.count_att(h, state["count_keys"], state["enc"], state["wmask"])
+                run_in = run_in + self.run_c(cctx)[:, None]
             if known is not None:  # row 0 of known_embed (unknown) is zero
                 run_in = run_in + F.embedding(known, self.run_k(self.known_embed.weight))
             run_logp = torch.log_softmax(self.run_out(torch.tanh(run_in)), dim=-1)  # (R, L, K)
