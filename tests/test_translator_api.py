@@ -111,3 +111,18 @@ def test_concurrent_plans_equal_sequential(translator: Translator) -> None:
     with ThreadPoolExecutor(4) as pool:
         parallel = list(pool.map(lambda j: translator.plan(navmap, *j).behaviors, jobs))
     assert parallel == sequential
+
+
+def test_the_graph_cache_keeps_within_its_byte_budget(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    navmap = fixture_map()
+    reqs = [PlanRequest(navmap, s, TEXT) for s in ("O-1", "K-1", "R-1")]
+    roomy = _translator(tmp_path, "edge-pointer-routes")
+    expected = roomy.plan_batch(reqs)
+    one = roomy._graph_cache.nbytes // 3  # three starts of one map weigh alike
+    assert len(roomy._graph_cache._data) == 3 and one > 0
+    monkeypatch.setattr("app.translator.api.GRAPH_CACHE_BYTES", 2 * one)
+    tight = Translator.load(tmp_path / "edge-pointer-routes")
+    got = [tight.plan(r.map, r.start, r.instruction) for r in reqs]
+    assert len(tight._graph_cache._data) == 2 and tight._graph_cache.nbytes <= 2 * one
+    assert [g.behaviors for g in got] == [e.behaviors for e in expected]

@@ -35,7 +35,14 @@ from app.translator.storefiles import StoredModel, read_model_folder
 
 __all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples", "split_members"]
 
-GRAPH_CACHE = 128
+GRAPH_CACHE = 128  # (map, start) encodings kept, within GRAPH_CACHE_BYTES
+GRAPH_CACHE_BYTES = 64 << 20
+
+
+def _new_graph_cache() -> _LRU:
+    """Keyed by encoding; a hit is (encoding, arrays of encode_graph, known counts, moves)."""
+    return _LRU(GRAPH_CACHE, max_bytes=GRAPH_CACHE_BYTES,
+                weigh=lambda hit: sum(a.nbytes for a in hit[1].values()) + hit[2].nbytes)
 
 
 def split_members(state: dict[str, Any], members: int) -> list[dict[str, Any]]:
@@ -69,7 +76,7 @@ class LiteTranslator:
         self.featurizer = net.featurizer
         self.stored = stored
         self.name, self.version = stored.name, stored.version
-        self._cache = _LRU(GRAPH_CACHE)
+        self._cache = _new_graph_cache()
         self.reads_routes = reads_driven_routes(stored.model_config)
 
     @classmethod
@@ -96,7 +103,7 @@ class LiteTranslator:
 
     def clear_cache(self) -> None:
         """Forget every cached graph encoding."""
-        self._cache = _LRU(GRAPH_CACHE)
+        self._cache = _new_graph_cache()
 
     def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
         """Plan every request, one after the other (this engine does not batch)."""

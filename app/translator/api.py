@@ -45,7 +45,8 @@ from app.translator.store import StoredModel, load_model
 __all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
            "TranslatorError", "TranslatorInputError", "UnknownStart"]
 
-GRAPH_CACHE = 128
+GRAPH_CACHE = 128  # (map, start) encodings kept, within GRAPH_CACHE_BYTES
+GRAPH_CACHE_BYTES = 64 << 20
 
 
 def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tuple[str, str, str]]
@@ -72,6 +73,11 @@ def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tu
     return path, warnings
 
 
+def _new_graph_cache() -> _LRU:
+    return _LRU(GRAPH_CACHE, max_bytes=GRAPH_CACHE_BYTES,
+                weigh=lambda t: t.element_size() * t.nelement())
+
+
 class Translator:
     """A loaded model, ready to plan. Thread-safe for concurrent ``plan`` calls."""
 
@@ -85,7 +91,7 @@ class Translator:
         self.name = stored.name
         self.version = stored.version
         self.config: dict[str, Any] = stored.config
-        self._graph_cache = _LRU(GRAPH_CACHE)
+        self._graph_cache = _new_graph_cache()
         self._cacheable = hasattr(model, "encode_graph") and stored.model_config.use_graph
         self.reads_routes = reads_driven_routes(stored.model_config)
 
@@ -96,7 +102,7 @@ class Translator:
 
     def clear_cache(self) -> None:
         """Forget every cached graph encoding (keys are map contents, so edits never hit)."""
-        self._graph_cache = _LRU(GRAPH_CACHE)
+        self._graph_cache = _new_graph_cache()
 
     def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
              ) -> PlanResult:

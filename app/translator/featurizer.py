@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from app.data.dataset import Example
@@ -33,11 +33,23 @@ CACHE_SIZE = 4096
 
 
 class _LRU:
-    """A small thread-safe least-recently-used cache."""
+    """A small thread-safe least-recently-used cache of at most ``size`` entries and, when
+    ``weigh`` (value → bytes) is given, at most ``max_bytes`` (the newest entry stays).
 
-    def __init__(self, size: int):
+    >>> cache = _LRU(8, max_bytes=10, weigh=len)
+    >>> cache.put("a", "xxxx"); cache.put("b", "yyyy"); cache.put("c", "zzzz")
+    >>> cache.get("a"), cache.get("c"), cache.nbytes
+    (None, 'zzzz', 8)
+    """
+
+    def __init__(self, size: int, *, max_bytes: int | None = None,
+                 weigh: Callable[[Any], int] | None = None):
         self.size = size
+        self.max_bytes = max_bytes if weigh is not None else None
+        self._weigh = weigh
         self._data: OrderedDict[Any, Any] = OrderedDict()
+        self._bytes: dict[Any, int] = {}
+        self.nbytes = 0
         self._lock = threading.Lock()
 
     def get(self, key: Any) -> Any:
@@ -48,11 +60,16 @@ class _LRU:
         return None
 
     def put(self, key: Any, value: Any) -> None:
+        size = self._weigh(value) if self._weigh is not None else 0
         with self._lock:
-            self._data[key] = value
+            self.nbytes += size - self._bytes.get(key, 0)
+            self._data[key], self._bytes[key] = value, size
             self._data.move_to_end(key)
-            while len(self._data) > self.size:
-                self._data.popitem(last=False)
+            while len(self._data) > self.size or (
+                    self.max_bytes is not None and self.nbytes > self.max_bytes
+                    and len(self._data) > 1):
+                old, _ = self._data.popitem(last=False)
+                self.nbytes -= self._bytes.pop(old)
 
 
 class Featurizer:
