@@ -165,11 +165,14 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
 
 
 def model_folder(given: Path | None) -> Path:
-    from app.service.inference import resolve_model_dir
+    from app.service.inference import ModelNotFound, resolve_model_dir
     from app.service.settings import Settings
 
     s = Settings()
-    return resolve_model_dir(given or s.model_dir, s.model_store)
+    try:
+        return resolve_model_dir(given or s.model_dir, s.model_store)
+    except ModelNotFound as err:
+        raise SystemExit(f"service_bench: {err}") from None
 
 
 def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, threads: int

@@ -7,15 +7,13 @@ Two ways to run concurrent requests, chosen by ``Settings.inference``:
   together into one ``translator.plan_batch`` call (no timer: a lone request
   starts at once, so latency at concurrency 1 stays that of a single plan).
 
-With ``Settings.single_engine = "numpy"``, a request that finds the planner
-idle goes to the NumPy engine (:mod:`app.lite`), which gives the torch plans
-faster one at a time; under load, everything stays with torch. It is not the
-default: ``benchmarks/service_bench.py`` measured lower latency for a lone
-client but fewer plans per second at concurrency 8 and 32, where NumPy's many
-small steps hold the interpreter lock that the event loop and the other worker
-need, while torch's kernels let go of it.
-
-``benchmarks/service_bench.py`` measures both; the default is the faster.
+With ``Settings.single_engine = "numpy"`` (the default), a request that finds
+the planner idle goes to the NumPy engine (:mod:`app.lite`), which gives the
+torch plans faster one at a time; batches stay with torch, and so does every
+request for a model the NumPy engine does not run (behavior decoders).
+``benchmarks/service_bench.py`` measures both: with the default ensemble, NumPy
+cut a lone client's p50 to a third and served as many plans per second at
+concurrency 8 and 32 as torch did (README, Speed).
 """
 
 from __future__ import annotations
@@ -36,6 +34,8 @@ from app.service.catalog import MapRecord
 from app.text.lexicon import lexicon
 from app.translator.api import PlanRequest as PlanJob
 from app.translator.api import PlanResult, Translator
+from app.translator.errors import ModelStoreError
+from app.translator.storefiles import resolve_model_dir as stored_model_dir
 
 __all__ = [
     "ModelInfo",
@@ -69,21 +69,15 @@ class StartNotInMap(ValueError):
 
 
 def resolve_model_dir(model_dir: Path | None, model_store: Path) -> Path:
-    """``model_dir`` itself, or the folder that ``<model_store>/default`` names."""
-    if model_dir is not None:
-        if not model_dir.is_dir():
-            raise ModelNotFound(f"model folder {model_dir} does not exist")
-        return model_dir
-    pointer = model_store / "default"
-    if pointer.is_dir():
-        return pointer
-    if not pointer.is_file():
-        raise ModelNotFound(f"{pointer} is missing: it names the default model folder")
-    name = pointer.read_text(encoding="utf-8").strip()
-    target = (model_store / name).resolve()
-    if not name or not target.is_dir():
-        raise ModelNotFound(f"{pointer} names {name!r}, which is not a folder in {model_store}")
-    return target
+    """``model_dir`` (a model folder, or a pointer file such as ``model_store/default``),
+    or else the folder that ``<model_store>/default`` names."""
+    target = model_dir if model_dir is not None else model_store / "default"
+    if model_dir is None and not target.exists():
+        raise ModelNotFound(f"{target} is missing: it names the default model folder")
+    try:
+        return stored_model_dir(target).resolve()
+    except ModelStoreError as err:
+        raise ModelNotFound(str(err)) from err
 
 
 def load_translator(directory: Path) -> Translator:

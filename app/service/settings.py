@@ -47,9 +47,8 @@ class Settings(BaseSettings):
     max_batch_size: int = Field(default=32, ge=1, le=256,
                                 description="largest micro-batch handed to plan_batch")
     single_engine: Literal["numpy", "torch"] = Field(
-        default="torch", description="engine for a request that finds the planner idle: torch, "
-        "or numpy (edge-pointer models; lower latency for a lone client, fewer plans/s under "
-        "load)")
+        default="numpy", description="engine for a request that finds the planner idle: numpy "
+        "(edge-pointer models; torch plans the others) or torch")
     map_cache_size: int = Field(default=256, ge=1, description="parsed maps kept in memory")
     shutdown_timeout_s: float = Field(default=30.0, gt=0,
                                       description="on SIGTERM, longest wait for requests")

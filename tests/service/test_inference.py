@@ -105,7 +105,9 @@ def test_model_dir_resolution(tmp_path: Path) -> None:
         resolve_model_dir(None, store)
     with pytest.raises(ModelNotFound, match="does not exist"):
         resolve_model_dir(tmp_path / "nope", store)
-    assert resolve_model_dir(store / "v1", store) == store / "v1"
+    assert resolve_model_dir(store / "v1", store) == (store / "v1").resolve()
+    (store / "default").write_text("v1\n")  # a pointer file given as the model folder
+    assert resolve_model_dir(store / "default", store) == (store / "v1").resolve()
 
 
 @pytest.mark.parametrize("mode", ["threads", "batch"])
