@@ -139,6 +139,24 @@ def test_a_known_count_is_the_only_count_the_model_can_choose_for_that_exit() ->
     assert (unknown > NEG_INF / 2).all()
 
 
+def test_the_free_count_loss_trains_the_count_also_where_the_memory_forces_it() -> None:
+    maps = {NAVMAP.id: NAVMAP}
+    featurizer = Featurizer.build(EXAMPLES, maps)
+    batch = collate(featurizer.items(EXAMPLES, maps))
+    losses, grads = {}, {}
+    for weight in (0.0, 1.0):
+        torch.manual_seed(0)
+        model = build_model(replace(CONFIG, memory_dropout=0.0, free_count_loss=weight),
+                            featurizer)
+        model.learn_routes(EXAMPLES * 2, maps)  # every count known, also leaving one out
+        model.train()
+        _, loss = model(batch)
+        loss.backward()
+        losses[weight], grads[weight] = float(loss), model.run_out.weight.grad.clone()
+    assert losses[1.0] > losses[0.0]  # the second loss adds -log p(gold count) > 0
+    assert not torch.allclose(grads[1.0], grads[0.0])
+
+
 def test_a_map_whose_structure_changed_gets_no_known_counts() -> None:
     model, featurizer = _model()
     model.eval()

@@ -33,6 +33,7 @@ def test_rows_are_one_model_with_switches() -> None:
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
                           "edge-pointer-nomemory", "edge-pointer-routes",
                           "edge-pointer-wordpiece", "edge-pointer-countatt",
+                          "edge-pointer-countloss",
                           "edge-pointer-averaged",
                           "edge-pointer-routes-averaged", "edge-pointer-ensemble"]
     paper = [c for name, c in ROWS.items() if not name.startswith("edge-pointer")]
@@ -74,6 +75,8 @@ def test_config_round_trip_and_checks() -> None:
         ModelConfig(decoder="edge", use_graph=False)
     with pytest.raises(ConfigError, match="count_attention needs"):
         ModelConfig(decoder="edge", count_attention=True)  # no cf runs to count
+    with pytest.raises(ConfigError, match="free_count_loss needs the route memory"):
+        ModelConfig(decoder="edge", cf_runs=True, free_count_loss=1.0)
     with pytest.raises(ConfigError, match="batch_size"):
         TrainConfig(batch_size=0)
 

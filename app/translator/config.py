@@ -70,6 +70,8 @@ class ModelConfig:
     # exit edges of a corridor, remembered from training routes (app.translator.routes)
     count_attention: bool = False  # edge decoder with cf_runs: the run count reads the words
     # through an attention of its own, not only the one that chooses the edge
+    free_count_loss: float = 0.0  # route memory: weight of a second loss on the gold count
+    # as the words alone predict it, also where the memory knows (and so forces) the count
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
@@ -89,6 +91,12 @@ class ModelConfig:
                               f"got {self.verify_max_changes!r}")
         if self.route_memory and not (self.decoder == "edge" and self.cf_runs):
             raise ConfigError("route_memory needs the edge decoder with cf_runs")
+        if not 0.0 <= self.free_count_loss <= 10.0:
+            raise ConfigError("ModelConfig.free_count_loss must be in [0, 10], "
+                              f"got {self.free_count_loss!r}")
+        if self.free_count_loss and not self.route_memory:
+            raise ConfigError("free_count_loss needs the route memory (without it no count "
+                              "is forced)")
         if self.count_attention and not (self.decoder == "edge" and self.cf_runs):
             raise ConfigError("count_attention needs the edge decoder with cf_runs")
         if self.decoder == "edge" and not self.use_graph:
@@ -184,6 +192,11 @@ ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece"}
 # cue ("the third door") need not be where the choice of the door looks.
 ROWS["edge-pointer-countatt"] = replace(ROWS["edge-pointer-wordpiece"], count_attention=True)
 ROW_EMBEDDINGS["edge-pointer-countatt"] = "wordpiece"
+# The same as edge-pointer-wordpiece, its run count also trained where the route memory
+# forces it: a forced count passes no gradient, so the count the words give is otherwise
+# learned only from the runs the memory does not know.
+ROWS["edge-pointer-countloss"] = replace(ROWS["edge-pointer-wordpiece"], free_count_loss=1.0)
+ROW_EMBEDDINGS["edge-pointer-countloss"] = "wordpiece"
 # The same runs again, finished differently: the final weights are the mean of the run's
 # best and last epochs (app.translator.averaging). Such a row shares the run folders of the
 # row ROW_RUNS names, so it costs no training, and it takes that row's model, training
@@ -205,6 +218,7 @@ ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
 ROW_TRAIN["edge-pointer-countatt"] = dict(ROW_TRAIN["edge-pointer"])
+ROW_TRAIN["edge-pointer-countloss"] = dict(ROW_TRAIN["edge-pointer"])
 for _row, _runs_of in ROW_RUNS.items():
     ROWS[_row] = ROWS[_runs_of]
     ROW_TRAIN[_row] = dict(ROW_TRAIN[_runs_of])
@@ -234,6 +248,8 @@ ROW_TITLES: dict[str, str] = {
     "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
     "edge-pointer-countatt": "navplan edge pointer with the route memory, word-piece vectors, "
                              "the run count's own word attention",
+    "edge-pointer-countloss": "navplan edge pointer with the route memory, word-piece vectors, "
+                              "the run count also trained where the memory knows it",
     "edge-pointer-averaged": "navplan edge pointer with the route memory, word-piece vectors, "
                              "best and last epochs averaged",
     "edge-pointer-routes-averaged": "navplan edge pointer with the route memory, best and "

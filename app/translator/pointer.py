@@ -66,6 +66,15 @@ def search_edges(step: StepFunction, state: State, batch: Batch, *, runs: bool,
     return [to_plan(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
 
 
+def _count_nll(free: torch.Tensor, gold: torch.Tensor) -> torch.Tensor:
+    """``-log p(gold count)`` under ``free (R, L, K)`` (run log-probabilities per edge) for
+    the rows whose ``gold (R,)`` cf-run token takes an edge: ``(n,)``."""
+    takes = gold > 0  # stop is 0, padding -100
+    token = gold[takes] - 1
+    col, run = token // RUN_CHOICES, token % RUN_CHOICES
+    return -free[takes.nonzero().flatten(), col, run]
+
+
 class NodeFeatures:
     """Per-node input ids of a batch: type, name number (as a word), graph-token id, start."""
 
@@ -375,6 +384,7 @@ class EdgePointerModel(nn.Module):
             if known is not None:  # row 0 of known_embed (unknown) is zero
                 run_in = run_in + F.embedding(known, self.run_k(self.known_embed.weight))
             run_logp = torch.log_softmax(self.run_out(torch.tanh(run_in)), dim=-1)  # (R, L, K)
+            free = run_logp  # what the words alone give, before the memory forces it
             if known is not None:  # a known count is the count
                 forced = F.one_hot((known - 1).clamp(min=0), RUN_CHOICES).bool()  # (R, L, K)
                 exact = torch.where(forced, 0.0, NEG_INF)
@@ -383,6 +393,8 @@ class EdgePointerModel(nn.Module):
             scores = pairs.reshape(pairs.shape[0], -1)  # (R, L*K)
         logits = torch.cat([self.stop(z), scores], -1)  # (R, 1 + L) or (R, 1 + L*K)
         new_state = dict(state, h=h, ctx=ctx)
+        if self.training and self.config.free_count_loss and self.runs:
+            new_state["free_counts"] = free  # (R, L, K), read by forward's second loss
         return logits, gatt, new_state
 
     def forward(self, batch: Batch, *, sampling_prob: float = 0.0,
@@ -403,9 +415,11 @@ class EdgePointerModel(nn.Module):
             targets = run_targets(targets, self_loops(gt)[0])  # (B, S')
         current = torch.tensor([gt.node_index[r][s] for r, s in enumerate(batch.starts)])
         prev = torch.zeros(batch.size, dtype=torch.long)
-        steps = []
+        steps, free_nll = [], []
         for t in range(targets.shape[1]):
             logits, _, state = self.step(state, prev)
+            if "free_counts" in state:
+                free_nll.append(_count_nll(state.pop("free_counts"), targets[:, t]))
             allowed = constraint.allowed() if constraint else edge_mask(gt, current)  # (B, V)
             steps.append(logits.masked_fill(~allowed, NEG_INF))
             gold = targets[:, t]
@@ -418,6 +432,10 @@ class EdgePointerModel(nn.Module):
         logits = torch.stack(steps, 1)  # (B, S, 1 + L)
         loss = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), targets.reshape(-1),
                                ignore_index=IGNORE)
+        if free_nll:
+            nll = torch.cat(free_nll)
+            if len(nll):
+                loss = loss + self.config.free_count_loss * nll.mean()
         return logits, loss
 
     @torch.no_grad()

@@ -52,7 +52,7 @@ PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.deco
 # Order of work: navplan's rows, then the paper's best row and the map-free rows, so
 # that a partial table already answers the main comparisons.
 ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-countatt",
-             "edge-pointer-routes",
+             "edge-pointer-countloss", "edge-pointer-routes",
              "edge-pointer-routes-averaged", "edge-pointer",
              "edge-pointer-nomemory",
              "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
