@@ -61,6 +61,17 @@ def test_evaluate_reads_maps_from_another_folder(trained: tuple[Path, Path],
     assert result.exit_code == 0, result.output
 
 
+def test_evaluate_scores_a_finished_training_run(trained: tuple[Path, Path]) -> None:
+    data, model = trained
+    run = model.parent / "run"
+    args = ["evaluate", "--model", str(run), "--data", str(data), "--split", "dev"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith(f"run {run} (best epoch ") and "EM " in result.output
+    refused = runner.invoke(app, [*args, "--engine", "numpy"])
+    assert refused.exit_code == 2 and "is a training run" in refused.output
+
+
 def test_evaluate_names_a_missing_split(trained: tuple[Path, Path]) -> None:
     data, model = trained
     result = runner.invoke(app, ["evaluate", "--model", str(model), "--data", str(data),

@@ -113,7 +113,9 @@ def train(
 
 
 def evaluate(
-    model: Annotated[Path, typer.Option(help="model folder (or model_store/default)")],
+    model: Annotated[Path, typer.Option(
+        help="model folder (or model_store/default), or a finished training run's folder "
+             "(its best epoch's weights; torch)")],
     data: Annotated[Path, typer.Option(help="any folder in the dataset layout")],
     split: Annotated[str, typer.Option(help="split name: reads SPLIT.instruction etc.")],
     maps: Annotated[Path | None, typer.Option(help="maps folder (default DATA/maps)")] = None,
@@ -148,22 +150,34 @@ def evaluate(
             typer.echo(f"driven routes: {given} plans of the split given to their maps "
                        f"(at most {routes_per_map} a map, seed {routes_seed}); scoring the "
                        f"other half")
+        run_folder = (model / "run.json").is_file()
         if engine == "numpy":
             from app.lite.translator import LiteTranslator, evaluate_examples
 
+            if run_folder:
+                _fail(f"{model} is a training run; --engine numpy reads model folders "
+                      "(leave --engine out to score the run with torch)", 2)
             lite = LiteTranslator.load(model)
-            stored = lite.stored
+            name, version = lite.stored.name, lite.stored.version
             scores = evaluate_examples(lite, examples, split_maps, beam_size=beam)
         else:
             from app.translator.evaluate import evaluate_items
             from app.translator.store import load_model
+            from app.translator.train import load_run
 
-            net, featurizer, stored = load_model(model)
+            if run_folder:
+                run = load_run(model)
+                net, featurizer = run.model, run.featurizer
+                name, version = str(model), f"best epoch {run.best_epoch}"
+            else:
+                net, featurizer, stored = load_model(model)
+                name, version = stored.name, stored.version
             scores, _ = evaluate_items(net, featurizer.items(examples, split_maps),
                                        beam_size=beam)
     except _errors() as err:
         _fail(str(err))
-    typer.echo(f"model {stored.name}@{stored.version} on {data}/{split} ({scores.n} examples)")
+    label = f"run {name} ({version})" if run_folder else f"model {name}@{version}"
+    typer.echo(f"{label} on {data}/{split} ({scores.n} examples)")
     typer.echo(f"EM {scores.em:.2f}  F1 {scores.f1:.2f}  ED {scores.ed:.3f}  GM {scores.gm:.2f}"
                f"  invalid {scores.invalid:.2f}%  wrong only in cf counts "
                f"{scores.cf_counts_only:.2f}%")
@@ -177,7 +191,7 @@ def evaluate(
     for r in scores.by_length:
         typer.echo(f"  {r['length']:>3} behaviors: {r['em']:6.2f}%  (n={r['n']})")
     if json_out is not None:
-        doc = {"model": stored.name, "version": stored.version, "data": str(data),
+        doc = {"model": name, "version": version, "data": str(data),
                "split": split, "beam_size": beam,
                **({"routes_per_map": routes_per_map, "routes_seed": routes_seed}
                   if routes_per_map is not None else {}),
