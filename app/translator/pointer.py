@@ -20,6 +20,10 @@ This is navplan's own model, built on the paper's future-work ideas:
   that the routes driven on a map (``NavMap.routes``) show, read as a feature of
   each candidate exit and as the count once the exit is chosen.
 
+Two switches for the run count on new maps were tried and not kept (README, Results):
+``count_attention`` (the count reads the words through an attention of its own) and
+``free_count_loss`` (the count is also trained where the route memory forces it).
+
 Modules read bottom-up: ``NodeFeatures`` → ``GraphEncoder`` → ``WordAttention``
 → ``EdgePointerModel``.
 """
