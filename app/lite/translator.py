@@ -65,8 +65,9 @@ class LiteUnsupported(TranslatorError):
 
 
 class LiteTranslator:
-    """A stored edge-pointer model, planning in NumPy. Not thread-safe (one cache, no lock
-    needed by its one-shot callers); the service uses the torch translator."""
+    """A stored edge-pointer model, planning in NumPy. Its caches take locks, but two
+    threads may encode the same (map, start) twice; the service hands it only requests
+    that find the planner idle, one at a time, and batches the rest with torch."""
 
     name: str
     version: str
