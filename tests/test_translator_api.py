@@ -121,7 +121,7 @@ def test_the_graph_cache_keeps_within_its_byte_budget(tmp_path: Path,
     expected = roomy.plan_batch(reqs)
     one = roomy._graph_cache.nbytes // 3  # three starts of one map weigh alike
     assert len(roomy._graph_cache._data) == 3 and one > 0
-    monkeypatch.setattr("app.translator.api.GRAPH_CACHE_BYTES", 2 * one)
+    monkeypatch.setattr("app.translator.featurizer.GRAPH_CACHE_BYTES", 2 * one)
     tight = Translator.load(tmp_path / "edge-pointer-routes")
     got = [tight.plan(r.map, r.start, r.instruction) for r in reqs]
     assert len(tight._graph_cache._data) == 2 and tight._graph_cache.nbytes <= 2 * one

@@ -19,7 +19,7 @@ from app.lite.edge_pointer import EdgePointerNet, Hypothesis, Moves, beam_search
 from app.lite.torchfile import TorchFileError, read_state_dict
 from app.maps.schema import NavMap
 from app.translator.errors import ModelStoreError, TranslatorError
-from app.translator.featurizer import _LRU
+from app.translator.featurizer import _LRU, graph_cache
 from app.translator.item import Item
 from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
 from app.translator.plans import (
@@ -35,14 +35,9 @@ from app.translator.storefiles import StoredModel, read_model_folder
 
 __all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples", "split_members"]
 
-GRAPH_CACHE = 128  # (map, start) encodings kept, within GRAPH_CACHE_BYTES
-GRAPH_CACHE_BYTES = 64 << 20
-
-
 def _new_graph_cache() -> _LRU:
     """Keyed by encoding; a hit is (encoding, arrays of encode_graph, known counts, moves)."""
-    return _LRU(GRAPH_CACHE, max_bytes=GRAPH_CACHE_BYTES,
-                weigh=lambda hit: sum(a.nbytes for a in hit[1].values()) + hit[2].nbytes)
+    return graph_cache(lambda hit: sum(a.nbytes for a in hit[1].values()) + hit[2].nbytes)
 
 
 def split_members(state: dict[str, Any], members: int) -> list[dict[str, Any]]:

@@ -31,7 +31,7 @@ from app.translator.errors import (
     TranslatorInputError,
     UnknownStart,
 )
-from app.translator.featurizer import _LRU, Featurizer
+from app.translator.featurizer import _LRU, Featurizer, graph_cache
 from app.translator.paths import most_likely_path
 from app.translator.plans import (
     PlanRequest,
@@ -44,9 +44,6 @@ from app.translator.store import StoredModel, load_model
 
 __all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
            "TranslatorError", "TranslatorInputError", "UnknownStart"]
-
-GRAPH_CACHE = 128  # (map, start) encodings kept, within GRAPH_CACHE_BYTES
-GRAPH_CACHE_BYTES = 64 << 20
 
 
 def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tuple[str, str, str]]
@@ -74,8 +71,8 @@ def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tu
 
 
 def _new_graph_cache() -> _LRU:
-    return _LRU(GRAPH_CACHE, max_bytes=GRAPH_CACHE_BYTES,
-                weigh=lambda t: t.element_size() * t.nelement())
+    """Keyed by (map contents, start, ...); a hit is one row's encoding tensor."""
+    return graph_cache(lambda t: t.element_size() * t.nelement())
 
 
 class Translator:

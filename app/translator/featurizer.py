@@ -72,6 +72,15 @@ class _LRU:
                 self.nbytes -= self._bytes.pop(old)
 
 
+GRAPH_CACHE = 128  # (map, start) graph encodings an engine keeps, within GRAPH_CACHE_BYTES
+GRAPH_CACHE_BYTES = 64 << 20
+
+
+def graph_cache(weigh: Callable[[Any], int]) -> _LRU:
+    """The cache of graph encodings both engines keep: ``weigh`` gives an entry's bytes."""
+    return _LRU(GRAPH_CACHE, max_bytes=GRAPH_CACHE_BYTES, weigh=weigh)
+
+
 class Featurizer:
     def __init__(self, preprocessor: Preprocessor, words: Vocab, graph_tokens: Vocab, *,
                  ordered: bool = False, max_triplets: int = 300):

@@ -397,7 +397,7 @@ class EdgePointerModel(nn.Module):
             scores = pairs.reshape(pairs.shape[0], -1)  # (R, L*K)
         logits = torch.cat([self.stop(z), scores], -1)  # (R, 1 + L) or (R, 1 + L*K)
         new_state = dict(state, h=h, ctx=ctx)
-        if self.training and self.config.free_count_loss and self.runs:
+        if self.training and self.config.free_count_loss:  # (it needs cf runs)
             new_state["free_counts"] = free  # (R, L, K), read by forward's second loss
         return logits, gatt, new_state
 
