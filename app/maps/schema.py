@@ -75,6 +75,8 @@ MAX_ROUTE_CHARS = 4_000
 ID_PATTERN = r"^[A-Za-z0-9_.:@#\-]{1,64}$"
 
 Identifier = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-")]
+# NaN and infinities (JSON's NaN, 1e999) are refused, not stored as null.
+Coordinate = Annotated[float, Field(allow_inf_nan=False, description="drawing position")]
 
 
 class _Strict(BaseModel):
@@ -101,8 +103,8 @@ class Node(_Strict):
     type: NodeType
     name: Annotated[str, Field(min_length=1, max_length=64)] | None = None
     place: Identifier | None = None
-    x: float | None = None
-    y: float | None = None
+    x: Coordinate | None = None
+    y: Coordinate | None = None
 
     @property
     def place_id(self) -> str:

@@ -18,6 +18,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    WithJsonSchema,
     field_validator,
     model_validator,
 )
@@ -48,8 +49,11 @@ MAX_INSTRUCTION_CHARS = 2000
 MAX_BATCH = 64
 MAX_BEAM = 10
 
-MapId = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-",
-                             examples=["office-floor"])]
+_MAP_ID_SCHEMA = {"type": "string", "pattern": ID_PATTERN,
+                  "description": "1-64 of A-Z a-z 0-9 _.:@#-", "examples": ["office-floor"]}
+# Nullable, not a union with None: a number gets one "valid string" error, not one per member.
+# The published schema stays a plain string (null is how "not given" reads inside).
+OptionalMapId = Annotated[str | None, Field(pattern=ID_PATTERN), WithJsonSchema(_MAP_ID_SCHEMA)]
 
 
 def _not_blank(text: str) -> str:
@@ -79,7 +83,7 @@ class PlanRequest(_In):
     model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={
         "oneOf": [{"required": ["map_id"]}, {"required": ["map"]}]})
 
-    map_id: MapId | SkipJsonSchema[None] = None
+    map_id: OptionalMapId = None
     map: NavMap | SkipJsonSchema[None] = Field(
         None, description="an inline map in the navplan format")
     start: Annotated[str, Field(pattern=ID_PATTERN, description="start node id",

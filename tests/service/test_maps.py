@@ -138,6 +138,22 @@ def test_invalid_put_leaves_the_old_map(client: TestClient) -> None:
     assert same_map(client.get("/maps/floor-2").json(), floor("floor-2"))
 
 
+def test_non_finite_coordinates_are_422_and_store_nothing(client: TestClient) -> None:
+    doc = json.dumps(floor("floor-nan")).replace('"x": 2.0', '"x": NaN', 1)
+    doc = doc.replace('"y": 2.0', '"y": 1e999', 1)  # JSON text: 1e999 reads as infinity
+    r = client.post("/maps", content=doc, headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    assert {(p["location"], p["message"]) for p in r.json()["problems"]} == {
+        ("nodes[1].x", "Input should be a finite number"),
+        ("nodes[4].y", "Input should be a finite number")}
+    assert ids(client) == ["test-floor"]
+    assert client.post("/maps", json=floor("floor-2")).status_code == 201
+    r = client.put("/maps/floor-2", content=doc.replace("floor-nan", "floor-2"),
+                   headers={"content-type": "application/json"})
+    assert r.status_code == 422
+    assert same_map(client.get("/maps/floor-2").json(), floor("floor-2"))
+
+
 def test_delete_then_404(client: TestClient) -> None:
     assert client.post("/maps", json=floor("floor-2")).status_code == 201
     assert client.delete("/maps/floor-2").status_code == 204

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from typing import Any
 
@@ -162,3 +163,40 @@ def test_batch_item_schema_errors_name_the_item(client: TestClient) -> None:
     ok = {"map_id": "test-floor", "start": "O-1", "instruction": "go"}
     r = client.post("/plan/batch", json={"requests": [ok, {**ok, "instruction": " "}]})
     assert r.status_code == 422 and locations(r) == ["body.requests[1].instruction"]
+
+
+def test_batch_item_errors_are_located_in_their_item(client: TestClient) -> None:
+    bad_inline = floor("bad-inline")
+    bad_inline["edges"].append({"source": "O-1", "behavior": "oor", "target": "C-9"})
+    reqs = [{"map_id": "test-floor", "start": "O-1", "instruction": "go"},
+            {"map_id": "test-floor", "start": "O-1", "instruction": "go"},
+            {"map_id": "test-floor", "start": "Z-0", "instruction": "go"},
+            {"map": bad_inline, "start": "O-1", "instruction": "go"}]
+    items = client.post("/plan/batch", json={"requests": reqs}).json()["results"]
+    assert [i["status"] for i in items] == [200, 200, 422, 422]
+    assert [p["location"] for p in items[2]["error"]["problems"]] == ["body.requests[2].start"]
+    assert [p["location"] for p in items[3]["error"]["problems"]] == [
+        "body.requests[3].map.edges[8].target"]
+
+
+def test_a_wrong_type_map_id_gives_one_problem(client: TestClient) -> None:
+    for value in (5, True, ["test-floor"], {"id": "test-floor"}):
+        r = plan(client, map_id=value)
+        assert r.status_code == 422, value
+        assert r.json()["problems"] == [{"location": "body.map_id", "severity": "error",
+                                         "message": "Input should be a valid string"}]
+    r = client.post("/plan/batch", json={"requests": [
+        {"map_id": "test-floor", "start": "O-1", "instruction": "go"},
+        {"map_id": 3, "start": "O-1", "instruction": "go"}]})
+    assert r.status_code == 422 and locations(r) == ["body.requests[1].map_id"]
+
+
+def test_non_finite_coordinates_of_an_inline_map_are_422(client: TestClient) -> None:
+    inline = floor("nan-inline")
+    inline["nodes"][1]["x"] = float("nan")
+    inline["nodes"][3]["y"] = float("inf")
+    body = json.dumps({"map": inline, "start": "O-1", "instruction": "go"})  # NaN, Infinity
+    r = client.post("/plan", content=body, headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    assert set(locations(r)) == {"body.map.nodes[1].x", "body.map.nodes[3].y"}
+    assert all("finite" in p["message"] for p in r.json()["problems"])

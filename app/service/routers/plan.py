@@ -92,7 +92,23 @@ async def plan(req: PlanRequest, catalog: CatalogDep, planner: PlannerDep,
     return _json(await run_plan(req, record, planner, metrics))
 
 
-async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
+def in_batch(body: ErrorResponse, index: int) -> ErrorResponse:
+    """An item's error, its locations moved under the item: ``body.requests[2].start``.
+
+    >>> from app.service.schemas import ErrorProblem
+    >>> e = ErrorResponse(error="unknown_start", detail="no O-9",
+    ...                   problems=[ErrorProblem(location="body.start", message="no O-9")])
+    >>> in_batch(e, 2).problems[0].location
+    'body.requests[2].start'
+    """
+    prefix = f"body.requests[{index}]"
+    problems = [p.model_copy(update={"location": prefix + p.location.removeprefix("body")})
+                if p.location == "body" or p.location.startswith("body.") else p
+                for p in body.problems]
+    return body.model_copy(update={"problems": problems})
+
+
+async def _one(index: int, req: PlanRequest, catalog: MapCatalog, planner: Planner,
                metrics: ServiceMetrics) -> BatchItem:
     try:
         record = await resolve_map(req, catalog)
@@ -101,7 +117,7 @@ async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
         status, body = error_body(err)
         if status == 500:
             raise
-        return BatchItem(status=status, error=body)
+        return BatchItem(status=status, error=in_batch(body, index))
     return BatchItem(status=200, result=response)
 
 
@@ -109,5 +125,6 @@ async def _one(req: PlanRequest, catalog: MapCatalog, planner: Planner,
              summary="Plan up to 64 requests at once")
 async def plan_batch(batch: BatchRequest, catalog: CatalogDep, planner: PlannerDep,
                      metrics: MetricsDep) -> Response:
-    items = await asyncio.gather(*(_one(r, catalog, planner, metrics) for r in batch.requests))
+    items = await asyncio.gather(*(_one(i, r, catalog, planner, metrics)
+                                   for i, r in enumerate(batch.requests)))
     return _json(BatchResponse(results=list(items)))
