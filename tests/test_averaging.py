@@ -10,11 +10,11 @@ import torch
 from test_translator_config import _two_map_data
 from translator_fixture import tiny_table3
 
+from app.experiments.table3 import run_table3
 from app.translator import config
-from app.translator.averaging import AVERAGED, RECORD, load_averaged_run, mean_state
-from app.translator.store import load_model
-from app.translator.table3 import run_table3
-from app.translator.train import RunMismatch
+from app.translator.store.folder import load_model
+from app.translator.training.averaging import AVERAGED, RECORD, load_averaged_run, mean_state
+from app.translator.training.train import RunMismatch
 
 ROWS = ("edge-pointer-wordpiece", "edge-pointer-averaged")
 

@@ -22,17 +22,17 @@ from typer.testing import CliRunner
 
 from app.cli import app as cli
 from app.data.dataset import load_split
+from app.experiments.table3 import run_table3
 from app.lite.translator import LiteTranslator, split_members
 from app.translator import config
 from app.translator.api import Translator
 from app.translator.config import TrainConfig
-from app.translator.ensemble import EnsembleModel, ensemble_of, load_member
 from app.translator.errors import ModelBuildError, ModelStoreError
 from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
-from app.translator.store import load_model, save_model
-from app.translator.storefiles import CONTENT_FILES, sha256
-from app.translator.table3 import run_table3
+from app.translator.models.ensemble import EnsembleModel, ensemble_of, load_member
+from app.translator.store.files import CONTENT_FILES, sha256
+from app.translator.store.folder import load_model, save_model
 
 ROW = "edge-pointer-routes"  # cf runs and the route memory: every part of the step
 

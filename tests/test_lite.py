@@ -23,17 +23,17 @@ from typer.testing import CliRunner
 from app.cli import app as cli
 from app.data.dataset import DEFAULT_DATA_DIR, load_split
 from app.graph.behavioral import Step
-from app.graph.mask import NEG_INF as TORCH_NEG_INF
-from app.graph.outputs import NEG_INF
+from app.graph.behaviors import NEG_INF
 from app.lite.torchfile import TorchFileError, read_state_dict
 from app.lite.translator import LiteTranslator, LiteUnsupported
 from app.maps.schema import NavMap
 from app.translator.api import Translator
+from app.translator.decoding.constraints import NEG_INF as TORCH_NEG_INF
 from app.translator.errors import EmptyInstruction, ModelStoreError, UnknownStart
-from app.translator.mapkeys import map_key
+from app.translator.models.mapkeys import map_key
+from app.translator.models.routes import driven_counts, route_key, run_pairs
 from app.translator.plans import PlanRequest
-from app.translator.routes import driven_counts, route_key, run_pairs
-from app.translator.storefiles import CONTENT_FILES, sha256
+from app.translator.store.files import CONTENT_FILES, sha256
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MODEL = ROOT / "model_store" / "default"

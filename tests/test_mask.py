@@ -5,7 +5,8 @@ from __future__ import annotations
 import torch
 from map_factory import fine_grained_doc, graph, place_level_doc
 
-from app.graph.mask import (
+from app.maps.schema import BEHAVIORS
+from app.translator.decoding.constraints import (
     NEG_INF,
     OUTPUT_VOCAB,
     STOP,
@@ -13,7 +14,6 @@ from app.graph.mask import (
     behavior_mask,
     edge_mask,
 )
-from app.maps.schema import BEHAVIORS
 
 
 def allowed(mask_row: torch.Tensor) -> set[str]:

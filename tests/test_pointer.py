@@ -14,7 +14,7 @@ from app.maps.schema import NavMap
 from app.translator.batch import collate
 from app.translator.config import ModelConfig
 from app.translator.featurizer import Featurizer
-from app.translator.interface import build_model
+from app.translator.models.interface import build_model
 
 CONFIG = ModelConfig(decoder="edge", hidden=16, word_dim=12, dropout=0.0,
                      scheduled_sampling=False, max_decode_steps=8)

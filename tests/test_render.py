@@ -10,8 +10,8 @@ import pytest
 from map_factory import fine_grained_doc, navmap, place_level_doc
 
 from app.data.dataset import DEFAULT_DATA_DIR
-from app.maps.layout import Layout, layout_map
-from app.maps.render import (
+from app.drawing.layout import Layout, layout_map
+from app.drawing.render import (
     ImpossiblePlan,
     RenderError,
     UnknownStart,
@@ -195,8 +195,8 @@ def test_no_dataset_map_has_overlapping_nodes() -> None:
     ("office-floor", "K-0", "oor cf lt cf ior"), ("lab-wing", "L-3", "ool chr cf ior"),
     ("two-corridors", "O-1", "ool lt rt iol")])
 def test_route_badges_do_not_cover_node_labels(name: str, start: str, plan: str) -> None:
-    from app.maps.render import build_scene
-    from app.maps.shapes import Box
+    from app.drawing.render import build_scene
+    from app.drawing.shapes import Box
 
     m = load_map(Path(__file__).resolve().parents[1] / "maps" / f"{name}.json")
     scene = build_scene(m, plan_route(m, start, plan.split()))

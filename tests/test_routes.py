@@ -10,22 +10,22 @@ from map_factory import place_level_doc
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph, Step
-from app.graph.mask import NEG_INF
 from app.maps.schema import NavMap, Route
 from app.translator.batch import collate
-from app.translator.cfruns import RUN_CHOICES, token
 from app.translator.config import ConfigError, ModelConfig, TrainConfig
+from app.translator.decoding.constraints import NEG_INF
+from app.translator.decoding.runs import RUN_CHOICES, token
 from app.translator.featurizer import Featurizer
-from app.translator.interface import build_model
-from app.translator.mapkeys import map_key
-from app.translator.routes import (
+from app.translator.models.interface import build_model
+from app.translator.models.mapkeys import map_key
+from app.translator.models.routes import (
     RouteTable,
     driven_counts,
     entry_of_start,
     route_key,
     run_pairs,
 )
-from app.translator.store import load_model, save_model
+from app.translator.store.folder import load_model, save_model
 
 NAVMAP = NavMap.model_validate(place_level_doc())
 GRAPH = BehavioralGraph(NAVMAP)

@@ -17,8 +17,8 @@ from app.translator.api import (
     UnknownStart,
 )
 from app.translator.config import TrainConfig
-from app.translator.interface import build_model
-from app.translator.store import save_model
+from app.translator.models.interface import build_model
+from app.translator.store.folder import save_model
 
 TEXT = "go out right, walk past the vase and take the second office on the left"
 

@@ -10,6 +10,7 @@ import pytest
 from translator_fixture import featurized, small
 
 from app.data.dataset import Example, load_split, write_split
+from app.experiments.table3 import ROW_ORDER, carve_heldout
 from app.graph.behavioral import Step
 from app.maps.schema import NavMap
 from app.translator.config import (
@@ -24,8 +25,7 @@ from app.translator.config import (
     row_runs,
     row_train_config,
 )
-from app.translator.table3 import ROW_ORDER, carve_heldout
-from app.translator.train import load_embeddings
+from app.translator.training.train import load_embeddings
 
 
 def test_rows_are_one_model_with_switches() -> None:

@@ -13,8 +13,8 @@ from translator_fixture import featurized, small
 from app.translator.batch import collate
 from app.translator.config import TrainConfig
 from app.translator.errors import ModelStoreError
-from app.translator.interface import build_model
-from app.translator.store import FILES, load_model, resolve_model_dir, save_model
+from app.translator.models.interface import build_model
+from app.translator.store.folder import FILES, load_model, resolve_model_dir, save_model
 
 
 @pytest.fixture()

@@ -10,8 +10,8 @@ from pathlib import Path
 from test_translator_config import _two_map_data
 from translator_fixture import SMALL, TINY_TRAIN
 
-from app.translator.store import load_model
-from app.translator.table3 import Table3, run_table3
+from app.experiments.table3 import Table3, run_table3
+from app.translator.store.folder import load_model
 
 
 def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:

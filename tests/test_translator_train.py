@@ -15,7 +15,7 @@ import pytest
 import torch
 from translator_fixture import TINY_TRAIN, fixture_data, small
 
-from app.translator.train import RunMismatch, train_run
+from app.translator.training.train import RunMismatch, train_run
 
 HERE = Path(__file__).resolve().parent
 
@@ -64,7 +64,7 @@ SCRIPT = """
 import sys
 from dataclasses import replace
 from translator_fixture import TINY_TRAIN, fixture_data, small
-from app.translator.train import train_run
+from app.translator.training.train import train_run
 data = fixture_data()
 train_run(sys.argv[1], small(), replace(TINY_TRAIN, max_epochs=500, patience=500), data, data,
           progress=False)

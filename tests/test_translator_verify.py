@@ -5,9 +5,9 @@ from __future__ import annotations
 from translator_fixture import fixture_map
 
 from app.graph.behavioral import BehavioralGraph
-from app.graph.mask import BEHAVIOR_INDEX, OUTPUT_VOCAB
-from app.translator.paths import most_likely_path, plan_nodes
-from app.translator.verify import verify_plan
+from app.translator.decoding.constraints import BEHAVIOR_INDEX, OUTPUT_VOCAB
+from app.translator.decoding.paths import most_likely_path, plan_nodes
+from app.translator.decoding.verify import verify_plan
 
 GRAPH = BehavioralGraph(fixture_map())
 

@@ -11,15 +11,15 @@ import torch
 from map_factory import place_level_doc
 
 from app.data.dataset import Example, write_split
+from app.experiments.table3 import Table3
 from app.graph.behavioral import BehavioralGraph, Step
 from app.maps.schema import NavMap
 from app.translator.batch import Item
 from app.translator.config import ROWS, ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
-from app.translator.interface import build_model
+from app.translator.models.interface import build_model
 from app.translator.plans import PlanResult
-from app.translator.store import save_model
-from app.translator.table3 import Table3
+from app.translator.store.folder import save_model
 
 SMALL = dict(hidden=16, word_dim=8, graph_dim=8, dropout=0.0, max_decode_steps=8)
 TINY_TRAIN = TrainConfig(batch_size=4, lr=1e-2, max_epochs=3, min_epochs=1, patience=2,

@@ -140,7 +140,7 @@ def render(
     plan: Annotated[str | None, typer.Option(help='behaviors, e.g. "oor cf lt"')] = None,
 ) -> None:
     """Draw a map (and a route) to SVG or PNG."""
-    from app.maps.render import RenderError, render_png, render_svg  # layout: NumPy, slow
+    from app.drawing.render import RenderError, render_png, render_svg  # layout: NumPy, slow
 
     kind = output.suffix.lower()
     if kind not in (".svg", ".png"):

@@ -70,7 +70,7 @@ def train(
 ) -> None:
     """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
     from app.data.dataset import load_split
-    from app.translator.averaging import finish_run
+    from app.experiments.table3 import model_card
     from app.translator.config import (
         row_config,
         row_embeddings,
@@ -79,9 +79,9 @@ def train(
         row_train_config,
     )
     from app.translator.evaluate import evaluate_items
-    from app.translator.store import save_model
-    from app.translator.table3 import model_card
-    from app.translator.train import train_run
+    from app.translator.store.folder import save_model
+    from app.translator.training.averaging import finish_run
+    from app.translator.training.train import train_run
 
     try:
         if spec := row_ensemble(row):
@@ -162,8 +162,8 @@ def evaluate(
             scores = evaluate_examples(lite, examples, split_maps, beam_size=beam)
         else:
             from app.translator.evaluate import evaluate_items
-            from app.translator.store import load_model
-            from app.translator.train import load_run
+            from app.translator.store.folder import load_model
+            from app.translator.training.train import load_run
 
             if run_folder:
                 run = load_run(model)
@@ -259,8 +259,8 @@ def table3(
                            ] = False,
 ) -> None:
     """Train and evaluate every Table 3 row (cached runs are skipped) and write the report."""
+    from app.experiments.table3 import Table3, run_table3
     from app.translator.config import ROWS
-    from app.translator.table3 import Table3, run_table3
 
     chosen = tuple(rows) if rows else tuple(ROWS)
     kinds_ = tuple(kinds) if kinds else ("full", "heldout")
@@ -296,8 +296,8 @@ def routes_curve(
     """Score held-out-maps runs on their unseen maps given 0, 5, 10, ... driven routes each."""
     import json
 
+    from app.experiments.routecurve import COUNTS, curve_markdown, route_curve
     from app.translator.config import row_averaged, row_runs
-    from app.translator.routecurve import COUNTS, curve_markdown, route_curve
 
     try:
         shared = row_runs(row)
@@ -315,7 +315,7 @@ def routes_curve(
                           averaged=runs is None and row_averaged(row))
     except _errors() as err:
         _fail(str(err))
-    from app.translator.results import shown_path
+    from app.experiments.results import shown_path
 
     shown = [shown_path(Path(d)) for d in dirs]
     doc["runs"], doc["data"] = shown, shown_path(data)
@@ -344,9 +344,9 @@ def ensemble(
 ) -> None:
     """Join trained edge pointers of one row into an ensemble folder, and score it."""
     from app.data.dataset import load_split
-    from app.translator.ensemble import ensemble_card, ensemble_of, load_member
     from app.translator.evaluate import evaluate_items
-    from app.translator.store import save_model
+    from app.translator.models.ensemble import ensemble_card, ensemble_of, load_member
+    from app.translator.store.folder import save_model
 
     if len(members) < 2:
         _fail("an ensemble needs at least two member folders", 2)
@@ -361,7 +361,7 @@ def ensemble(
             scores[name] = result.headline()
             typer.echo(f"{name}: EM {result.em:.2f}  F1 {result.f1:.2f}  ED {result.ed:.3f}  "
                        f"GM {result.gm:.2f}  ({result.n} examples)")
-        from app.translator.results import shown_path
+        from app.experiments.results import shown_path
 
         loaded = [replace(m, source=shown_path(Path(m.source))) for m in loaded]
         shown_data = os.path.relpath(data.resolve(), ROOT)

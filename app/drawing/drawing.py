@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 
-from app.maps.geometry import (
+from app.drawing.geometry import (
     Point,
     Rect,
     add,
@@ -24,9 +24,9 @@ from app.maps.geometry import (
     lerp,
     normal,
 )
-from app.maps.layout import Layout, node_label
+from app.drawing.layout import Layout, node_label
+from app.drawing.shapes import Box, Dot, Label, Line, Polygon, Scene, Shape
 from app.maps.schema import OPEN_TYPES, Edge, Landmark, NavMap
-from app.maps.shapes import Box, Dot, Label, Line, Polygon, Scene, Shape
 
 __all__ = ["TYPE_COLORS", "anchor", "clip_between", "draw_edges", "draw_nodes", "loop_shapes"]
 

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from app.maps.geometry import Point, Rect, Segment, text_width
+from app.drawing.geometry import Point, Rect, Segment, text_width
+from app.drawing.stress import min_scale, separate, stress_layout
 from app.maps.schema import OPEN_TYPES, NavMap, Node
-from app.maps.stress import min_scale, separate, stress_layout
 
 __all__ = ["Layout", "LayoutConfig", "layout_map", "node_label", "natural_key"]
 

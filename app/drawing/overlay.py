@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from app.maps.drawing import (
+from app.drawing.drawing import (
     DOOR_INK,
     EDGE_INK,
     HUB_STROKE,
@@ -21,10 +21,10 @@ from app.maps.drawing import (
     clip_between,
     loop_shapes,
 )
-from app.maps.geometry import Point, Rect, add, arrowhead, length, lerp, normal, text_width
-from app.maps.layout import TYPE_ORDER, Layout, node_label
+from app.drawing.geometry import Point, Rect, add, arrowhead, length, lerp, normal, text_width
+from app.drawing.layout import TYPE_ORDER, Layout, node_label
+from app.drawing.shapes import Box, Dot, Label, Line, Polygon, Scene, Shape
 from app.maps.schema import OPEN_TYPES, NavMap
-from app.maps.shapes import Box, Dot, Label, Line, Polygon, Scene, Shape
 
 __all__ = ["ROUTE_INK", "Route", "draw_panel", "draw_route_lines", "draw_route_marks"]
 

@@ -24,13 +24,13 @@ import io
 from collections.abc import Sequence
 from html import escape
 
+from app.drawing.drawing import draw_edges, draw_nodes
+from app.drawing.layout import LayoutConfig, layout_map
+from app.drawing.overlay import PANEL_WIDTH, Route, draw_panel, draw_route_lines, draw_route_marks
+from app.drawing.shapes import Box, Dot, Label, Line, Polygon, Scene
 from app.graph.behavioral import BehavioralGraph, PlanError
 from app.graph.trace import count_paths, trace_behaviors
-from app.maps.drawing import draw_edges, draw_nodes
-from app.maps.layout import LayoutConfig, layout_map
-from app.maps.overlay import PANEL_WIDTH, Route, draw_panel, draw_route_lines, draw_route_marks
 from app.maps.schema import NavMap
-from app.maps.shapes import Box, Dot, Label, Line, Polygon, Scene
 
 __all__ = ["ImpossiblePlan", "RenderError", "UnknownStart", "build_scene", "plan_route",
            "render_png", "render_svg"]

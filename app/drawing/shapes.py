@@ -1,6 +1,6 @@
 """Backend-neutral drawing primitives: a scene is groups of shapes, drawn in order.
 
-The SVG and PNG writers in :mod:`app.maps.render` both draw the same scene, so
+The SVG and PNG writers in :mod:`app.drawing.render` both draw the same scene, so
 the two pictures agree. Groups carry the CSS class, ``data-*`` attributes and
 tooltip that the SVG keeps for web pages.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from app.maps.geometry import Point
+from app.drawing.geometry import Point
 
 __all__ = ["Dot", "Group", "Label", "Line", "Polygon", "Box", "Scene", "Shape"]
 

@@ -20,10 +20,10 @@ from app.report import (
     results_markdown,
 )
 from app.translator.config import ROW_TITLES, ROWS, row_averaged, row_ensemble, row_runs
-from app.translator.storefiles import is_model_folder
+from app.translator.store.files import is_model_folder
 
 if TYPE_CHECKING:
-    from app.translator.table3 import Table3
+    from app.experiments.table3 import Table3
 
 __all__ = ["shown_path", "write_results"]
 
@@ -160,7 +160,7 @@ def _errors(docs: Sequence[dict[str, Any]], rows: Sequence[str], figure: Path | 
 def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
     """Attention of the best available graph row on a correctly planned dev example."""
     from app.translator.evaluate import decode_items
-    from app.translator.store import load_model
+    from app.translator.store.folder import load_model
 
     row = next((r for r in HEATMAP_ROWS if is_model_folder(plan.model_dir(r))), None)
     if row is None:
@@ -286,7 +286,7 @@ def _ensemble_note(docs: Sequence[dict[str, Any]]) -> list[str]:
     seen: dict[str, dict[str, Any]] = {d["row"]: d["members"] for d in docs if "members" in d}
     return [f"- `{row}` is one model, not a mean over seeds: the runs of `{m['row']}` with "
             f"seeds {', '.join(map(str, m['seeds']))} planning together "
-            "(`app/translator/ensemble.py`), so its cells carry no ±." for row, m in seen.items()]
+            "(an ensemble), so its cells carry no ±." for row, m in seen.items()]
 
 
 def _extra_seeds(docs: Sequence[dict[str, Any]]) -> list[tuple[list[int], tuple[str, ...], str]]:

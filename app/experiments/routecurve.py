@@ -18,18 +18,18 @@ from typing import Any
 from app.data.dataset import load_split
 from app.data.driven import split_for_routes
 from app.report import format_mean_std
-from app.translator.averaging import load_averaged_run
 from app.translator.evaluate import evaluate_items
-from app.translator.store import load_model
-from app.translator.storefiles import is_model_folder
-from app.translator.train import load_run
+from app.translator.store.files import is_model_folder
+from app.translator.store.folder import load_model
+from app.translator.training.averaging import load_averaged_run
+from app.translator.training.train import load_run
 
 __all__ = ["COUNTS", "route_curve", "curve_markdown"]
 
 COUNTS = (0, 5, 10, 20, 40, 80)
 WEIGHTS = {  # what the report says of the weights each kind of folder was scored with
     "averaged": "each with the mean of its best and last epochs' weights where that was kept "
-                "(`app/translator/averaging.py`).",
+                "(`app/translator/training/averaging.py`).",
     "best": "each with its best epoch's weights.",
     "stored": "each a model folder (an ensemble's members all trained without these maps), "
               "with its stored weights.",
@@ -42,7 +42,7 @@ def route_curve(run_dirs: Sequence[Path], data_dir: Path, split: str, *,
                 counts: Sequence[int] = COUNTS, seed: int = 0, averaged: bool = False
                 ) -> dict[str, Any]:
     """Scores of every run at every count: ``{"runs": [...], "points": [...]}``; with
-    ``averaged``, each run's averaged weights (:mod:`app.translator.averaging`). A model
+    ``averaged``, each run's averaged weights (:mod:`app.translator.training.averaging`). A model
     folder (an ensemble's too) may stand in for a run folder."""
     examples, maps = load_split(data_dir, split)
     points = []

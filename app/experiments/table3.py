@@ -28,7 +28,6 @@ from typing import Any
 
 from app.data.dataset import Example, load_split, write_split
 from app.maps.schema import NavMap
-from app.translator.averaging import finish_run
 from app.translator.config import (
     ROW_TITLES,
     ROWS,
@@ -42,9 +41,10 @@ from app.translator.config import (
     row_train_config,
 )
 from app.translator.evaluate import evaluate_items
-from app.translator.store import load_model, save_model
-from app.translator.storefiles import is_model_folder
-from app.translator.train import train_run
+from app.translator.store.files import is_model_folder
+from app.translator.store.folder import load_model, save_model
+from app.translator.training.averaging import finish_run
+from app.translator.training.train import train_run
 
 __all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
 
@@ -248,7 +248,7 @@ def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
     if stored.model_config != mc or stored.train_config != tc:
         log(f"  {row}: {folder} was trained with other settings; training afresh")
         return None
-    from app.translator.results import shown_path
+    from app.experiments.results import shown_path
 
     log(f"[{time.strftime('%H:%M:%S')}] {row} seed 0 full: scoring the stored model {folder}")
     return {"row": row, "seed": 0, "kind": "full", "source": shown_path(folder),
@@ -260,7 +260,7 @@ def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
 def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] = print
                ) -> Path:
     """Train what is missing (unless ``train`` is False), then write the report."""
-    from app.translator.results import write_results
+    from app.experiments.results import write_results
 
     for row in plan.rows:
         row_config(row)
@@ -289,8 +289,8 @@ def _run_ensemble(plan: Table3, row: str, kind: str, data: dict[str, Data],
                   log: Callable[[str], None]) -> dict[str, Any]:
     """The record of an ensemble row: its member row's runs of every seed (trained first
     where missing) joined into one model, scored like a run; the ``full`` one saved."""
-    from app.translator.ensemble import ensemble_card, ensemble_of, load_member
-    from app.translator.results import shown_path
+    from app.experiments.results import shown_path
+    from app.translator.models.ensemble import ensemble_card, ensemble_of, load_member
 
     eval_path = plan.run_dir(row, 0, kind) / "eval.json"
     if eval_path.exists():

@@ -1,7 +1,7 @@
 """Graph operations shared by training, decoding and the service.
 
 This package imports no torch: the batched tensor form of maps and the output
-mask of Eq. 8 live in :mod:`app.graph.mask`, imported where they are needed.
+mask of Eq. 8 live in :mod:`app.translator.decoding.constraints`, imported where they are needed.
 """
 
 from app.graph.behavioral import BehavioralGraph, PlanError, Step

@@ -1,6 +1,6 @@
 """The edge pointer's inference in NumPy, one request at a time.
 
-Each function mirrors a module of :mod:`app.translator.pointer` in eval mode
+Each function mirrors a module of :mod:`app.translator.models.edge_pointer` in eval mode
 (no dropout), with the same weight names, so that the two read alike:
 :func:`gru_cell` is ``nn.GRUCell``; :meth:`EdgePointerNet.encode_graph` is
 ``GraphEncoder``; :meth:`EdgePointerNet.start` and :meth:`EdgePointerNet.step`
@@ -21,14 +21,14 @@ from typing import Any
 import numpy as np
 
 from app.graph.behavioral import BehavioralGraph
-from app.graph.outputs import BEHAVIOR_INDEX, NEG_INF, STOP
+from app.graph.behaviors import BEHAVIOR_INDEX, NEG_INF, STOP
 from app.graph.triplets import TripletEncoding
 from app.maps.schema import NODE_TYPES
 from app.translator.config import ModelConfig
+from app.translator.decoding.runtokens import RUN_CHOICES
 from app.translator.featurizer import Featurizer
-from app.translator.mapkeys import map_key, memory_slot
-from app.translator.routes import RouteTable
-from app.translator.runtokens import RUN_CHOICES
+from app.translator.models.mapkeys import map_key, memory_slot
+from app.translator.models.routes import RouteTable
 
 __all__ = ["EdgePointerNet", "Hypothesis", "beam_search", "gru_cell"]
 
@@ -113,7 +113,7 @@ class EdgePointerNet:
     """The weights of a stored edge pointer, or of an ensemble of them, and the forward pass.
 
     Every weight carries a leading member axis M (1 for one model), and so does every
-    activation, so that the members of an ensemble (:mod:`app.translator.ensemble`)
+    activation, so that the members of an ensemble (:mod:`app.translator.models.ensemble`)
     step together in the same NumPy calls. What they share, the route and map
     memories learned from the same training data, is kept once.
     """

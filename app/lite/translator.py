@@ -18,6 +18,7 @@ from app.data.dataset import Example
 from app.lite.edge_pointer import EdgePointerNet, Hypothesis, Moves, beam_search
 from app.lite.torchfile import TorchFileError, read_state_dict
 from app.maps.schema import NavMap
+from app.translator.decoding.runtokens import edge_choices, expand, step_rows
 from app.translator.errors import ModelStoreError, TranslatorError
 from app.translator.featurizer import _LRU, graph_cache
 from app.translator.item import Item
@@ -30,8 +31,7 @@ from app.translator.plans import (
     reads_driven_routes,
     route_warnings,
 )
-from app.translator.runtokens import edge_choices, expand, step_rows
-from app.translator.storefiles import StoredModel, read_model_folder
+from app.translator.store.files import StoredModel, read_model_folder
 
 __all__ = ["LiteTranslator", "LiteUnsupported", "evaluate_examples", "split_members"]
 

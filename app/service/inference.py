@@ -35,7 +35,7 @@ from app.text.lexicon import lexicon
 from app.translator.api import PlanRequest as PlanJob
 from app.translator.api import PlanResult, Translator
 from app.translator.errors import ModelStoreError
-from app.translator.storefiles import resolve_model_dir as stored_model_dir
+from app.translator.store.files import resolve_model_dir as stored_model_dir
 
 __all__ = [
     "ModelInfo",

@@ -23,7 +23,8 @@ from app.graph.behavioral import BehavioralGraph
 from app.maps.fingerprints import map_fingerprint
 from app.maps.schema import NavMap
 from app.translator.batch import Batch
-from app.translator.decode import Decoded
+from app.translator.decoding.paths import most_likely_path
+from app.translator.decoding.search import Decoded
 from app.translator.errors import (
     EmptyInstruction,
     ModelStoreError,
@@ -32,7 +33,6 @@ from app.translator.errors import (
     UnknownStart,
 )
 from app.translator.featurizer import _LRU, Featurizer, graph_cache
-from app.translator.paths import most_likely_path
 from app.translator.plans import (
     PlanRequest,
     PlanResult,
@@ -40,7 +40,7 @@ from app.translator.plans import (
     reads_driven_routes,
     route_warnings,
 )
-from app.translator.store import StoredModel, load_model
+from app.translator.store.folder import StoredModel, load_model
 
 __all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
            "TranslatorError", "TranslatorInputError", "UnknownStart"]

@@ -24,8 +24,8 @@ import torch
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
-from app.graph.mask import BEHAVIOR_INDEX, STOP, GraphTensors
 from app.graph.triplets import TripletEncoding
+from app.translator.decoding.constraints import BEHAVIOR_INDEX, STOP, GraphTensors
 from app.translator.item import Item
 
 __all__ = ["IGNORE", "Batch", "Item", "collate"]

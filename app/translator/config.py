@@ -67,7 +67,7 @@ class ModelConfig:
     memory_dropout: float = 0.25  # edge decoder: share of training examples without the map
     # memory; 1.0 turns the memory off (the model then plans every map as a new one)
     route_memory: bool = False  # edge decoder with cf_runs: cf counts between the entry and
-    # exit edges of a corridor, remembered from training routes (app.translator.routes)
+    # exit edges of a corridor, remembered from training routes (app.translator.models.routes)
     count_attention: bool = False  # edge decoder with cf_runs: the run count reads the words
     # through an attention of its own, not only the one that chooses the edge
     free_count_loss: float = 0.0  # route memory: weight of a second loss on the gold count
@@ -198,7 +198,7 @@ ROW_EMBEDDINGS["edge-pointer-countatt"] = "wordpiece"
 ROWS["edge-pointer-countloss"] = replace(ROWS["edge-pointer-wordpiece"], free_count_loss=1.0)
 ROW_EMBEDDINGS["edge-pointer-countloss"] = "wordpiece"
 # The same runs again, finished differently: the final weights are the mean of the run's
-# best and last epochs (app.translator.averaging). Such a row shares the run folders of the
+# best and last epochs (app.translator.training.averaging). Such a row shares the run folders of the
 # row ROW_RUNS names, so it costs no training, and it takes that row's model, training
 # settings and word vectors (below), so that the runs it reads are its own.
 ROW_RUNS: dict[str, str] = {"edge-pointer-averaged": "edge-pointer-wordpiece",
@@ -225,7 +225,7 @@ for _row, _runs_of in ROW_RUNS.items():
     if _runs_of in ROW_EMBEDDINGS:
         ROW_EMBEDDINGS[_row] = ROW_EMBEDDINGS[_runs_of]
 
-# One model from one row's runs of several seeds (app.translator.ensemble): it trains
+# One model from one row's runs of several seeds (app.translator.models.ensemble): it trains
 # nothing of its own, and its one record sits under seed 0 of its own folder.
 ROW_ENSEMBLES: dict[str, tuple[str, tuple[int, ...]]] = {
     "edge-pointer-ensemble": ("edge-pointer-averaged", (0, 1, 2)),

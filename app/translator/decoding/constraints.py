@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import torch
 
 from app.graph.behavioral import BehavioralGraph
-from app.graph.outputs import BEHAVIOR_INDEX, NEG_INF, OUTPUT_VOCAB, STOP
+from app.graph.behaviors import BEHAVIOR_INDEX, NEG_INF, OUTPUT_VOCAB, STOP
 from app.maps.schema import Edge
 
 __all__ = ["BEHAVIOR_INDEX", "NEG_INF", "OUTPUT_VOCAB", "STOP", "GraphTensors", "behavior_mask",

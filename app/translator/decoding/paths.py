@@ -27,12 +27,12 @@ import math
 from collections.abc import Sequence
 
 from app.graph.behavioral import BehavioralGraph
-from app.graph.mask import OUTPUT_VOCAB
 from app.graph.triplets import TripletEncoding
-from app.translator.decode import Decoded, Hypothesis
+from app.translator.decoding.constraints import OUTPUT_VOCAB
+from app.translator.decoding.runtokens import edge_choices
+from app.translator.decoding.search import Decoded, Hypothesis
+from app.translator.decoding.verify import verify_plan
 from app.translator.plans import edge_plan
-from app.translator.runtokens import edge_choices
-from app.translator.verify import verify_plan
 
 __all__ = ["behavior_decoded", "edge_decoded", "edge_plan", "most_likely_path", "plan_nodes"]
 

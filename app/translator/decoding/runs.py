@@ -7,7 +7,7 @@ a decoding step instead picks a pair (k, e): take the current node's ``cf``
 loop k times (0 to :data:`MAX_RUN`), then the edge e. So the count is chosen
 together with the door or turn that ends the run.
 
-The tokens themselves are plain integers (:mod:`app.translator.runtokens`);
+The tokens themselves are plain integers (:mod:`app.translator.decoding.runtokens`);
 self-loop ``cf`` edges are never the edge of a token. This module holds their
 tensor side: gold targets, and the mask of the tokens allowed at each node.
 """
@@ -18,12 +18,10 @@ from dataclasses import dataclass
 
 import torch
 
-from app.graph.mask import BEHAVIOR_INDEX, STOP, GraphTensors
 from app.graph.triplets import TripletEncoding
 from app.translator.batch import IGNORE
-from app.translator.decode import Decoded, Hypothesis, select_graph_rows
-from app.translator.plans import edge_plan
-from app.translator.runtokens import (
+from app.translator.decoding.constraints import BEHAVIOR_INDEX, STOP, GraphTensors
+from app.translator.decoding.runtokens import (
     MAX_RUN,
     RUN_CHOICES,
     edge_choices,
@@ -32,6 +30,8 @@ from app.translator.runtokens import (
     step_rows,
     token,
 )
+from app.translator.decoding.search import Decoded, Hypothesis, select_graph_rows
+from app.translator.plans import edge_plan
 
 __all__ = ["MAX_RUN", "RUN_CHOICES", "RunConstraint", "expand", "run_targets", "self_loops",
            "split_token", "token"]

@@ -2,7 +2,7 @@
 
 Tokens of a row with L triplets: 0 is stop, ``1 + e * RUN_CHOICES + k`` is
 "k loops of the current node's ``cf``, then edge e" (see
-:mod:`app.translator.cfruns`).
+:mod:`app.translator.decoding.runs`).
 
 >>> token(edge=2, run=3), split_token(token(edge=2, run=3))
 (16, (2, 3))

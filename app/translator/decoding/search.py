@@ -28,7 +28,13 @@ from typing import Protocol
 
 import torch
 
-from app.graph.mask import NEG_INF, STOP, GraphTensors, behavior_mask, edge_mask
+from app.translator.decoding.constraints import (
+    NEG_INF,
+    STOP,
+    GraphTensors,
+    behavior_mask,
+    edge_mask,
+)
 
 __all__ = [
     "BeamSearch",

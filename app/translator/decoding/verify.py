@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from app.graph.behavioral import BehavioralGraph
-from app.graph.mask import BEHAVIOR_INDEX
+from app.translator.decoding.constraints import BEHAVIOR_INDEX
 
 __all__ = ["Verified", "verify_plan"]
 

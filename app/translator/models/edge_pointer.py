@@ -15,7 +15,7 @@ This is navplan's own model, built on the paper's future-work ideas:
   how far apart places are on a known map (how many ``cf`` steps). A map it has
   not seen gets none, and training drops the memory for a share of the examples
   so that the model also plans without it;
-- a route memory (``route_memory``, :mod:`app.translator.routes`): the cf counts
+- a route memory (``route_memory``, :mod:`app.translator.models.routes`): the cf counts
   between entry and exit edges that training routes showed on a known map, or
   that the routes driven on a map (``NavMap.routes``) show, read as a feature of
   each candidate exit and as the count once the exit is chosen.
@@ -38,18 +38,24 @@ from torch import nn
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
-from app.graph.mask import NEG_INF, STOP, edge_mask
 from app.maps.fingerprints import routes_fingerprint
 from app.maps.schema import NODE_TYPES, NavMap
 from app.translator.batch import IGNORE, Batch
-from app.translator.cfruns import RUN_CHOICES, RunConstraint, run_targets, runs_decoded, self_loops
 from app.translator.config import ModelConfig
-from app.translator.decode import Decoded, EdgeConstraint, State, StepFunction, make_search
+from app.translator.decoding.constraints import NEG_INF, STOP, edge_mask
+from app.translator.decoding.paths import edge_decoded
+from app.translator.decoding.runs import (
+    RUN_CHOICES,
+    RunConstraint,
+    run_targets,
+    runs_decoded,
+    self_loops,
+)
+from app.translator.decoding.search import Decoded, EdgeConstraint, State, StepFunction, make_search
 from app.translator.featurizer import _LRU, Featurizer
-from app.translator.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
-from app.translator.model import BiGRU
-from app.translator.paths import edge_decoded
-from app.translator.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
+from app.translator.models.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
+from app.translator.models.routes import ROUTE_CAPACITY, KnownCounts, RouteTable
+from app.translator.models.seq2plan import BiGRU
 
 __all__ = ["EdgePointerModel", "GraphEncoder", "NodeFeatures", "search_edges"]
 
@@ -216,7 +222,7 @@ class EdgePointerModel(nn.Module):
         self.stop = nn.Sequential(nn.Linear(4 * h, h), nn.Tanh(), nn.Linear(h, 1))
         self.go = nn.Parameter(torch.zeros(h))
         self.runs = config.cf_runs
-        if self.runs:  # the count of cf loops before each chosen edge (app.translator.cfruns)
+        if self.runs:  # the count of cf loops before each chosen edge (decoding.runs)
             self.run_embed = nn.Embedding(RUN_CHOICES, h)
             self.run_z = nn.Linear(4 * h, h)
             self.run_e = nn.Linear(h, h, bias=False)
@@ -226,7 +232,7 @@ class EdgePointerModel(nn.Module):
             self.run_c = nn.Linear(2 * h, h, bias=False)
         self.memory_dropout = config.memory_dropout
         self.route_memory = config.route_memory
-        if self.route_memory:  # app.translator.routes: 0 unknown, 1 + k a known count k
+        if self.route_memory:  # app.translator.models.routes: 0 unknown, 1 + k a known count k
             self.known_embed = nn.Embedding(RUN_CHOICES + 1, h, padding_idx=0)
             self.run_k = nn.Linear(h, h, bias=False)
             keys, counts, support = (torch.from_numpy(a) for a in RouteTable().to_arrays())

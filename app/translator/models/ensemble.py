@@ -5,9 +5,9 @@ featurizer and the model configuration, and each has learned its own weights.
 At every decoding step, each member scores the allowed tokens. The ensemble
 takes the mean of the members' log-probabilities, a geometric mean of their
 distributions that the search normalises again under the mask. Greedy and beam
-search then run unchanged (:mod:`app.translator.decode`).
+search then run unchanged (:mod:`app.translator.decoding.search`).
 
-An ensemble is stored as one model folder (:mod:`app.translator.store`): the
+An ensemble is stored as one model folder (:mod:`app.translator.store.folder`): the
 members' weights in one state dict under ``members.<i>.``, and ``"members": n``
 in ``config.json``. It is built from finished members, not trained:
 :func:`ensemble_of` checks that they fit together.
@@ -24,17 +24,17 @@ from typing import Any, cast
 import torch
 from torch import nn
 
-from app.translator.averaging import RECORD as AVERAGED_RECORD
-from app.translator.averaging import load_averaged_run
 from app.translator.batch import Batch
 from app.translator.config import ModelConfig, TrainConfig
-from app.translator.decode import Decoded, State
+from app.translator.decoding.search import Decoded, State
 from app.translator.errors import ModelBuildError
 from app.translator.featurizer import Featurizer
-from app.translator.pointer import EdgePointerModel, search_edges
-from app.translator.store import load_model
-from app.translator.storefiles import MAX_MEMBERS, is_model_folder
-from app.translator.train import load_run
+from app.translator.models.edge_pointer import EdgePointerModel, search_edges
+from app.translator.store.files import MAX_MEMBERS, is_model_folder
+from app.translator.store.folder import load_model
+from app.translator.training.averaging import RECORD as AVERAGED_RECORD
+from app.translator.training.averaging import load_averaged_run
+from app.translator.training.train import load_run
 
 __all__ = ["MAX_MEMBERS", "EnsembleModel", "Member", "ensemble_card", "ensemble_of",
            "load_member"]
@@ -120,7 +120,7 @@ def load_member(folder: str | Path) -> Member:
     """A member from a model folder (``model_store/<name>``) or a finished run folder.
 
     A run folder gives its averaged weights where averaging kept them
-    (:mod:`app.translator.averaging`), else its best epoch's.
+    (:mod:`app.translator.training.averaging`), else its best epoch's.
     """
     path = Path(folder)
     if is_model_folder(path):
@@ -140,7 +140,7 @@ def ensemble_card(name: str, members: Sequence[Member], metrics: Mapping[str, An
                   command: str) -> str:
     """The model card of an ensemble folder; ``command`` is the one that built it."""
     lines = [f"# {name}", "",
-             f"An ensemble of {len(members)} edge pointers (`app/translator/ensemble.py`): at "
+             f"An ensemble of {len(members)} edge pointers: at "
              "each decoding step the plan takes the mean of the members' log-probabilities, "
              "under the same mask.", "", f"Built by `{command}`.", "", "Members:", ""]
     lines += [f"- `{m.source}`: seed {m.train_config.seed}, {m.weights} weights"

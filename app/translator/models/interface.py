@@ -16,7 +16,7 @@ embeddings=None)`` that implements :class:`PlanModel`:
   start (:class:`app.translator.api.Translator` does).
 
 ``config.decoder == "edge"`` builds ``EdgePointerModel`` from
-``app.translator.pointer`` (imported only then).
+``app.translator.models.edge_pointer`` (imported only then).
 """
 
 from __future__ import annotations
@@ -31,12 +31,12 @@ from app.translator.errors import ModelBuildError
 
 if TYPE_CHECKING:
     from app.translator.batch import Batch
-    from app.translator.decode import Decoded
+    from app.translator.decoding.search import Decoded
     from app.translator.featurizer import Featurizer
 
 __all__ = ["PlanModel", "build_model"]
 
-POINTER_MODULE = "app.translator.pointer"
+POINTER_MODULE = "app.translator.models.edge_pointer"
 POINTER_CLASS = "EdgePointerModel"
 
 
@@ -55,7 +55,7 @@ def build_model(config: ModelConfig, featurizer: Featurizer,
                 embeddings: torch.Tensor | None = None) -> torch.nn.Module:
     """The model class the config names, freshly initialised (seed the RNG before)."""
     if config.decoder == "behavior":
-        from app.translator.model import Seq2Plan
+        from app.translator.models.seq2plan import Seq2Plan
         return Seq2Plan(config, featurizer, embeddings)
     try:
         module = importlib.import_module(POINTER_MODULE)

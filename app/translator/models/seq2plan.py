@@ -32,10 +32,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from app.graph.mask import NEG_INF, OUTPUT_VOCAB
 from app.translator.batch import IGNORE, Batch
 from app.translator.config import ModelConfig
-from app.translator.decode import (
+from app.translator.decoding.constraints import NEG_INF, OUTPUT_VOCAB
+from app.translator.decoding.paths import behavior_decoded
+from app.translator.decoding.search import (
     BehaviorConstraint,
     Constraint,
     Decoded,
@@ -45,7 +46,6 @@ from app.translator.decode import (
     make_search,
 )
 from app.translator.errors import ModelBuildError
-from app.translator.paths import behavior_decoded
 
 if TYPE_CHECKING:
     from app.translator.featurizer import Featurizer

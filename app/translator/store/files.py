@@ -5,7 +5,7 @@ checksum matches, then parses the configuration, vocabularies and
 preprocessing settings into a :class:`ModelFolder`; each failure raises
 :class:`ModelStoreError` naming the file. Turning the weights into a network
 is left to the engine: :func:`app.translator.store.load_model` (torch) or
-:mod:`app.lite` (NumPy). The layout is described in :mod:`app.translator.store`.
+:mod:`app.lite` (NumPy). The layout is described in :mod:`app.translator.store.folder`.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class StoredModel:
     model_config: ModelConfig
     train_config: TrainConfig
     metrics: dict[str, Any]
-    members: int = 1  # more than 1: an ensemble (app.translator.ensemble), one weights file
+    members: int = 1  # more than 1: an ensemble (app.translator.models.ensemble), one weights file
 
 
 def sha256(data: bytes) -> str:

@@ -4,7 +4,7 @@ Files:
 
 - ``config.json``: format version, name, the model and training configs and the
   featurizer settings (triplet order and limit); ``members``, when more than 1,
-  makes the folder an ensemble (:mod:`app.translator.ensemble`) whose members'
+  makes the folder an ensemble (:mod:`app.translator.models.ensemble`) whose members'
   weights sit under ``members.<i>.`` in the one state dict;
 - ``weights.pt``: ``torch.save`` of the state dict in float16 (loaded as float32);
 - ``vocab.json``: the word and graph-token vocabularies;
@@ -14,7 +14,7 @@ Files:
 - ``SHA256SUMS``: ``<sha256>  <file>`` for every file above.
 
 :func:`load_model` checks that every file is present, that every checksum
-matches (:mod:`app.translator.storefiles`, which needs no torch), and that the
+matches (:mod:`app.translator.store.files`, which needs no torch), and that the
 weights fit the configuration and the vocabularies; each failure raises
 :class:`ModelStoreError` naming the file. ``model_store/default``
 is a text file holding the folder name of the model the service loads.
@@ -33,8 +33,8 @@ import torch
 from app.translator.config import ModelConfig, TrainConfig
 from app.translator.errors import ModelBuildError, ModelStoreError
 from app.translator.featurizer import Featurizer
-from app.translator.interface import build_model
-from app.translator.storefiles import (
+from app.translator.models.interface import build_model
+from app.translator.store.files import (
     CONTENT_FILES,
     DEFAULT_POINTER,
     FILES,
@@ -93,7 +93,7 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, Featurizer, StoredMod
     try:
         model = build_model(stored.model_config, featurizer)
         if stored.members > 1:
-            from app.translator.ensemble import EnsembleModel
+            from app.translator.models.ensemble import EnsembleModel
 
             model = EnsembleModel([model, *(build_model(stored.model_config, featurizer)
                                             for _ in range(stored.members - 1))])

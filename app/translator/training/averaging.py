@@ -26,7 +26,7 @@ import torch
 from app.translator.config import row_averaged
 from app.translator.evaluate import evaluate_items
 from app.translator.item import Item
-from app.translator.train import RunMismatch, RunResult, load_run
+from app.translator.training.train import RunMismatch, RunResult, load_run
 
 __all__ = ["AVERAGED", "RECORD", "average_run", "averaged_weights", "finish_run",
            "load_averaged_run", "mean_state"]

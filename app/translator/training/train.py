@@ -40,7 +40,7 @@ from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.errors import TranslatorError
 from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
-from app.translator.interface import build_model
+from app.translator.models.interface import build_model
 
 __all__ = ["RunMismatch", "RunResult", "epoch_batches", "load_embeddings", "load_run",
            "train_run"]
