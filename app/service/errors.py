@@ -20,8 +20,8 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
+from app.drawing import render
 from app.graph.behavioral import PlanError, UnknownNode
-from app.maps import render
 from app.maps.validate import MapInvalid
 from app.service.inference import ModelNotReady, StartNotInMap
 from app.service.logging import get_logger

@@ -8,9 +8,9 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Path, Query, Request, Response, status
 
+from app.drawing.overlay import Route
+from app.drawing.render import ImpossiblePlan, build_scene, render_svg, scene_to_svg
 from app.graph.behavioral import PlanError
-from app.maps.overlay import Route
-from app.maps.render import ImpossiblePlan, build_scene, render_svg, scene_to_svg
 from app.maps.schema import ID_PATTERN, MAX_ROUTES
 from app.maps.validate import MapInvalid, Problem, summarize
 from app.service.catalog import MapRecord
