@@ -11,13 +11,14 @@ from __future__ import annotations
 import os
 import tempfile
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from urllib.parse import quote
 
 import pytest
-
 from pg_cluster import URL_VARIABLE, binaries, start, stop
+
+from app.service.store import MapStore, SQLiteMapStore
 
 
 @pytest.fixture(scope="session")
@@ -66,3 +67,23 @@ def pg_url(postgres_url: str) -> Iterator[str]:
     finally:
         with psycopg.connect(postgres_url, autocommit=True) as conn:
             conn.execute(f"DROP SCHEMA {schema} CASCADE")
+
+
+@pytest.fixture(params=["sqlite", "postgres"])
+def make_store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Callable[[], MapStore]]:
+    """Opens stores on one database: each call is another process's (or replica's) view."""
+    opened: list[MapStore] = []
+    url = request.getfixturevalue("pg_url") if request.param == "postgres" else None
+
+    def make() -> MapStore:
+        if url is None:
+            store: MapStore = SQLiteMapStore(tmp_path / "m.sqlite3")
+        else:
+            from app.service.store_postgres import PostgresMapStore
+
+            store = PostgresMapStore(url)
+        opened.append(store)
+        return store
+    yield make
+    for store in opened:
+        store.close()

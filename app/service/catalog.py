@@ -1,9 +1,10 @@
 """The maps the service can plan on: bundled read-only files over an uploaded-map store.
 
 The catalog validates every write before it reaches the store, so a failed
-upload leaves the store exactly as it was. Parsed maps are cached by etag:
-a replaced map gets a new etag, so nothing stale is ever served, even when
-another replica changed the shared store.
+upload leaves the store exactly as it was. Parsed maps are cached by etag, and
+every read first asks the store for the map's current etag (one primary-key
+lookup): a map that another worker or replica replaced or deleted is never
+served from the cache.
 
 >>> import tempfile, pathlib
 >>> from app.service.store import SQLiteMapStore
@@ -41,7 +42,7 @@ from app.service.store import (
     MapNotFound,
     MapReadOnly,
     MapStore,
-    MapStoreError,
+    StoredMap,
 )
 
 __all__ = ["IdMismatch", "MapCatalog", "MapRecord", "canonical", "load_bundled"]
@@ -153,30 +154,38 @@ class MapCatalog:
         etag = self.store.etag(map_id)
         if etag is None:
             raise MapNotFound(map_id)
-        with self._lock:
-            hit = self._cache.get(map_id)
-            if hit is not None and hit.etag == etag:
-                self._cache.move_to_end(map_id)
-                return hit
+        hit = self._cached(map_id, etag)
+        if hit is not None:
+            return hit
         row = self.store.get(map_id)
         if row is None:  # deleted between the two reads
             raise MapNotFound(map_id)
-        rec = self._remember(row.doc, row.updated_at)
-        return rec
+        return self._parsed(row)
 
-    def _remember(self, doc: str, updated_at: str | None) -> MapRecord:
-        navmap, warnings, granularity = validated(json.loads(doc))
-        _, etag = canonical(navmap)
-        rec = MapRecord(navmap, etag, False, granularity, warnings, updated_at)
+    def _cached(self, map_id: str, etag: str) -> MapRecord | None:
         with self._lock:
-            self._cache[navmap.id] = rec
-            self._cache.move_to_end(navmap.id)
+            hit = self._cache.get(map_id)
+            if hit is None or hit.etag != etag:
+                return None
+            self._cache.move_to_end(map_id)
+            return hit
+
+    def _parsed(self, row: StoredMap) -> MapRecord:
+        """The record of a stored row: from the cache while its etag holds, else parsed."""
+        hit = self._cached(row.id, row.etag)
+        if hit is not None:
+            return hit
+        navmap, warnings, granularity = validated(json.loads(row.doc))
+        rec = MapRecord(navmap, row.etag, False, granularity, warnings, row.updated_at)
+        with self._lock:
+            self._cache[row.id] = rec
+            self._cache.move_to_end(row.id)
             while len(self._cache) > self._cache_size:
                 self._cache.popitem(last=False)
         return rec
 
     def list(self) -> list[MapRecord]:
-        uploaded = [self.get(row.id) for row in self.store.list() if row.id not in self.bundled]
+        uploaded = [self._parsed(row) for row in self.store.list() if row.id not in self.bundled]
         return sorted([*self.bundled.values(), *uploaded], key=lambda r: r.id)
 
     def count(self) -> int:
@@ -202,14 +211,13 @@ class MapCatalog:
         created = self.store.upsert(map_id, text, etag)
         return self.get(map_id), created
 
-    def add_routes(self, map_id: str, routes: Sequence[Any], *, if_match: str | None = None,
-                   attempts: int = 5) -> MapRecord:
+    def add_routes(self, map_id: str, routes: Sequence[Any], *,
+                   if_match: str | None = None) -> MapRecord:
         """Append driven routes to an uploaded map, validated with it."""
-        return self._edit_routes(map_id, lambda held: [*held, *routes], if_match=if_match,
-                                 attempts=attempts)
+        return self._edit_routes(map_id, lambda held: [*held, *routes], if_match=if_match)
 
     def remove_routes(self, map_id: str, indices: Sequence[int] | None = None, *,
-                      if_match: str | None = None, attempts: int = 5) -> MapRecord:
+                      if_match: str | None = None) -> MapRecord:
         """Remove the driven routes at ``indices`` (every route for None)."""
         def keep(held: Sequence[Any]) -> Sequence[Any]:
             if indices is None:
@@ -220,36 +228,32 @@ class MapCatalog:
                                   for i in missing])
             drop = set(indices)
             return [r for i, r in enumerate(held) if i not in drop]
-        return self._edit_routes(map_id, keep, if_match=if_match, attempts=attempts)
+        return self._edit_routes(map_id, keep, if_match=if_match)
 
     def _edit_routes(self, map_id: str, edit: Callable[[Sequence[Any]], Sequence[Any]], *,
-                     if_match: str | None, attempts: int) -> MapRecord:
-        """Rewrite a map's routes as one compare-and-swap on its etag.
+                     if_match: str | None) -> MapRecord:
+        """Rewrite a map's routes in one locked read-modify-write of the store.
 
-        With ``if_match`` the edit applies to that version only (:class:`MapChanged`
-        otherwise); without it, a write that another writer (thread or replica)
-        overtook is redone on the new version, up to ``attempts`` times.
+        Writers on other threads, workers or replicas wait for the lock, then edit
+        the version this one wrote: concurrent additions are never lost. With
+        ``if_match`` the edit applies to that version only (:class:`MapChanged`).
         """
         if map_id in self.bundled:
             raise MapReadOnly(map_id)
-        for _ in range(attempts if if_match is None else 1):
-            rec = self.get(map_id)
-            if if_match is not None and rec.etag != if_match:
-                raise MapChanged(map_id, rec.etag, if_match)
-            doc = rec.map.model_dump(exclude_none=True)
+
+        def change(row: StoredMap) -> tuple[str, str]:
+            if if_match is not None and row.etag != if_match:
+                raise MapChanged(map_id, row.etag, if_match)
+            doc = self._parsed(row).map.model_dump(exclude_none=True)
             held = doc.pop("routes", [])
             routes = edit(held)
             try:
                 navmap, _, _ = validated({**doc, "routes": list(routes)} if routes else doc)
             except MapInvalid as exc:  # the stored routes passed: locate in the request's list
                 raise MapInvalid([_in_request(p, len(held)) for p in exc.problems]) from None
-            text, etag = canonical(navmap)
-            if self.store.swap(map_id, text, etag, expected=rec.etag):
-                return self.get(map_id)
-        if if_match is not None:
-            raise MapChanged(map_id, self.get(map_id).etag, if_match)
-        raise MapStoreError(map_id, f"map {map_id!r} changed {attempts} times while its "
-                            "routes were edited; try again")
+            return canonical(navmap)
+
+        return self._parsed(self.store.update(map_id, change))
 
     def delete(self, map_id: str) -> None:
         if map_id in self.bundled:

@@ -35,6 +35,13 @@ class Settings(BaseSettings):
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",
                           description="SQLite file of uploaded maps (created if missing)")
+    database_url: SecretStr | None = Field(
+        default=None, description="postgresql://user:password@host:5432/db: keep uploaded maps "
+        "in PostgreSQL, shared by every replica; unset: the SQLite file NAVPLAN_DB_PATH")
+    db_pool_size: int = Field(default=8, ge=1, le=100,
+                              description="most PostgreSQL connections per worker process")
+    workers: int = Field(default=1, ge=1, le=64,
+                         description="server processes, each with its own model")
     api_token: SecretStr | None = Field(
         default=None, description="bearer token for POST/PUT/DELETE /maps; unset: writes open")
     max_body_bytes: int = Field(default=2 * 1024 * 1024, ge=1024,
@@ -55,8 +62,18 @@ class Settings(BaseSettings):
     log_level: Literal["debug", "info", "warning", "error"] = Field(
         default="info", description="log level of the JSON logs")
 
-    @field_validator("api_token")
+    @field_validator("api_token", "database_url")
     @classmethod
     def _blank_is_unset(cls, token: SecretStr | None) -> SecretStr | None:
-        """``NAVPLAN_API_TOKEN=`` (empty) means no token, not an empty one."""
+        """``NAVPLAN_API_TOKEN=`` (empty) means no token, not an empty one; so for the URL."""
         return token if token is not None and token.get_secret_value().strip() else None
+
+    @field_validator("database_url")
+    @classmethod
+    def _postgres_only(cls, url: SecretStr | None) -> SecretStr | None:
+        """Only PostgreSQL URLs; the message shows the scheme, never the password."""
+        scheme = url.get_secret_value().split("://", 1)[0] if url is not None else "postgresql"
+        if scheme not in ("postgresql", "postgres"):
+            raise ValueError(f"NAVPLAN_DATABASE_URL must start with postgresql://, not "
+                             f"{scheme[:20]!r}")
+        return url
