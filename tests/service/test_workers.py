@@ -1,0 +1,91 @@
+"""``navplan serve --workers N``: several processes on one port, and start-up failures."""
+
+from __future__ import annotations
+
+import json
+import socket
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import httpx
+import pytest
+
+from service.helpers import floor
+from service.processes import LIGHT_MODEL, serving, start, stop
+
+pytestmark = pytest.mark.slow
+
+
+def _workers_of(pid: int) -> list[int]:
+    """The server processes a supervisor started (multiprocessing spawns them)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid and b"spawn_main" in cmdline:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    return Path(f"/proc/{pid}").exists() and "(zombie)" not in Path(
+        f"/proc/{pid}/status").read_text(errors="replace")
+
+
+def test_two_workers_share_one_port_one_store_and_stop_on_sigterm(
+        tmp_path: Path, bundled_dir: Path) -> None:
+    args = ["--workers", "2", "--maps-dir", str(bundled_dir), "--model-dir", str(LIGHT_MODEL),
+            "--db", str(tmp_path / "db.sqlite3")]
+    with serving((args, {})) as (served,):
+        workers = _workers_of(served.proc.pid)
+        assert len(workers) == 2, workers
+        url = served.url
+        assert httpx.post(f"{url}/maps", json=floor("up"), timeout=10).status_code == 201
+
+        def fresh_read(_: int) -> int:  # a new connection each: either worker may answer
+            return httpx.get(f"{url}/maps/up", timeout=10).status_code
+
+        def plan(_: int) -> int:
+            body = {"map_id": "up", "start": "O-1", "instruction": "turn left"}
+            return httpx.post(f"{url}/plan", json=body, timeout=30).status_code
+        with ThreadPoolExecutor(8) as pool:
+            assert list(pool.map(fresh_read, range(24))) == [200] * 24
+            assert list(pool.map(plan, range(16))) == [200] * 16
+        assert httpx.delete(f"{url}/maps/up", timeout=10).status_code == 204
+        with ThreadPoolExecutor(8) as pool:
+            assert list(pool.map(fresh_read, range(16))) == [404] * 16
+        assert stop(served) == 0
+        assert not [pid for pid in workers if _alive(pid)]
+
+
+def test_a_worker_that_cannot_start_stops_the_rest_with_exit_3(
+        tmp_path: Path, bundled_dir: Path) -> None:
+    (bundled_dir / "broken.json").write_text(json.dumps({"id": "broken", "nodes": []}))
+    served = start(["--workers", "2", "--maps-dir", str(bundled_dir),
+                    "--model-dir", str(LIGHT_MODEL), "--db", str(tmp_path / "db.sqlite3")], {})
+    assert served.proc.wait(120) == 3, served.output()[-3000:]
+
+
+def test_a_corrupt_sqlite_file_is_one_line_and_exit_3(tmp_path: Path) -> None:
+    db = tmp_path / "broken.sqlite3"
+    db.write_bytes(b"not a database" * 200)
+    served = start(["--workers", "2", "--db", str(db)], {})
+    assert served.proc.wait(60) == 3
+    out = served.output().strip()
+    assert out == (f"navplan serve: NAVPLAN_DB_PATH={db}: cannot open the SQLite map store: "
+                   "file is not a database")
+
+
+def test_an_unreachable_database_url_is_one_line_without_the_password() -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    served = start([], {"NAVPLAN_DATABASE_URL": f"postgresql://navplan:s3cret@127.0.0.1:{port}/m"})
+    assert served.proc.wait(60) == 3
+    out = served.output().strip()
+    assert out.startswith(f"navplan serve: NAVPLAN_DATABASE_URL=postgresql://navplan@127.0.0.1:"
+                          f"{port}/m: cannot open the PostgreSQL map store: ")
+    assert "\n" not in out and "s3cret" not in out and "Traceback" not in out
