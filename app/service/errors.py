@@ -26,7 +26,14 @@ from app.maps.validate import MapInvalid
 from app.service.inference import ModelNotReady, StartNotInMap
 from app.service.logging import get_logger
 from app.service.schemas import ErrorProblem, ErrorResponse
-from app.service.store import MapChanged, MapExists, MapNotFound, MapReadOnly, MapStoreError
+from app.service.store import (
+    MapChanged,
+    MapExists,
+    MapNotFound,
+    MapReadOnly,
+    MapStoreError,
+    MapStoreUnavailable,
+)
 from app.translator import errors as translator_errors
 
 __all__ = ["ERROR_STATUS", "error_body", "install_error_handlers", "validation_problems"]
@@ -50,8 +57,14 @@ ERROR_STATUS: list[tuple[type[Exception], int, str]] = [
     (translator_errors.EmptyInstruction, 422, "empty_instruction"),
     (translator_errors.TranslatorInputError, 422, "invalid_plan_request"),
     (ModelNotReady, 503, "model_not_ready"),
+    (MapStoreUnavailable, 503, "map_store_unavailable"),
     (translator_errors.ModelStoreError, 503, "model_not_ready"),
 ]
+
+# Their messages name servers and files: the logs get them, clients a plain sentence.
+LOGGED_ONLY: dict[type[Exception], str] = {
+    MapStoreUnavailable: "the map store does not answer; retry shortly",
+}
 
 HTTP_CODES = {400: "bad_request", 401: "unauthorized", 403: "forbidden", 404: "not_found",
               405: "method_not_allowed", 413: "body_too_large", 503: "unavailable"}
@@ -70,15 +83,23 @@ def _problems(exc: BaseException) -> list[ErrorProblem]:
     return []
 
 
+def _detail(exc: BaseException, code: str) -> str:
+    for cls, sentence in LOGGED_ONLY.items():
+        if isinstance(exc, cls):
+            log.error("%s", exc, extra={"event": code})
+            return sentence
+    if isinstance(exc, MapInvalid):
+        n = len(exc.problems)
+        return f"invalid map: {n} problem{'s' if n != 1 else ''}"
+    return str(exc)
+
+
 def error_body(exc: BaseException) -> tuple[int, ErrorResponse]:
     """The status and body for a known library error; 500 for anything else."""
     for cls, status, code in ERROR_STATUS:
         if isinstance(exc, cls):
-            detail = str(exc)
-            if isinstance(exc, MapInvalid):
-                n = len(exc.problems)
-                detail = f"invalid map: {n} problem{'s' if n != 1 else ''}"
-            return status, ErrorResponse(error=code, detail=detail, problems=_problems(exc))
+            return status, ErrorResponse(error=code, detail=_detail(exc, code),
+                                         problems=_problems(exc))
     return 500, ErrorResponse(error="internal_error", detail="internal error; see the logs")
 
 

@@ -12,7 +12,7 @@ from app.service.errors import install_error_handlers
 from app.service.inference import TranslatorFactory, load_translator
 from app.service.logging import configure_logging
 from app.service.metrics import ServiceMetrics
-from app.service.middleware import BodyLimitMiddleware, ObserveMiddleware
+from app.service.middleware import BodyLimitMiddleware, ObserveMiddleware, QuietStartupFailure
 from app.service.routers import maps, ops, plan, web
 from app.service.settings import Settings
 from app.service.state import ServiceState
@@ -41,9 +41,14 @@ def create_app(settings: Settings | None = None, *,
                   description="Translate navigation instructions into behavioral robot plans.")
     app.state.navplan = state
     install_error_handlers(app)
-    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
-    app.add_middleware(ObserveMiddleware, metrics=metrics)
-    for router in (plan.router, maps.router, ops.router, web.router):
+    routers = (plan.router, maps.router, ops.router, web.router)
+    for router in routers:
         app.include_router(router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
+    # Every route, flat: the app's own (docs, the mount) and each router's, prefixed.
+    routes = [r for r in app.router.routes if isinstance(getattr(r, "path", None), str)]
+    routes += [r for router in routers for r in router.routes]
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(ObserveMiddleware, metrics=metrics, routes=routes)
+    app.add_middleware(QuietStartupFailure, startup_error=lambda: state.startup_error)
     return app

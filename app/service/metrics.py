@@ -1,19 +1,30 @@
 """Prometheus metrics of the service, on a registry of its own (one per app).
 
-Labels carry only route templates (``/maps/{map_id}``), methods, status codes
-and the model's name and version: never a map id or an instruction.
+Labels carry only route templates (``/maps/{map_id}``), methods from a fixed
+set, status codes and the model's name and version: never a map id or an
+instruction. No ``*_created`` series: they double the output and say nothing
+a scraper needs.
 
 >>> m = ServiceMetrics()
 >>> m.observe_request("/plan", "POST", 200, 0.004)
 >>> b'navplan_http_requests_total{method="POST",route="/plan",status="200"} 1.0' in m.render()
 True
+>>> b"_created" in m.render()
+False
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Gauge, Histogram
+from prometheus_client import (
+    CONTENT_TYPE_LATEST,
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    Histogram,
+    disable_created_metrics,
+)
 from prometheus_client.exposition import generate_latest
 
 __all__ = ["CONTENT_TYPE", "ServiceMetrics"]
@@ -22,6 +33,8 @@ CONTENT_TYPE = CONTENT_TYPE_LATEST
 LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.0075, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0,
                    2.5, 5.0, 10.0)
 STEP_BUCKETS = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40)
+
+disable_created_metrics()  # process-wide in prometheus_client, and wanted so
 
 
 class ServiceMetrics:

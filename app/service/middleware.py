@@ -1,17 +1,24 @@
-"""Pure ASGI middleware: the request body limit, and metrics plus one log line per request."""
+"""Pure ASGI middleware: the request body limit, metrics plus one log line per request, and
+start-up failures told in one line."""
 
 from __future__ import annotations
 
 import json
 import time
-from typing import Any
+from collections.abc import Callable, Sequence
 
+from starlette.routing import BaseRoute, Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.service.logging import log_request
 from app.service.metrics import ServiceMetrics
 
-__all__ = ["BodyLimitMiddleware", "ObserveMiddleware"]
+__all__ = ["METHODS", "BodyLimitMiddleware", "ObserveMiddleware", "QuietStartupFailure",
+           "route_template"]
+
+# The method label takes these, and "other" for anything else: clients cannot add series.
+METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
+UNMATCHED = "<unmatched>"
 
 
 def _too_large(limit: int) -> tuple[bytes, list[tuple[bytes, bytes]]]:
@@ -68,18 +75,39 @@ class BodyLimitMiddleware:
         await send({"type": "http.response.body", "body": body})
 
 
-def _route_of(scope: Scope) -> str:
-    route: Any = scope.get("route")
-    path = getattr(route, "path", None)
-    return path if isinstance(path, str) else "<unmatched>"
+def route_template(routes: Sequence[BaseRoute], scope: Scope) -> str:
+    """The template of the route ``scope`` asks for (``/maps/{map_id}``), or ``<unmatched>``.
+
+    Matched on the request as it came in, so that a request answered before routing (a 413)
+    or by a plain Starlette route (``/docs``) counts under its route too; a path that some
+    route offers for another method (a 405) counts under that route.
+
+    >>> from starlette.routing import Route
+    >>> routes = [Route("/maps/{map_id}", lambda r: None, methods=["GET"])]
+    >>> [route_template(routes, {"type": "http", "path": p, "root_path": "", "method": m})
+    ...  for p, m in (("/maps/a", "GET"), ("/maps/a", "BREW"), ("/nope", "GET"))]
+    ['/maps/{map_id}', '/maps/{map_id}', '<unmatched>']
+    """
+    partial = UNMATCHED
+    for route in routes:
+        match, _ = route.matches(scope)
+        if match == Match.FULL:
+            return str(route.path)
+        if match == Match.PARTIAL and partial == UNMATCHED:
+            partial = str(route.path)
+    return partial
 
 
 class ObserveMiddleware:
-    """Count and time every request by route template, and log it as one JSON line."""
+    """Count and time every request by route template, and log it as one JSON line.
 
-    def __init__(self, app: ASGIApp, metrics: ServiceMetrics):
+    ``routes`` are the app's routes, flat (each router's own, with its prefix).
+    """
+
+    def __init__(self, app: ASGIApp, metrics: ServiceMetrics, routes: Sequence[BaseRoute]):
         self.app = app
         self.metrics = metrics
+        self.routes = routes
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -87,6 +115,9 @@ class ObserveMiddleware:
             return
         t0 = time.perf_counter()
         status = 500
+        # Routing rewrites path_params and, inside a mount, root_path: match on a copy.
+        asked = {"type": "http", "path": scope["path"], "root_path": scope.get("root_path", ""),
+                 "method": scope["method"]}
 
         async def send_status(message: Message) -> None:
             nonlocal status
@@ -98,8 +129,34 @@ class ObserveMiddleware:
             await self.app(scope, receive, send_status)
         finally:
             seconds = time.perf_counter() - t0
-            route = _route_of(scope)
-            self.metrics.observe_request(route, scope["method"], status, seconds)
+            matched = getattr(scope.get("route"), "path", None)  # set by FastAPI's routes
+            route = matched if isinstance(matched, str) else route_template(self.routes, asked)
+            method = scope["method"] if scope["method"] in METHODS else "other"
+            self.metrics.observe_request(route, method, status, seconds)
             client = scope.get("client")
             log_request(method=scope["method"], route=route, path=scope["path"], status=status,
                         seconds=seconds, client=client[0] if client else None)
+
+
+class QuietStartupFailure:
+    """A start-up failure is one line, already logged: the server gets no traceback to print.
+
+    Starlette hands the server the traceback of whatever the lifespan raised; uvicorn logs it
+    and exits 3. With ``startup_error`` set, the traceback is dropped, the exit stays.
+    """
+
+    def __init__(self, app: ASGIApp, startup_error: Callable[[], str | None]):
+        self.app = app
+        self.startup_error = startup_error
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "lifespan":
+            await self.app(scope, receive, send)
+            return
+
+        async def send_quietly(message: Message) -> None:
+            if message["type"] == "lifespan.startup.failed" and self.startup_error():
+                message = {**message, "message": ""}
+            await send(message)
+
+        await self.app(scope, receive, send_quietly)

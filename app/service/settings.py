@@ -7,19 +7,41 @@ Nothing else in the service reads the environment.
 (9000, 'secret')
 >>> Settings(api_token="  ").api_token is None
 True
+>>> try:
+...     Settings(host="0.0.0.0")
+... except ValueError as err:
+...     print("NAVPLAN_API_TOKEN" in str(err), "NAVPLAN_ALLOW_OPEN_WRITES=1" in str(err))
+True True
+>>> Settings(host="0.0.0.0", allow_open_writes=True).host
+'0.0.0.0'
 """
 
 from __future__ import annotations
 
+import ipaddress
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-__all__ = ["ROOT", "Settings"]
+__all__ = ["ROOT", "Settings", "is_loopback"]
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository (or image) root
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding ``host`` keeps the service on this machine.
+
+    >>> [is_loopback(h) for h in ("127.0.0.1", "::1", "localhost", "0.0.0.0", "10.1.2.3", "")]
+    [True, True, True, False, False, False]
+    """
+    if host.strip().lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip().strip("[]")).is_loopback
+    except ValueError:  # a host name: it may resolve to anything
+        return False
 
 
 class Settings(BaseSettings):
@@ -44,6 +66,9 @@ class Settings(BaseSettings):
                          description="server processes, each with its own model")
     api_token: SecretStr | None = Field(
         default=None, description="bearer token for POST/PUT/DELETE /maps; unset: writes open")
+    allow_open_writes: bool = Field(
+        default=False, description="serve writes without a token on a non-loopback address; "
+        "unset, the service refuses to start that way")
     max_body_bytes: int = Field(default=2 * 1024 * 1024, ge=1024,
                                 description="larger request bodies get 413")
     worker_threads: int = Field(default=2, ge=1, le=64, description="inference threads")
@@ -77,3 +102,13 @@ class Settings(BaseSettings):
             raise ValueError(f"NAVPLAN_DATABASE_URL must start with postgresql://, not "
                              f"{scheme[:20]!r}")
         return url
+
+    @model_validator(mode="after")
+    def _no_open_writes_on_the_network(self) -> Settings:
+        """Off loopback, writes need NAVPLAN_API_TOKEN unless NAVPLAN_ALLOW_OPEN_WRITES=1."""
+        if self.api_token is None and not self.allow_open_writes and not is_loopback(self.host):
+            raise ValueError(
+                f"NAVPLAN_HOST={self.host} is not a loopback address and NAVPLAN_API_TOKEN is "
+                "unset, so anyone who reaches it could change the maps: set NAVPLAN_API_TOKEN, "
+                "or NAVPLAN_ALLOW_OPEN_WRITES=1 to serve open writes on purpose")
+        return self

@@ -1,17 +1,20 @@
 """What one running service holds, and how it starts and stops.
 
-The map store opens at once; the translator loads (and warms up) on a
-background thread, so ``/healthz`` answers while ``/readyz`` says 503 until
-the model is in.
+Start-up opens the map store, then loads and warms up the translator (off the
+event loop), before the server takes its first request. Either failing ends
+start-up with :class:`StartupFailed`: one line that names the file and the
+setting to fix, logged here once; under uvicorn the process then exits 3.
 """
 
 from __future__ import annotations
 
 import asyncio
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from pathlib import Path
 
 from app.maps.schema import NavMap
+from app.maps.validate import MapInvalid
 from app.service.catalog import MapCatalog, load_bundled
 from app.service.inference import (
     ModelInfo,
@@ -26,9 +29,9 @@ from app.service.inference import (
 from app.service.logging import get_logger
 from app.service.metrics import ServiceMetrics
 from app.service.settings import Settings
-from app.service.store import SQLiteMapStore
+from app.service.store import open_store
 
-__all__ = ["ServiceState"]
+__all__ = ["ServiceState", "StartupFailed"]
 
 log = get_logger("service")
 
@@ -39,6 +42,15 @@ _WARMUP_MAP = NavMap.model_validate({
               {"source": "C-1", "behavior": "cf", "target": "C-1"}]})
 
 
+class StartupFailed(RuntimeError):
+    """The service cannot start; the message is one line naming what to fix."""
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    return text if text else type(err).__name__
+
+
 @dataclass
 class ServiceState:
     settings: Settings
@@ -46,28 +58,25 @@ class ServiceState:
     factory: TranslatorFactory = load_translator
     catalog: MapCatalog | None = None
     planner: Planner | None = None
-    load_error: str | None = None
-    loaded: asyncio.Event = field(default_factory=asyncio.Event)
-    _task: asyncio.Task[None] | None = None
+    startup_error: str | None = None
 
     def open_maps(self) -> None:
         s = self.settings
         bundled = load_bundled(s.maps_dir)
-        self.catalog = MapCatalog(SQLiteMapStore(s.db_path), bundled, cache_size=s.map_cache_size)
+        self.catalog = MapCatalog(open_store(s), bundled, cache_size=s.map_cache_size)
         self.metrics.track_maps(self.catalog.count)
         log.info("maps open", extra={"event": "maps_open", "bundled": len(bundled),
                                      "uploaded": self.catalog.store.count(),
-                                     "db_path": str(s.db_path)})
+                                     "store": self.catalog.store.where})
         if s.api_token is None:
             log.warning("NAVPLAN_API_TOKEN is not set: POST/PUT/DELETE /maps are open to anyone",
                         extra={"event": "writes_open"})
 
-    def _load_model(self) -> Planner:
+    def _load_model(self, directory: Path) -> Planner:
         s = self.settings
         import torch  # only here: the rest of the service does not need it
 
         torch.set_num_threads(s.torch_threads)
-        directory = resolve_model_dir(s.model_dir, s.model_store)
         t0 = time.perf_counter()
         translator = self.factory(directory)
         info = ModelInfo.describe(translator, directory)
@@ -84,32 +93,54 @@ class ServiceState:
                        max_batch=s.max_batch_size, single=single)
 
     async def _load(self) -> None:
+        s = self.settings
+        directory: Path | None = None
         try:
-            planner = await asyncio.to_thread(self._load_model)
-        except Exception as err:  # a broken model must not take /healthz and /maps down
-            self.load_error = f"{type(err).__name__}: {err}"
-            log.error("model failed to load: %s", self.load_error,
-                      extra={"event": "model_failed"})
-        else:
-            self.planner = planner
-            info = planner.info
-            self.metrics.set_model(info.name, info.version)
-            log.info("model ready", extra={"event": "model_ready", "model": info.label,
-                                           "directory": info.directory,
-                                           "inference": planner.mode,
-                                           "single_engine": info.single_engine,
-                                           "load_s": round(info.load_seconds, 3),
-                                           "warmup_s": round(info.warmup_seconds, 3)})
-        finally:
-            self.loaded.set()
+            directory = resolve_model_dir(s.model_dir, s.model_store)
+            self.planner = await asyncio.to_thread(self._load_model, directory)
+        except Exception as err:
+            setting = (f"NAVPLAN_MODEL_DIR={s.model_dir}" if s.model_dir is not None else
+                       f"NAVPLAN_MODEL_DIR is unset, so {s.model_store / 'default'} names it")
+            reason = _one_line(err)
+            if directory is not None and str(directory) not in reason:
+                reason = f"{directory}: {reason}"
+            raise StartupFailed(f"cannot load the model ({setting}): {reason}") from err
+        info = self.planner.info
+        self.metrics.set_model(info.name, info.version)
+        log.info("model ready", extra={"event": "model_ready", "model": info.label,
+                                       "directory": info.directory,
+                                       "inference": self.planner.mode,
+                                       "single_engine": info.single_engine,
+                                       "load_s": round(info.load_seconds, 3),
+                                       "warmup_s": round(info.warmup_seconds, 3)})
+
+    def _open(self) -> None:
+        s = self.settings
+        try:
+            self.open_maps()
+        except MapInvalid as err:  # a bundled map
+            raise StartupFailed(f"cannot open the maps (NAVPLAN_MAPS_DIR={s.maps_dir}): "
+                                f"{_one_line(err)}") from err
+        except Exception as err:
+            reason = _one_line(err)
+            if "NAVPLAN_" not in reason:  # the stores' own errors name their setting
+                where = ("NAVPLAN_DATABASE_URL" if s.database_url is not None
+                         else f"NAVPLAN_DB_PATH={s.db_path}")
+                reason = f"{where}: {reason}"
+            raise StartupFailed(f"cannot open the map store: {reason}") from err
 
     async def start(self) -> None:
-        self.open_maps()
-        self._task = asyncio.create_task(self._load())
+        """Open the maps, then load the model; :class:`StartupFailed` if either fails."""
+        try:
+            self._open()
+            await self._load()
+        except StartupFailed as err:
+            self.startup_error = str(err)
+            log.error("%s", err, extra={"event": "startup_failed"})
+            await self.stop()
+            raise
 
     async def stop(self) -> None:
-        if self._task is not None and not self._task.done():
-            await asyncio.wait([self._task], timeout=self.settings.shutdown_timeout_s)
         if self.planner is not None:
             await asyncio.to_thread(self.planner.close)
         if self.catalog is not None:
@@ -119,9 +150,7 @@ class ServiceState:
     def require_planner(self) -> Planner:
         if self.planner is not None:
             return self.planner
-        if self.load_error is not None:
-            raise ModelNotReady(f"the translator failed to load: {self.load_error}")
-        raise ModelNotReady("the translator is still loading; retry shortly")
+        raise ModelNotReady("the translator is not loaded: the service has not started")
 
     def require_catalog(self) -> MapCatalog:
         if self.catalog is None:

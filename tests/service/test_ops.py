@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -13,8 +11,6 @@ import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
-from app.service.main import create_app
-from app.service.settings import Settings
 from service.doubles import FirstValidPlannerDouble
 from service.helpers import floor, wait_ready
 
@@ -23,39 +19,30 @@ def test_healthz(client: TestClient) -> None:
     assert client.get("/healthz").json() == {"status": "ok"}
 
 
-def test_readyz_is_503_until_the_model_is_loaded(make_settings: Callable[..., Settings]) -> None:
-    release = threading.Event()
-
-    def slow_factory(directory: Path) -> FirstValidPlannerDouble:
-        release.wait(10)
-        return FirstValidPlannerDouble()
-
-    app = create_app(make_settings(), translator_factory=slow_factory)
-    with TestClient(app) as c:
-        assert c.get("/healthz").status_code == 200
-        r = c.get("/readyz")
-        assert r.status_code == 503 and r.json()["status"] == "loading"
-        p = c.post("/plan", json={"map_id": "test-floor", "start": "O-1", "instruction": "go"})
-        assert p.status_code == 503 and p.json()["error"] == "model_not_ready"
-        assert c.get("/maps").status_code == 200  # maps work while the model loads
-        release.set()
-        wait_ready(c)
-        assert c.get("/readyz").json() == {"status": "ready", "model": True, "maps": True}
+def test_healthz_and_readyz_answer_head(client: TestClient) -> None:
+    for path in ("/healthz", "/readyz"):
+        r = client.head(path)
+        assert r.status_code == 200 and r.content == b"", path
+    assert client.get("/readyz").json() == {"status": "ready", "model": True, "maps": True}
 
 
-def test_a_model_that_fails_to_load_keeps_readyz_503(
-        make_settings: Callable[..., Settings], tmp_path: Path) -> None:
-    app = create_app(make_settings(model_dir=None, model_store=tmp_path / "empty"))
-    with TestClient(app) as c:
-        for _ in range(500):
-            if c.get("/readyz").json()["status"] != "loading":
-                break
-            time.sleep(0.01)
-        r = c.get("/readyz")
-        assert r.status_code == 503 and r.json()["status"] == "failed"
-        assert "default" in r.json()["detail"]  # names the missing model_store/default
-        assert c.get("/healthz").status_code == 200
-        assert c.get("/models").status_code == 503
+def test_readyz_is_503_while_the_map_store_does_not_answer(
+        client: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    from app.service.store import MapStoreUnavailable
+
+    def down(*args: object) -> int:
+        raise MapStoreUnavailable("NAVPLAN_DB_PATH=/x: disk I/O error")
+
+    store = client.app.state.navplan.catalog.store  # type: ignore[attr-defined]
+    monkeypatch.setattr(store, "count", down)
+    monkeypatch.setattr(store, "list", down)
+    r = client.get("/readyz")
+    assert r.status_code == 503 and r.json()["status"] == "failed"
+    assert "/x" not in r.text  # the logs name the file, not the answer
+    assert client.head("/readyz").status_code == 503
+    assert client.get("/healthz").status_code == 200  # alive, just not ready
+    assert client.get("/maps").status_code == 503
+    assert client.get("/maps").json()["error"] == "map_store_unavailable"
 
 
 def test_models_shows_name_version_config_and_card(make_app: Callable[..., FastAPI],
@@ -105,6 +92,39 @@ def test_metrics_have_the_issue_names_and_no_map_ids(client: TestClient) -> None
     assert info == {'navplan_model_info{name="first-valid-test-double",version="0"}': 1.0}
     steps = _samples(text, "navplan_plan_decode_steps_count")
     assert steps == {"navplan_plan_decode_steps_count": 1.0}
+
+
+def test_metric_methods_come_from_a_fixed_set_and_no_created_series(client: TestClient
+                                                                    ) -> None:
+    client.request("FOOBAR", "/plan")
+    client.request("BREW", "/healthz")
+    client.request("PATCH", "/plan")
+    text = client.get("/metrics").text
+    reqs = _samples(text, "navplan_http_requests_total{")
+    assert reqs['navplan_http_requests_total{method="other",route="/plan",status="405"}'] == 1.0
+    assert reqs['navplan_http_requests_total{method="other",route="/healthz",status="405"}'] \
+        == 1.0
+    assert reqs['navplan_http_requests_total{method="PATCH",route="/plan",status="405"}'] == 1.0
+    assert "FOOBAR" not in text and "BREW" not in text
+    assert "_created" not in text
+
+
+def test_every_route_counts_under_its_own_template(make_app: Callable[..., FastAPI]) -> None:
+    with TestClient(make_app(max_body_bytes=1024)) as c:
+        wait_ready(c)
+        for path in ("/docs", "/redoc", "/openapi.json", "/static/app.js", "/maps/test-floor",
+                     "/no/such/route"):
+            c.get(path)
+        big = b'{"instruction": "' + b"x" * 2000 + b'"}'
+        assert c.post("/plan", content=big).status_code == 413
+        assert c.post("/maps/test-floor/routes", content=big).status_code == 413
+        reqs = _samples(c.get("/metrics").text, "navplan_http_requests_total{")
+    counted = {(k.split('route="')[1].split('"')[0], k.split('status="')[1].split('"')[0])
+               for k in reqs}
+    assert {("/docs", "200"), ("/redoc", "200"), ("/openapi.json", "200"), ("/static", "200"),
+            ("/maps/{map_id}", "200"), ("/plan", "413"),
+            ("/maps/{map_id}/routes", "413")} <= counted
+    assert [status for route, status in counted if route == "<unmatched>"] == ["404"]
 
 
 def test_one_json_log_line_per_request_with_latency(client: TestClient,

@@ -43,7 +43,7 @@ def serve(tmp_path: Path, bundled_dir: Path) -> Iterator[tuple[subprocess.Popen[
     env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
     cmd = [sys.executable, "-c", "from app.cli import main; main()", "serve",
            "--port", str(port), "--db", str(tmp_path / "db.sqlite3"),
-           "--maps-dir", str(bundled_dir), "--model-dir", str(tmp_path)]
+           "--maps-dir", str(bundled_dir)]  # and the default model: a broken one stops it
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
     try:

@@ -1,33 +1,56 @@
-"""Operations: ``/healthz``, ``/readyz``, ``/metrics`` and ``/models``."""
+"""Operations: ``/healthz``, ``/readyz``, ``/metrics`` and ``/models``.
+
+``/healthz`` says the process answers; ``/readyz`` that it can plan: the model
+is loaded and the map store answers. Both take ``HEAD`` too, for probes.
+"""
 
 from __future__ import annotations
+
+import asyncio
 
 from fastapi import APIRouter, Response
 
 from app.service.deps import MetricsDep, PlannerDep, StateDep
+from app.service.logging import get_logger
 from app.service.metrics import CONTENT_TYPE
 from app.service.schemas import ErrorResponse, Health, ModelCard, Readiness
 
 router = APIRouter(tags=["ops"])
+log = get_logger("ops")
 
 
-@router.get("/healthz", response_model=Health, summary="The process is up")
+@router.head("/healthz", include_in_schema=False)
+@router.get("/healthz", response_model=Health, summary="The process is alive")
 async def healthz() -> Health:
     return Health()
 
 
+async def _store_answers(state: StateDep) -> bool:
+    if state.catalog is None:
+        return False
+    try:
+        await asyncio.to_thread(state.catalog.store.count)
+    except Exception as err:
+        log.error("readiness: the map store does not answer: %s", err,
+                  extra={"event": "not_ready"})
+        return False
+    return True
+
+
+@router.head("/readyz", include_in_schema=False)
 @router.get("/readyz", response_model=Readiness, response_model_exclude_none=True,
-            summary="Model and map store are loaded",
-            responses={503: {"model": Readiness, "description": "not ready yet, or failed"}})
+            summary="The service can plan: model loaded, map store answering",
+            responses={503: {"model": Readiness, "description": "not started, or store down"}})
 async def readyz(state: StateDep, response: Response) -> Readiness:
-    maps = state.catalog is not None
     model = state.planner is not None
+    maps = await _store_answers(state)
     if model and maps:
         return Readiness(status="ready", model=True, maps=True)
     response.status_code = 503
-    if state.load_error is not None:
-        return Readiness(status="failed", model=model, maps=maps, detail=state.load_error)
-    return Readiness(status="loading", model=model, maps=maps, detail="the model is loading")
+    if state.catalog is not None and not maps:
+        return Readiness(status="failed", model=model, maps=False,
+                         detail="the map store does not answer; see the logs")
+    return Readiness(status="loading", model=model, maps=maps, detail="the service is starting")
 
 
 @router.get("/metrics", response_class=Response, summary="Prometheus text format",

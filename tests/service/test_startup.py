@@ -1,0 +1,86 @@
+"""Fail fast: a model or map store that cannot open stops start-up, in one line, exit 3."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.service.main import create_app
+from app.service.settings import Settings
+from app.service.state import StartupFailed
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL_MODEL = ROOT / "model_store" / "edge-pointer"
+
+
+def start_up_error(settings: Settings) -> str:
+    """What start-up raised: the real model loader, no test double."""
+    with pytest.raises(StartupFailed) as err, TestClient(create_app(settings)):
+        pass
+    return str(err.value)
+
+
+def test_a_missing_default_model_names_the_pointer_and_the_setting(
+        make_settings: Callable[..., Settings], tmp_path: Path) -> None:
+    message = start_up_error(make_settings(model_dir=None, model_store=tmp_path / "empty"))
+    assert "NAVPLAN_MODEL_DIR" in message and str(tmp_path / "empty" / "default") in message
+    assert "\n" not in message
+
+
+def test_corrupt_weights_name_the_file_and_the_setting(
+        make_settings: Callable[..., Settings], tmp_path: Path) -> None:
+    if not SMALL_MODEL.is_dir():
+        pytest.skip(f"{SMALL_MODEL} is not in this checkout")
+    model = tmp_path / "broken-model"
+    shutil.copytree(SMALL_MODEL, model)
+    with (model / "weights.pt").open("r+b") as f:
+        f.seek(1000)
+        f.write(b"\x00garbage\x00")
+    message = start_up_error(make_settings(model_dir=model))
+    assert f"NAVPLAN_MODEL_DIR={model}" in message
+    assert str(model / "weights.pt") in message and "corrupted" in message
+
+
+def test_a_corrupt_database_names_the_setting(make_settings: Callable[..., Settings],
+                                              tmp_path: Path) -> None:
+    db = tmp_path / "not-a-db.sqlite3"
+    db.write_bytes(b"this is not an SQLite database at all, just text" * 100)
+    message = start_up_error(make_settings(db_path=db))
+    assert f"NAVPLAN_DB_PATH={db}" in message and "\n" not in message
+    assert db.read_bytes().startswith(b"this is not an SQLite")  # left as it was
+
+
+def _serve(env_overrides: dict[str, str], tmp_path: Path) -> subprocess.CompletedProcess[str]:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = int(s.getsockname()[1])
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
+    env.update({"NAVPLAN_PORT": str(port), "NAVPLAN_DB_PATH": str(tmp_path / "db.sqlite3"),
+                **env_overrides})
+    return subprocess.run([sys.executable, "-c", "from app.cli import main; main()", "serve"],
+                          env=env, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("case", ["model", "database"])
+def test_serve_exits_3_with_one_line_and_no_traceback(case: str, tmp_path: Path) -> None:
+    if case == "model":
+        overrides = {"NAVPLAN_MODEL_DIR": str(tmp_path / "no-such-model")}
+        needle = f"NAVPLAN_MODEL_DIR={tmp_path / 'no-such-model'}"
+    else:
+        (tmp_path / "db.sqlite3").write_text("not a database\n" * 200, encoding="utf-8")
+        overrides = {}
+        needle = f"NAVPLAN_DB_PATH={tmp_path / 'db.sqlite3'}"
+    done = _serve(overrides, tmp_path)
+    output = done.stdout + done.stderr
+    assert done.returncode == 3, output
+    assert "Traceback" not in output
+    naming = [line for line in output.splitlines() if needle in line]
+    assert len(naming) == 1, output
