@@ -1,7 +1,9 @@
 # navplan: the planning service with the default model and the bundled maps.
 #   docker build -t navplan .
-#   docker run -p 8000:8000 -v navplan-data:/data navplan
-FROM python:3.11-slim
+#   docker run -p 8000:8000 -v navplan-data:/data -e NAVPLAN_API_TOKEN=... navplan
+# It binds 0.0.0.0, so it refuses to start without NAVPLAN_API_TOKEN (writes to /maps
+# open to anyone) unless NAVPLAN_ALLOW_OPEN_WRITES=1 says that is meant.
+FROM python:3.11.14-slim-bookworm
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -19,7 +21,9 @@ COPY app ./app
 RUN pip install --no-cache-dir . && rm -rf build ./*.egg-info
 
 COPY maps ./maps
-COPY model_store ./model_store
+# Only the default model: model_store/default names its folder (tests check the two agree).
+COPY model_store/default ./model_store/default
+COPY model_store/edge-pointer-ensemble ./model_store/edge-pointer-ensemble
 
 RUN groupadd --system --gid 10001 navplan \
     && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent navplan \
@@ -38,6 +42,6 @@ EXPOSE 8000
 STOPSIGNAL SIGTERM
 
 HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
-    CMD ["python", "-c", "import os, sys, urllib.request; url = 'http://127.0.0.1:%s/healthz' % os.environ.get('NAVPLAN_PORT', '8000'); sys.exit(0 if urllib.request.urlopen(url, timeout=2).status == 200 else 1)"]
+    CMD ["python", "-c", "import os, sys, urllib.request; url = 'http://127.0.0.1:%s/readyz' % os.environ.get('NAVPLAN_PORT', '8000'); sys.exit(0 if urllib.request.urlopen(url, timeout=2).status == 200 else 1)"]
 
 CMD ["navplan", "serve"]

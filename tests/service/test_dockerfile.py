@@ -48,12 +48,23 @@ def image_env(tmp: Path, port: int) -> dict[str, str]:
 
 def test_base_image_torch_pin_and_non_root_user() -> None:
     ins = instructions()
-    assert ins[0] == ("FROM", "python:3.11-slim")
+    word, image = ins[0]
+    assert word == "FROM" and re.fullmatch(r"python:3\.11\.\d+-slim-\w+", image), image
     runs = [rest for word, rest in ins if word == "RUN"]
     assert "torch==2.13.0" in runs[0] and "whl/cpu" in runs[0]  # before anything else
     user = [rest for word, rest in ins if word == "USER"]
     assert user and not user[-1].startswith(("0", "root"))
-    assert any(word == "HEALTHCHECK" and "/healthz" in rest for word, rest in ins)
+    health = [rest for word, rest in ins if word == "HEALTHCHECK"]
+    assert len(health) == 1 and "/readyz" in health[0] and "/healthz" not in health[0]
+
+
+def test_only_the_default_models_folder_is_copied() -> None:
+    pointer = ROOT / "model_store" / "default"  # a file naming a folder beside it
+    default = pointer.read_text(encoding="utf-8").strip()
+    assert (pointer.parent / default).is_dir(), default
+    copied = {src for word, rest in instructions() if word == "COPY"
+              for src in rest.split()[:-1] if src.startswith("model_store")}
+    assert copied == {"model_store/default", f"model_store/{default}"}
 
 
 def test_hadolint_finds_nothing() -> None:
@@ -69,8 +80,24 @@ def test_every_copied_path_exists() -> None:
     for word, rest in instructions():
         if word == "COPY":
             *sources, _ = rest.split()
-            for src in sources:
+            for src in (s for s in sources if not s.startswith("--")):
                 assert (ROOT / src).exists(), f"Dockerfile copies {src}, which is missing"
+
+
+def test_the_image_refuses_open_writes_on_its_address(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
+    env.update(image_env(tmp_path, 8000))
+    env["NAVPLAN_HOST"] = next(re.findall(r"NAVPLAN_HOST=(\S+)", rest)[0]
+                               for word, rest in instructions()
+                               if word == "ENV" and "NAVPLAN_HOST=" in rest)
+    assert env["NAVPLAN_HOST"] == "0.0.0.0"
+    cmd = json.loads(next(rest for word, rest in instructions() if word == "CMD"))
+    done = subprocess.run([sys.executable, "-c", "from app.cli import main; main()", *cmd[1:]],
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "NAVPLAN_API_TOKEN" in done.stderr and "NAVPLAN_ALLOW_OPEN_WRITES=1" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "navplan.sqlite3").exists()  # refused before anything opened
 
 
 def test_image_command_serves_and_its_healthcheck_passes(tmp_path: Path) -> None:
