@@ -2,9 +2,13 @@
 
     .venv/bin/python benchmarks/service_bench.py                      # starts its own service
     .venv/bin/python benchmarks/service_bench.py --inference threads,batch
-    .venv/bin/python benchmarks/service_bench.py --inference batch --single-engine numpy,torch
+    .venv/bin/python benchmarks/service_bench.py --workers 1,2 --concurrency 32
+    .venv/bin/python benchmarks/service_bench.py --stores sqlite,postgres \
+        --database-url postgresql://postgres@127.0.0.1:5432/postgres
     .venv/bin/python benchmarks/service_bench.py --url http://127.0.0.1:8000
 
+Every option defaults to the service's own default (:class:`Settings`): one
+worker process, the SQLite store, batch inference, the NumPy single engine.
 It uploads the dataset's largest map (map20: 132 triplets) with PUT, sends
 /plan requests with that map's own instructions and starts from the dataset
 at concurrency 1, 8 and 32 (async httpx; each level bounded in requests and
@@ -17,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import itertools
 import json
 import os
 import signal
@@ -64,6 +69,8 @@ def pct(values: list[float], q: float) -> float:
 
 def workload(data_dir: Path, limit: int) -> list[tuple[str, str]]:
     """(start, instruction) pairs of the map, read from the dataset's split files."""
+    if not (data_dir / "dev.map").is_file():
+        raise SystemExit(f"service_bench: no dataset split files in {data_dir} (--data)")
     pairs: list[tuple[str, str]] = []
     for split in ("dev", "train"):
         maps = (data_dir / f"{split}.map").read_text(encoding="utf-8").splitlines()
@@ -83,43 +90,56 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+@dataclass(frozen=True)
+class Setup:
+    """One service configuration to start: NAVPLAN_* values and a label for the report."""
+
+    env: dict[str, str]
+    workers: int
+    label: str
+
+
+def _wait_ready(url: str, proc: subprocess.Popen[bytes], log: Path, workers: int) -> None:
+    """Until every worker logged that its model is ready (each loads its own)."""
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            tail = log.read_text(encoding="utf-8", errors="replace")[-2000:]
+            raise SystemExit(f"navplan serve exited during start-up ({proc.returncode}): {tail}")
+        ready = log.read_text(encoding="utf-8", errors="replace").count('"model_ready"')
+        if ready >= workers:
+            try:
+                if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
+                    return
+            except httpx.TransportError:
+                pass
+        time.sleep(0.2)
+    raise SystemExit("service not ready after 180 s")
+
+
 @contextmanager
-def service(inference: str, workers: int, model_dir: Path, threads: int,
-            single: str = "torch") -> Iterator[str]:
-    """``navplan serve`` on a free loopback port with a throwaway database."""
+def service(setup: Setup, model_dir: Path) -> Iterator[str]:
+    """``navplan serve`` on a free loopback port with a throwaway SQLite file (unless the
+    setup names a database URL); its JSON logs go to a file, read for readiness."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
-        env.update(NAVPLAN_INFERENCE=inference, NAVPLAN_WORKER_THREADS=str(workers),
-                   NAVPLAN_TORCH_THREADS=str(threads), NAVPLAN_LOG_LEVEL="warning",
-                   NAVPLAN_SINGLE_ENGINE=single)
+        env.update(setup.env, NAVPLAN_WORKERS=str(setup.workers), NAVPLAN_LOG_LEVEL="info")
         cmd = [sys.executable, "-c", "from app.cli import main; main()", "serve",
                "--port", str(port), "--db", str(Path(tmp) / "bench.sqlite3"),
                "--model-dir", str(model_dir)]
-        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+        log = Path(tmp) / "serve.log"
+        with log.open("wb") as out:
+            proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=out,
+                                    stderr=subprocess.STDOUT)
         url = f"http://127.0.0.1:{port}"
         try:
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline:
-                try:
-                    r = httpx.get(f"{url}/readyz", timeout=2)
-                    if r.status_code == 200:
-                        break
-                    if r.json().get("status") == "failed":
-                        raise SystemExit(f"service failed to load its model: {r.text}")
-                except httpx.TransportError:
-                    pass
-                if proc.poll() is not None:
-                    raise SystemExit("navplan serve exited during start-up")
-                time.sleep(0.2)
-            else:
-                raise SystemExit("service not ready after 120 s")
+            _wait_ready(url, proc, log, setup.workers)
             yield url
         finally:
             proc.send_signal(signal.SIGTERM)
             try:
-                proc.wait(30)
+                proc.wait(60)
             except subprocess.TimeoutExpired:
                 proc.kill()
 
@@ -141,7 +161,9 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
         nonlocal sent, errors
         limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
         async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30) as client:
-            await client.get("/healthz")
+            start, text = pairs[0]  # warms the worker this connection landed on
+            await client.post("/plan", json={"map_id": MAP_ID, "start": start,
+                                             "instruction": text})
             await ready.wait()
             while sent < max_requests and time.perf_counter() < t_end:
                 start, text = pairs[sent % len(pairs)]
@@ -156,7 +178,7 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
 
     ready = asyncio.Event()
     tasks = [asyncio.create_task(worker()) for _ in range(concurrency)]
-    await asyncio.sleep(0.5)  # every worker connected
+    await asyncio.sleep(2.0)  # every client connected and warm
     t0 = time.perf_counter()
     ready.set()
     await asyncio.gather(*tasks)
@@ -175,8 +197,8 @@ def model_folder(given: Path | None) -> Path:
         raise SystemExit(f"service_bench: {err}") from None
 
 
-def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, threads: int
-               ) -> tuple[list[float], float, str]:
+def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, threads: int,
+               data_dir: Path) -> tuple[list[float], float, str]:
     """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32)."""
     import torch
 
@@ -184,7 +206,7 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
 
     torch.set_num_threads(threads)
     translator = Translator.load(directory)
-    navmap = load_map(DEFAULT_DATA_DIR / "maps" / f"{MAP_ID}.json")
+    navmap = load_map(data_dir / "maps" / f"{MAP_ID}.json")
     for start, text in pairs:  # the same warm pass as the service gets
         translator.plan(navmap, start, text)
     lat = []
@@ -203,8 +225,8 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     return lat, per_s, f"{translator.name}@{translator.version} from {directory.name}"
 
 
-def upload(url: str, token: str | None) -> None:
-    doc = json.loads((DEFAULT_DATA_DIR / "maps" / f"{MAP_ID}.json").read_text(encoding="utf-8"))
+def upload(url: str, token: str | None, data_dir: Path) -> None:
+    doc = json.loads((data_dir / "maps" / f"{MAP_ID}.json").read_text(encoding="utf-8"))
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     r = httpx.put(f"{url}/maps/{MAP_ID}", json=doc, headers=headers, timeout=30)
     if r.status_code not in (200, 201):
@@ -224,46 +246,76 @@ def report(title: str, levels: list[Level], base_p50: float) -> None:
               f"{p50 / base_p50:>16.2f}x")
 
 
-def main() -> None:
+def _arguments() -> argparse.Namespace:
+    from app.service.settings import Settings
+
+    d = {name: f.default for name, f in Settings.model_fields.items()}  # the service's defaults
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--url", help="a running service (default: start one per mode)")
-    ap.add_argument("--inference", default="threads,batch",
-                    help="modes to compare when starting the service (comma-separated)")
-    ap.add_argument("--single-engine", default="torch",
+    ap.add_argument("--url", help="a running service (default: start one per setup)")
+    ap.add_argument("--inference", default=d["inference"],
+                    help="modes to compare when starting the service (comma-separated: "
+                    "threads,batch)")
+    ap.add_argument("--single-engine", default=d["single_engine"],
                     help="engines for lone requests to compare (comma-separated: numpy,torch)")
-    ap.add_argument("--worker-threads", type=int, default=2)
-    ap.add_argument("--torch-threads", type=int, default=1)
+    ap.add_argument("--workers", default=str(d["workers"]),
+                    help="server process counts to compare (comma-separated: 1,2)")
+    ap.add_argument("--stores", default="sqlite",
+                    help="map stores to compare (comma-separated: sqlite,postgres)")
+    ap.add_argument("--database-url", help="PostgreSQL for --stores postgres")
+    ap.add_argument("--worker-threads", type=int, default=d["worker_threads"])
+    ap.add_argument("--torch-threads", type=int, default=d["torch_threads"])
     ap.add_argument("--concurrency", default="1,8,32")
     ap.add_argument("--requests", type=int, default=400, help="most requests per level")
     ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
     ap.add_argument("--model-dir", type=Path, help="default: the one model_store/default names")
     args = ap.parse_args()
+    if "postgres" in args.stores.split(",") and not args.database_url:
+        ap.error("--stores postgres needs --database-url postgresql://...")
+    return args
+
+
+def setups(args: argparse.Namespace) -> list[Setup]:
+    """Every combination of the compared options, each a service to start."""
+    found = []
+    for mode, single, workers, store in itertools.product(
+            args.inference.split(","), args.single_engine.split(","),
+            [int(w) for w in args.workers.split(",")], args.stores.split(",")):
+        env = {"NAVPLAN_INFERENCE": mode, "NAVPLAN_SINGLE_ENGINE": single,
+               "NAVPLAN_WORKER_THREADS": str(args.worker_threads),
+               "NAVPLAN_TORCH_THREADS": str(args.torch_threads)}
+        if store == "postgres":
+            env["NAVPLAN_DATABASE_URL"] = args.database_url
+        label = (f"inference={mode}, single_engine={single}, {workers} worker "
+                 f"process{'es' if workers > 1 else ''}, {store} store, "
+                 f"{args.worker_threads} worker threads, {args.torch_threads} torch threads")
+        found.append(Setup(env, workers, label))
+    return found
+
+
+def main() -> None:
+    args = _arguments()
     pairs = workload(args.data, 2000)
     levels = [int(c) for c in args.concurrency.split(",")]
 
     directory = model_folder(args.model_dir)
     lat, batch_rate, model = in_process(pairs, min(args.requests, 300), directory,
-                                        args.torch_threads)
+                                        args.torch_threads, args.data)
     base = statistics.median(lat)
     print(f"model {model}; {len(pairs)} (start, instruction) pairs on {MAP_ID}")
     print(f"in-process translator.plan: p50 {base:.2f} ms, p99 {pct(lat, 99):.2f} ms "
           f"({1000 / base:.0f} plans/s one at a time); plan_batch(32): {batch_rate:.0f} plans/s")
 
     token = os.environ.get("NAVPLAN_API_TOKEN")
-    targets = [("given service", "", args.url)] if args.url else \
-        [(mode, single, None) for mode in args.inference.split(",")
-         for single in args.single_engine.split(",")]
-    for mode, single, url in targets:
-        ctx = (service(mode, args.worker_threads, directory, args.torch_threads, single)
-               if url is None else _given(url))
+    targets: list[tuple[str, Setup | None]] = (
+        [(args.url, None)] if args.url else [(s.label, s) for s in setups(args)])
+    for label, setup in targets:
+        ctx = service(setup, directory) if setup is not None else _given(label)
         with ctx as live:
-            upload(live, token)
+            upload(live, token, args.data)
             results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
                        for c in levels]
-        label = f"{mode}, single_engine={single}" if url is None else url
-        report(f"HTTP /plan, inference={label}, {args.worker_threads} worker threads, "
-               f"{args.torch_threads} torch threads", results, base)
+        report(f"HTTP /plan, {label}", results, base)
 
 
 @contextmanager
