@@ -1,14 +1,15 @@
 """Load the planning service over loopback and report /plan throughput and latency.
 
     .venv/bin/python benchmarks/service_bench.py                      # starts its own service
-    .venv/bin/python benchmarks/service_bench.py --inference threads,batch
+    .venv/bin/python benchmarks/service_bench.py --compare inference=threads,batch
     .venv/bin/python benchmarks/service_bench.py --workers 1,2 --concurrency 32
     .venv/bin/python benchmarks/service_bench.py --stores sqlite,postgres \
         --database-url postgresql://postgres@127.0.0.1:5432/postgres
     .venv/bin/python benchmarks/service_bench.py --url http://127.0.0.1:8000
 
-Every option defaults to the service's own default (:class:`Settings`): one
-worker process, the SQLite store, batch inference, the NumPy single engine.
+The service runs on its own defaults (:class:`Settings`: one worker process,
+the SQLite store, ...) except for what ``--workers``, ``--stores`` and
+``--compare`` set; the report prints the defaults that shape throughput.
 It uploads the dataset's largest map (map20: 132 triplets) with PUT, sends
 /plan requests with that map's own instructions and starts from the dataset
 at concurrency 1, 8 and 32 (async httpx; each level bounded in requests and
@@ -43,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
 from app.maps.validate import load_map  # noqa: E402
+from app.service.settings import Settings  # noqa: E402
 
 MAP_ID = "map20"
 
@@ -188,7 +190,6 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
 
 def model_folder(given: Path | None) -> Path:
     from app.service.inference import ModelNotFound, resolve_model_dir
-    from app.service.settings import Settings
 
     s = Settings()
     try:
@@ -247,23 +248,16 @@ def report(title: str, levels: list[Level], base_p50: float) -> None:
 
 
 def _arguments() -> argparse.Namespace:
-    from app.service.settings import Settings
-
-    d = {name: f.default for name, f in Settings.model_fields.items()}  # the service's defaults
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--url", help="a running service (default: start one per setup)")
-    ap.add_argument("--inference", default=d["inference"],
-                    help="modes to compare when starting the service (comma-separated: "
-                    "threads,batch)")
-    ap.add_argument("--single-engine", default=d["single_engine"],
-                    help="engines for lone requests to compare (comma-separated: numpy,torch)")
-    ap.add_argument("--workers", default=str(d["workers"]),
+    ap.add_argument("--workers", default="1",
                     help="server process counts to compare (comma-separated: 1,2)")
     ap.add_argument("--stores", default="sqlite",
                     help="map stores to compare (comma-separated: sqlite,postgres)")
     ap.add_argument("--database-url", help="PostgreSQL for --stores postgres")
-    ap.add_argument("--worker-threads", type=int, default=d["worker_threads"])
-    ap.add_argument("--torch-threads", type=int, default=d["torch_threads"])
+    ap.add_argument("--compare", action="append", default=[], metavar="SETTING=V1,V2",
+                    help="a service setting to compare, by its Settings name (repeatable): "
+                    "inference=threads,batch")
     ap.add_argument("--concurrency", default="1,8,32")
     ap.add_argument("--requests", type=int, default=400, help="most requests per level")
     ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
@@ -272,25 +266,40 @@ def _arguments() -> argparse.Namespace:
     args = ap.parse_args()
     if "postgres" in args.stores.split(",") and not args.database_url:
         ap.error("--stores postgres needs --database-url postgresql://...")
+    args.compared = {}
+    for item in args.compare:
+        name, _, values = item.partition("=")
+        if name not in Settings.model_fields or not values:
+            ap.error(f"--compare {item!r}: want SETTING=V1,V2 with a setting of "
+                     f"{', '.join(Settings.model_fields)}")
+        args.compared[name] = values.split(",")
     return args
 
 
 def setups(args: argparse.Namespace) -> list[Setup]:
-    """Every combination of the compared options, each a service to start."""
+    """Every combination of the compared options, each a service to start. What is not
+    compared is left unset, so that the service runs on its own defaults."""
     found = []
-    for mode, single, workers, store in itertools.product(
-            args.inference.split(","), args.single_engine.split(","),
-            [int(w) for w in args.workers.split(",")], args.stores.split(",")):
-        env = {"NAVPLAN_INFERENCE": mode, "NAVPLAN_SINGLE_ENGINE": single,
-               "NAVPLAN_WORKER_THREADS": str(args.worker_threads),
-               "NAVPLAN_TORCH_THREADS": str(args.torch_threads)}
+    names = list(args.compared)
+    for workers, store, *values in itertools.product(
+            [int(w) for w in args.workers.split(",")], args.stores.split(","),
+            *args.compared.values()):
+        env = {f"NAVPLAN_{n.upper()}": v for n, v in zip(names, values, strict=True)}
         if store == "postgres":
             env["NAVPLAN_DATABASE_URL"] = args.database_url
-        label = (f"inference={mode}, single_engine={single}, {workers} worker "
-                 f"process{'es' if workers > 1 else ''}, {store} store, "
-                 f"{args.worker_threads} worker threads, {args.torch_threads} torch threads")
+        chosen = "".join(f", {n}={v}" for n, v in zip(names, values, strict=True))
+        label = (f"{workers} worker process{'es' if workers > 1 else ''}, {store} store"
+                 f"{chosen}; {_defaults(set(names))}")
         found.append(Setup(env, workers, label))
     return found
+
+
+def _defaults(skip: set[str]) -> str:
+    """The service's defaults that shape throughput, as the report prints them."""
+    shown = ("inference", "engine", "single_engine", "worker_threads", "torch_threads",
+             "max_batch_size")
+    return "defaults: " + ", ".join(f"{n}={f.default}" for n, f in Settings.model_fields.items()
+                                    if n in shown and n not in skip)
 
 
 def main() -> None:
@@ -300,7 +309,7 @@ def main() -> None:
 
     directory = model_folder(args.model_dir)
     lat, batch_rate, model = in_process(pairs, min(args.requests, 300), directory,
-                                        args.torch_threads, args.data)
+                                        Settings().torch_threads, args.data)
     base = statistics.median(lat)
     print(f"model {model}; {len(pairs)} (start, instruction) pairs on {MAP_ID}")
     print(f"in-process translator.plan: p50 {base:.2f} ms, p99 {pct(lat, 99):.2f} ms "
