@@ -35,33 +35,25 @@ $(PRETRAINED): $(STAMP)
 table3: $(PRETRAINED)
 	$(BIN)/navplan table3
 
-# Seeds 1 and 2 of the held-out-maps runs that the unseen-map comparison rests on, of the
-# default's full runs, and of every paper row; then the report again, over every record.
-SEED_ROWS := --rows edge-pointer-wordpiece --rows edge-pointer-averaged \
-	--rows edge-pointer-routes --rows edge-pointer-routes-averaged --rows edge-pointer \
-	--rows ours-mask-ordered
-# The paper's rows, the cheapest first after its best row.
-PAPER_ROWS := --rows ours-mask-ordered --rows ablation-mask --rows ablation --rows baseline \
-	--rows ours-mask --rows ours-nomask-ordered --rows ours-nomask
+# Seeds 1 and 2 of the runs whose comparisons need a spread: each row says which of its
+# runs (app/experiments/rows.py, seed_kinds), gathered in the groups seeds-heldout and
+# seeds-full; then the report again, over every record.
 table3-seeds: $(PRETRAINED)
-	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(SEED_ROWS) --kinds heldout --out runs/seeds.md
-	$(BIN)/navplan table3 --seeds 1 --seeds 2 --rows edge-pointer-wordpiece \
-		--rows edge-pointer-averaged --kinds full --out runs/seeds-full.md
-	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(PAPER_ROWS) --kinds full \
-		--out runs/seeds-paper-full.md
-	$(BIN)/navplan table3 --seeds 1 --seeds 2 $(PAPER_ROWS) --kinds heldout \
-		--out runs/seeds-paper-heldout.md
+	$(BIN)/navplan table3 --seeds 1 --seeds 2 --group seeds-heldout --kinds heldout \
+		--out runs/seeds-heldout.md
+	$(BIN)/navplan table3 --seeds 1 --seeds 2 --group seeds-full --kinds full \
+		--out runs/seeds-full.md
 	$(BIN)/navplan table3 --report-only
 
-# The default model: the three full runs of the default's row (seeds 0-2, from make table3 and
+# The default model: the full runs the ensemble row joins (seeds 0-2, from make table3 and
 # make table3-seeds) as one ensemble; and the same of their held-out-maps runs, scored on the
 # maps they never saw and on dev without them.
-RUNS := runs/table3/edge-pointer-wordpiece
+DEFAULT := edge-pointer-ensemble
+members = $(shell $(BIN)/navplan table3 --rows $(DEFAULT) --kinds $(1) --list-runs)
 ensemble: $(STAMP)
-	$(BIN)/navplan ensemble $(RUNS)/s0/full $(RUNS)/s1/full $(RUNS)/s2/full \
-		--out model_store/edge-pointer-ensemble
-	$(BIN)/navplan ensemble $(RUNS)/s0/heldout $(RUNS)/s1/heldout $(RUNS)/s2/heldout \
-		--out runs/ensemble/heldout --data runs/data/heldout --split heldout --split dev
+	$(BIN)/navplan ensemble $(call members,full) --out model_store/$(DEFAULT)
+	$(BIN)/navplan ensemble $(call members,heldout) --out runs/ensemble/heldout \
+		--data runs/data/heldout --split heldout --split dev
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/translator_speed.py

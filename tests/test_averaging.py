@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -10,8 +11,8 @@ import torch
 from test_translator_config import _two_map_data
 from translator_fixture import tiny_table3
 
+from app.experiments import rows, table3
 from app.experiments.table3 import run_table3
-from app.translator import config
 from app.translator.store.folder import load_model
 from app.translator.training.averaging import AVERAGED, RECORD, load_averaged_run, mean_state
 from app.translator.training.train import RunMismatch
@@ -21,9 +22,8 @@ ROWS = ("edge-pointer-wordpiece", "edge-pointer-averaged")
 
 @pytest.fixture
 def learned_vectors(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The two rows with learned word vectors: the word-piece table is an optional extra."""
-    for row in ROWS:
-        monkeypatch.delitem(config.ROW_EMBEDDINGS, row)
+    """The rows with learned word vectors: the word-piece table is an optional extra."""
+    monkeypatch.setattr(table3, "row", lambda name: replace(rows.row(name), embeddings=None))
 
 
 def test_mean_state_refuses_weights_of_another_model() -> None:

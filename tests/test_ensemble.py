@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from app.lite.translator import LiteTranslator, split_members
 from test_translator_config import _two_map_data
 from translator_fixture import (
     fixture_data,
@@ -22,17 +24,17 @@ from typer.testing import CliRunner
 
 from app.cli import app as cli
 from app.data.dataset import load_split
+from app.experiments import rows, table3
 from app.experiments.table3 import run_table3
-from app.lite.translator import LiteTranslator, split_members
-from app.translator import config
 from app.translator.api import Translator
 from app.translator.config import TrainConfig
 from app.translator.errors import ModelBuildError, ModelStoreError
 from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
-from app.translator.models.ensemble import EnsembleModel, ensemble_of, load_member
+from app.translator.models.ensemble import EnsembleModel
 from app.translator.store.files import CONTENT_FILES, sha256
 from app.translator.store.folder import load_model, save_model
+from app.translator.training.members import ensemble_of, load_member
 
 ROW = "edge-pointer-routes"  # cf runs and the route memory: every part of the step
 
@@ -84,7 +86,7 @@ def test_each_step_takes_the_mean_of_the_members_log_probabilities(tmp_path: Pat
     batch = fz.batch([(maps[ex.map_id], ex.start, ex.instruction) for ex in examples])
     prev = torch.zeros(batch.size, dtype=torch.long)
     with torch.no_grad():
-        states = [m._start(batch, None) for m in members]
+        states = [m.initial_state(batch) for m in members]
         merged = {f"{i}:{k}": v for i, s in enumerate(states) for k, v in s.items()}
         logits, _, _ = ensemble.step(merged, prev)
         own = [torch.log_softmax(m.step(s, prev)[0], -1) for m, s in zip(members, states,
@@ -211,11 +213,11 @@ def test_ensemble_command_needs_two_members_and_refuses_an_ensemble(tmp_path: Pa
 
 def test_the_ensemble_row_joins_three_seeds_and_reports_one_model(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    for row in ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-ensemble"):
-        monkeypatch.delitem(config.ROW_EMBEDDINGS, row, raising=False)  # learned vectors
+    monkeypatch.setattr(table3, "row",  # learned vectors: the word-piece table is an extra
+                        lambda name: replace(rows.row(name), embeddings=None))
     data = _two_map_data(tmp_path / "data")
-    rows = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-ensemble")
-    plan = tiny_table3(tmp_path, data, rows, max_epochs=2)
+    names = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-ensemble")
+    plan = tiny_table3(tmp_path, data, names, max_epochs=2)
     lines: list[str] = []
     text = run_table3(plan, log=lines.append).read_text()
     runs = plan.runs_dir / "table3"

@@ -6,10 +6,15 @@ import json
 import shutil
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from test_translator_config import _two_map_data
 from translator_fixture import SMALL, TINY_TRAIN
+from typer.testing import CliRunner
 
+from app.cli import app as cli
+from app.experiments.results import write_results
+from app.experiments.rows import group
 from app.experiments.table3 import Table3, run_table3
 from app.translator.store.folder import load_model
 
@@ -59,3 +64,58 @@ def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:
     summary = next(line for line in text.splitlines() if line.startswith("| `ablation` |"))
     dev, seen, unseen = summary.split(" | ")[1:4]
     assert "±" not in dev and "±" in seen and "±" in unseen
+
+
+def _record(row: str) -> dict[str, Any]:
+    scores = {"headline": {"EM": 70.0, "F1": 90.0, "ED": 0.5, "GM": 75.0}, "invalid": 0.0,
+              "cf_counts_only": 12.5}
+    return {"row": row, "seed": 0, "kind": "heldout", "best_epoch": 3, "epochs": 5,
+            "wall_seconds": 60.0, "epoch_seconds": [12.0] * 5,
+            "splits": {"dev": scores, "heldout": scores}}
+
+
+def test_retired_rows_are_shown_as_historical_and_the_findings_are_kept(tmp_path: Path
+                                                                        ) -> None:
+    whole = Table3(data_dir=tmp_path, runs_dir=tmp_path / "runs",
+                   results=tmp_path / "docs" / "results.md", store_dir=tmp_path / "store")
+    assert whole.whole and "edge-pointer-countatt" in whole.report_rows
+    some = replace(whole, rows=("ablation", "edge-pointer-wordpiece"))
+    assert some.report_rows == ("ablation", "edge-pointer-wordpiece")  # no history then
+    assert whole.model_dir("ablation") == tmp_path / "store" / "ablation"
+    assert whole.model_dir("edge-pointer") == tmp_path / "edge-pointer"
+    whole.results.parent.mkdir(parents=True)
+    whole.results.write_text("# old report\n\n## Findings\n\nWritten by hand.\n")
+    docs = [_record("edge-pointer-countatt"), _record("edge-pointer-wordpiece")]
+    empty: tuple[list[Any], dict[str, Any]] = ([], {})
+    text = write_results(whole, docs, ["map1"], {"train": empty, "dev": empty},
+                         figures=False).read_text()
+    assert "# old report" not in text and text.endswith("## Findings\n\nWritten by hand.\n")
+    assert "| `edge-pointer-countatt` (historical) |" in text
+    assert "*Historical*: `edge-pointer-countatt` was tried and not kept (see *Tried" in text
+    assert "the run count's own word attention (historical) †" in text
+    assert "| edge-pointer-countatt (historical) | heldout | 0 | 5 | 3 |" in text
+    assert "edge-pointer-countloss" not in text  # no record of it here
+    unfinished = next(line for line in text.splitlines() if line.startswith("Rows not finished"))
+    assert "baseline" in unfinished and "countatt" not in unfinished
+    again = write_results(whole, docs, ["map1"], {"train": empty, "dev": empty}, figures=False)
+    assert again.read_text() == text  # the hand-written part is kept once, not twice
+
+
+def test_the_command_lists_a_group_and_the_runs_an_ensemble_joins(tmp_path: Path) -> None:
+    run = CliRunner().invoke
+    listed = run(cli, ["table3", "--group", "seeds-full", "--list-rows"])
+    assert listed.exit_code == 0 and listed.output.split() == list(group("seeds-full"))
+    runs = run(cli, ["table3", "--rows", "edge-pointer-ensemble", "--kinds", "full",
+                     "--runs", str(tmp_path), "--list-runs"])
+    assert runs.exit_code == 0
+    assert runs.output.split() == [str(tmp_path / "table3" / "edge-pointer-wordpiece" / f"s{s}"
+                                       / "full") for s in (0, 1, 2)]
+    seeds = run(cli, ["table3", "--rows", "ablation", "--seeds", "1", "--seeds", "2",
+                      "--runs", str(tmp_path), "--list-runs"])
+    assert len(seeds.output.split()) == 4  # two seeds, full and heldout
+    both = run(cli, ["table3", "--group", "paper", "--rows", "ablation", "--list-rows"])
+    assert both.exit_code == 2 and "not both" in both.output
+    retired = run(cli, ["table3", "--rows", "edge-pointer-countloss", "--list-rows"])
+    assert retired.exit_code == 2 and "was tried and taken out" in retired.output
+    unknown = run(cli, ["table3", "--group", "best", "--list-rows"])
+    assert unknown.exit_code == 2 and "unknown row group 'best'" in unknown.output

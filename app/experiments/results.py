@@ -6,9 +6,11 @@ import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from app.data.dataset import Example
+from app.experiments.plan import Table3, shown_path
+from app.experiments.rows import RETIRED, ROWS
 from app.maps.schema import NavMap
 from app.report import (
     PAPER_TABLE3,
@@ -19,17 +21,14 @@ from app.report import (
     position_accuracy_plot,
     results_markdown,
 )
-from app.translator.config import ROW_TITLES, ROWS, row_averaged, row_ensemble, row_runs
 from app.translator.store.files import is_model_folder
 
-if TYPE_CHECKING:
-    from app.experiments.table3 import Table3
-
-__all__ = ["shown_path", "write_results"]
+__all__ = ["write_results"]
 
 Data = tuple[list[Example], dict[str, NavMap]]
 SPLITS = (("full", "dev", "dev"), ("heldout", "dev", "seen maps"),
           ("heldout", "heldout", "unseen maps"))
+FINDINGS = "## Findings"  # the heading of the hand-written part of the report, kept as is
 HEATMAP_ROWS = ("ours-mask-ordered", "ours-mask", "ours-nomask-ordered", "ours-nomask",
                 "edge-pointer")
 
@@ -41,8 +40,31 @@ def _paper_key(row: str) -> str | None:
 
 
 def _uses_map(row: str) -> bool:
-    c = ROWS[row]
-    return c.use_graph or c.mask or c.verify_dfs
+    return RETIRED[row].uses_map if row in RETIRED else ROWS[row].uses_map
+
+
+def _label(row: str) -> str:
+    """A row's name in the report's tables: a retired row's marked historical."""
+    return f"{row} (historical)" if row in RETIRED else row
+
+
+def _title(row: str) -> str:
+    return f"{RETIRED[row].title} (historical)" if row in RETIRED else ROWS[row].title
+
+
+def _historical(docs: Sequence[dict[str, Any]], rows: Sequence[str], *, findings: bool
+                ) -> list[str]:
+    """A note on the retired rows whose records the report shows; ``findings``: the report
+    keeps hand-written findings, which tell what was tried."""
+    shown = [r for r in rows if r in RETIRED and any(d["row"] == r for d in docs)]
+    if not shown:
+        return []
+    names = " and ".join(f"`{r}`" for r in shown)
+    one = len(shown) == 1
+    see = " (see *Tried, and not kept* under Findings)" if findings else ""
+    return [f"*Historical*: {names} {'was' if one else 'were'} tried and not kept{see}; the "
+            f"{'row is' if one else 'rows are'} gone from the code, and "
+            f"{'its' if one else 'their'} records are kept here as a history.", ""]
 
 
 def _headlines(docs: Sequence[dict[str, Any]], row: str, kind: str, split: str
@@ -58,7 +80,7 @@ def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
         for kind, split, label in SPLITS:
             runs = _headlines(docs, row, kind, split)
             if runs:
-                out.append(ResultRow(ROW_TITLES[row], label, runs,
+                out.append(ResultRow(_title(row), label, runs,
                                      paper=_paper_key(row), uses_map=_uses_map(row)))
     return results_markdown(out) if out else "_No finished runs yet._\n"
 
@@ -74,7 +96,7 @@ def _summary(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
             cells.append(" / ".join(format_mean_std([float(r[m]) for r in runs])
                                     for m in ("EM", "F1", "ED", "GM")) if runs else "–")
         if any(c != "–" for c in cells):
-            lines.append(f"| `{row}` | " + " | ".join(cells) + " |")
+            lines.append(f"| `{row}`{_label(row)[len(row):]} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -96,7 +118,8 @@ def _times(plan: Table3, docs: Sequence[dict[str, Any]], rows: Sequence[str]) ->
         for d in sorted((d for d in docs if d["row"] == row), key=lambda d: (d["kind"], d["seed"])):
             per = d["epoch_seconds"]
             wall = d.get("wall_seconds")
-            lines.append(f"| {row} | {d['kind']} | {d['seed']} | {d.get('epochs') or '–'} | "
+            lines.append(f"| {_label(row)} | {d['kind']} | {d['seed']} | "
+                         f"{d.get('epochs') or '–'} | "
                          f"{d.get('best_epoch') or '–'} | "
                          f"{'–' if wall is None else f'{wall / 60:.1f}'} | "
                          f"{_cpu_minutes(plan, d)} | "
@@ -188,37 +211,57 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
             "attended triplets.")
 
 
-def shown_path(path: Path) -> str:
-    """A path as the report shows it: relative to the working directory when inside it."""
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
-
-
 def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
                   full: dict[str, Data], *, figures: bool = True) -> Path:
     """Rewrite the report; ``figures`` False keeps the PNGs from the last call."""
     out = plan.results
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = [r for r in ROWS if r in plan.rows]
-    missing = [r for r in rows if not any(d["row"] == r for d in docs)]
-    fig_pos = out.parent / "position_accuracy.png"
-    full_dev = {d["row"]: d["splits"]["dev"]["by_position"] for d in docs
-                if d["kind"] == "full" and d["seed"] == 0}
-    drawn = fig_pos.exists() and not figures
-    if full_dev and figures:
-        try:
-            small_dev = len(full["dev"][0]) < 200
-            position_accuracy_plot(full_dev, fig_pos, min_count=1 if small_dev else 20)
-            drawn = True
-        except ReportError:  # too few plans per position (tiny data sets)
-            pass
-    heat_png = out.parent / "attention.png"
-    heat = _heatmap(plan, full, heat_png) if full_dev and figures else None
-    if heat is None and not figures and heat_png.exists():
-        heat = f"![decoder attention]({heat_png.name})"
-    text = [
+    rows = plan.report_rows
+    missing = [r for r in rows if r in ROWS and not any(d["row"] == r for d in docs)]
+    fig_pos, heat = _figures(plan, docs, full, figures)
+    kept = _hand_written(out)
+    text = [*_header(plan, docs, held, full),
+            "## Summary", "", *_summary(docs, rows), "",
+            *_historical(docs, rows, findings=bool(kept)),
+            "## Beside the paper", "",
+            _table(docs, rows), ]
+    if missing:
+        text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
+    running = _in_progress(plan)
+    if running:
+        text += ["Runs in progress (resumed by the same command):", "", *running, ""]
+    text += ["## Plans that cannot run, and plans wrong only in their cf counts (%)", "",
+             "*cf counts only*: wrong plans that are right once every run of `cf` counts as "
+             "one, that is, wrong only in how many corridor steps a run takes.", "",
+             "| row | run | cannot run: dev | cannot run: held-out maps | cf counts only: dev "
+             "| cf counts only: held-out maps |", "|---|---|---|---|---|---|", *_shares(docs),
+             "",
+             "## Run times", "",
+             "Wall time on the 2-core CPU, where two to four runs (`--kinds`, `--rows`) "
+             "shared the two cores, one thread each; CPU time is what the run itself "
+             "used." + "".join(_not_timed(rows)), "",
+             *_times(plan, docs, [r for r in rows if r in RETIRED
+                                  or not (ROWS[r].averaged or ROWS[r].ensemble)]), "",
+             *_rebuilt(docs),
+             "## Decoder attention", "", heat or "_No graph row finished yet._", "",
+             "## Error analysis", "", *_errors(docs, rows, fig_pos), ""]
+    out.write_text("\n".join(text) + (f"\n{kept}" if kept else ""), encoding="utf-8")
+    return out
+
+
+def _hand_written(report: Path) -> str:
+    """The report's hand-written part (from ``FINDINGS`` to the end), kept on rewrite."""
+    if not report.exists():
+        return ""
+    text = report.read_text(encoding="utf-8")
+    at = text.find(f"\n{FINDINGS}\n")
+    return text[at + 1:] if at >= 0 else ""
+
+
+def _header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
+            full: dict[str, Data]) -> list[str]:
+    """The report's title, the command that wrote it, and what its columns mean."""
+    return [
         "# Table 3 reproduction", "",
         f"Written by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
         f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU"
@@ -238,47 +281,50 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         *_ensemble_note(docs),
         "- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
         "end at (a behavior plan that fits several places on these place-level maps scores 0).",
-        "",
-        "## Summary", "", *_summary(docs, rows), "",
-        "## Beside the paper", "",
-        _table(docs, rows), ]
-    if missing:
-        text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
-    running = _in_progress(plan)
-    if running:
-        text += ["Runs in progress (resumed by the same command):", "", *running, ""]
+        ""]
+
+
+def _figures(plan: Table3, docs: Sequence[dict[str, Any]], full: dict[str, Data],
+             figures: bool) -> tuple[Path | None, str | None]:
+    """The position plot (its path, None when there is none) and the attention heatmap
+    (its Markdown); ``figures`` False keeps the PNGs of the last call."""
+    out = plan.results
+    fig_pos = out.parent / "position_accuracy.png"
+    full_dev = {d["row"]: d["splits"]["dev"]["by_position"] for d in docs
+                if d["kind"] == "full" and d["seed"] == 0}
+    drawn = fig_pos.exists() and not figures
+    if full_dev and figures:
+        try:
+            small_dev = len(full["dev"][0]) < 200
+            position_accuracy_plot(full_dev, fig_pos, min_count=1 if small_dev else 20)
+            drawn = True
+        except ReportError:  # too few plans per position (tiny data sets)
+            pass
+    heat_png = out.parent / "attention.png"
+    heat = _heatmap(plan, full, heat_png) if full_dev and figures else None
+    if heat is None and not figures and heat_png.exists():
+        heat = f"![decoder attention]({heat_png.name})"
+    return (fig_pos if drawn else None), heat
+
+
+def _shares(docs: Sequence[dict[str, Any]]) -> list[str]:
+    """Per seed-0 run: the shares of plans that cannot run and wrong only in cf counts."""
     def share(d: dict[str, Any], split: str, key: str) -> str:
         value = d["splits"].get(split, {}).get(key)
         return "–" if value is None else f"{value:.2f}"
 
-    shares = [f"| {d['row']} | {d['kind']} | " + " | ".join(
+    return sorted(f"| {_label(d['row'])} | {d['kind']} | " + " | ".join(
         share(d, s, k) for k in ("invalid", "cf_counts_only") for s in ("dev", "heldout"))
-        + " |" for d in docs if d["seed"] == 0]
-    text += ["## Plans that cannot run, and plans wrong only in their cf counts (%)", "",
-             "*cf counts only*: wrong plans that are right once every run of `cf` counts as "
-             "one, that is, wrong only in how many corridor steps a run takes.", "",
-             "| row | run | cannot run: dev | cannot run: held-out maps | cf counts only: dev "
-             "| cf counts only: held-out maps |", "|---|---|---|---|---|---|", *sorted(shares),
-             "",
-             "## Run times", "",
-             "Wall time on the 2-core CPU, where two to four runs (`--kinds`, `--rows`) "
-             "shared the two cores, one thread each; CPU time is what the run itself "
-             "used." + "".join(_not_timed(rows)), "",
-             *_times(plan, docs, [r for r in rows
-                                  if not row_averaged(r) and not row_ensemble(r)]), "",
-             *_rebuilt(docs),
-             "## Decoder attention", "", heat or "_No graph row finished yet._", "",
-             "## Error analysis", "", *_errors(docs, rows, fig_pos if drawn else None), ""]
-    out.write_text("\n".join(text), encoding="utf-8")
-    return out
+        + " |" for d in docs if d["seed"] == 0)
 
 
 def _not_timed(rows: Sequence[str]) -> list[str]:
     """Why the rows that train nothing of their own have no run times."""
-    notes = [f" `{r}` reuses the runs of `{row_runs(r)}`, so it is not listed."
-             for r in rows if row_averaged(r)]
-    return notes + [f" `{r}` joins runs of `{spec[0]}` (listed under that row), so it is not "
-                    "listed." for r in rows if (spec := row_ensemble(r))]
+    kept = [ROWS[r] for r in rows if r in ROWS]
+    notes = [f" `{r.name}` reuses the runs of `{r.runs}`, so it is not listed."
+             for r in kept if r.averaged]
+    return notes + [f" `{r.name}` joins runs of `{r.members}` (listed under that row), so it "
+                    "is not listed." for r in kept if r.members]
 
 
 def _ensemble_note(docs: Sequence[dict[str, Any]]) -> list[str]:
@@ -286,7 +332,8 @@ def _ensemble_note(docs: Sequence[dict[str, Any]]) -> list[str]:
     seen: dict[str, dict[str, Any]] = {d["row"]: d["members"] for d in docs if "members" in d}
     return [f"- `{row}` is one model, not a mean over seeds: the runs of `{m['row']}` with "
             f"seeds {', '.join(map(str, m['seeds']))} planning together "
-            "(an ensemble), so its cells carry no ±." for row, m in seen.items()]
+            "(see [translator.md](translator.md)), so its cells carry no ±."
+            for row, m in seen.items()]
 
 
 def _extra_seeds(docs: Sequence[dict[str, Any]]) -> list[tuple[list[int], tuple[str, ...], str]]:

@@ -22,69 +22,24 @@ import random
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from app.data.dataset import Example, load_split, write_split
+from app.experiments.plan import Table3, shown_path
+from app.experiments.results import write_results
+from app.experiments.rows import ROW_ORDER, ROWS, row
 from app.maps.schema import NavMap
-from app.translator.config import (
-    ROW_TITLES,
-    ROWS,
-    ModelConfig,
-    TrainConfig,
-    row_averaged,
-    row_config,
-    row_embeddings,
-    row_ensemble,
-    row_runs,
-    row_train_config,
-)
+from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.evaluate import evaluate_items
 from app.translator.store.files import is_model_folder
 from app.translator.store.folder import load_model, save_model
 from app.translator.training.averaging import finish_run
+from app.translator.training.members import ensemble_card, ensemble_of, load_member
 from app.translator.training.train import train_run
 
-__all__ = ["PAPER_KEYS", "ROW_ORDER", "Table3", "carve_heldout", "model_card", "run_table3"]
-
-PAPER_KEYS = {name: name.replace("-", "_") for name, c in ROWS.items() if c.decoder == "behavior"}
-# Order of work: navplan's rows, then the paper's best row and the map-free rows, so
-# that a partial table already answers the main comparisons.
-ROW_ORDER = ("edge-pointer-wordpiece", "edge-pointer-averaged", "edge-pointer-countatt",
-             "edge-pointer-countloss", "edge-pointer-routes",
-             "edge-pointer-routes-averaged", "edge-pointer",
-             "edge-pointer-nomemory",
-             "ours-mask-ordered", "ablation-mask", "ours-mask", "ablation",
-             "ours-nomask-ordered", "ours-nomask", "baseline",
-             "edge-pointer-ensemble")  # last: it needs three seeds of edge-pointer-averaged
-COMMAND = "make table3   # = navplan table3 --seeds 0"
-
-
-@dataclass(frozen=True)
-class Table3:
-    data_dir: Path
-    runs_dir: Path = Path("runs")
-    results: Path = Path("docs/results.md")
-    store_dir: Path = Path("model_store/table3")
-    rows: tuple[str, ...] = tuple(ROWS)
-    seeds: tuple[int, ...] = (0,)
-    heldout_maps: int = 10  # of the 88 training maps
-    heldout_seed: int = 0
-    max_epochs: int | None = None
-    kinds: tuple[str, ...] = ("full", "heldout")  # one per process to use both cores
-    train_config: TrainConfig = field(default_factory=TrainConfig)
-    model_changes: tuple[tuple[str, Any], ...] = ()  # e.g. small sizes for tests
-
-    def run_dir(self, row: str, seed: int, kind: str) -> Path:
-        """The cache folder of one training run (checkpoint, ``done.json``, ``eval.json``)."""
-        return self.runs_dir / "table3" / row / f"s{seed}" / kind
-
-    def model_dir(self, row: str) -> Path:
-        """Where a row's final model goes: the paper's rows under ``store_dir``; navplan's
-        own model (over the 3 MB of a paper row, for its map memory) beside that folder."""
-        return self.store_dir / row if row in PAPER_KEYS else self.store_dir.parent / row
-
+__all__ = ["Table3", "carve_heldout", "model_card", "run_table3"]
 
 Data = tuple[list[Example], dict[str, NavMap]]
 
@@ -129,14 +84,15 @@ def _word_vectors(embeddings: str | None) -> str:
             "then trained.")
 
 
-def model_card(row: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str,
+def model_card(name: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str,
                embeddings: str | None = None) -> str:
     """The model card; ``embeddings`` is what training started the word vectors from."""
     origin = ("A row of the paper's Table 3 (Zang et al. 2018), reproduced and trained by "
               "navplan." if mc.decoder == "behavior" else
               "navplan's own translator (a decoder over the current node's outgoing edges), "
               "compared with the rows of the paper's Table 3 (Zang et al. 2018).")
-    lines = [f"# {row}: {ROW_TITLES.get(row, row)}", "", origin, "",
+    title = ROWS[name].title if name in ROWS else name
+    lines = [f"# {name}: {title}", "", origin, "",
              f"- Data: behavioral-navigation dataset, split `{trained_on}`; early stopping "
              "on dev exact match.",
              f"- Model: graph input {mc.use_graph}, mask {mc.mask}, ordered triplets "
@@ -187,71 +143,72 @@ def _record(path: Path, doc: dict[str, Any], log: Callable[[str], None]) -> dict
     return doc
 
 
-def _run_row(plan: Table3, row: str, seed: int, kind: str, data: dict[str, Data],
+def _run_row(plan: Table3, name: str, seed: int, kind: str, data: dict[str, Data],
              log: Callable[[str], None]) -> dict[str, Any]:
-    folder = plan.run_dir(row, seed, kind)
+    folder = plan.run_dir(name, seed, kind)
     eval_path = folder / "eval.json"
     if eval_path.exists():
         return _read_record(eval_path)
-    mc = replace(row_config(row), **dict(plan.model_changes))
-    tc = row_train_config(row, seed=seed, base=plan.train_config)
+    r = row(name)
+    mc = replace(r.model, **dict(plan.model_changes))
+    tc = r.train_config(seed=seed, base=plan.train_config)
     if plan.max_epochs is not None:
         tc = replace(tc, max_epochs=plan.max_epochs,
                      min_epochs=min(tc.min_epochs, plan.max_epochs))
-    train_dir = plan.run_dir(row_runs(row), seed, kind)  # another row's, when it shares them
-    if (kind == "full" and seed == 0 and not row_averaged(row)
+    train_dir = plan.run_dir(r.runs, seed, kind)  # another row's, when it shares them
+    if (kind == "full" and seed == 0 and not r.averaged
             and not (train_dir / "checkpoint.pt").exists()):
-        stored = _from_store(plan, row, mc, tc, data, log)
+        stored = _from_store(plan, name, mc, tc, data, log)
         if stored is not None:
             folder.mkdir(parents=True, exist_ok=True)
             eval_path.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
             return stored
-    log(f"[{time.strftime('%H:%M:%S')}] {row} seed {seed} {kind}: training in {train_dir}")
-    result = train_run(train_dir, mc, tc, data["train"], data["dev"],
-                       embeddings=row_embeddings(row),
-                       on_epoch=lambda r: log(f"  epoch {r['epoch']}: loss {r['loss']:.3f} "
-                                              f"dev EM {r['dev_em']:.2f} ({r['seconds']:.0f}s)"))
-    result, averaging = finish_run(row, result, result.featurizer.items(*data["dev"]))
+    log(f"[{time.strftime('%H:%M:%S')}] {name} seed {seed} {kind}: training in {train_dir}")
+    result = train_run(train_dir, mc, tc, data["train"], data["dev"], embeddings=r.embeddings,
+                       on_epoch=lambda e: log(f"  epoch {e['epoch']}: loss {e['loss']:.3f} "
+                                              f"dev EM {e['dev_em']:.2f} ({e['seconds']:.0f}s)"))
+    result, averaging = finish_run(result, result.featurizer.items(*data["dev"]),
+                                   averaged=r.averaged)
     if averaging:
-        log(f"  {row} {kind}: averaged weights dev EM {averaging['averaged_dev_em']:.2f} "
+        log(f"  {name} {kind}: averaged weights dev EM {averaging['averaged_dev_em']:.2f} "
             f"against {averaging['best_dev_em']:.2f} at the best epoch; "
             f"{'kept' if averaging['kept'] else 'not kept'}")
-    doc: dict[str, Any] = {"row": row, "seed": seed, "kind": kind,
-                           **({"runs_of": row_runs(row), "averaging": averaging}
-                              if averaging else {}),
+    doc: dict[str, Any] = {"row": name, "seed": seed, "kind": kind,
+                           **({"runs_of": r.runs, "averaging": averaging} if averaging else {}),
                            "best_epoch": result.best_epoch, "epochs": len(result.history),
                            "wall_seconds": result.wall_seconds,
                            "epoch_seconds": [h["seconds"] for h in result.history],
-                           "splits": {}}
-    for split in ("dev", "heldout"):
-        if split in data:
-            doc["splits"][split] = _scores(result.model, result.featurizer, data[split])
+                           "splits": _all_scores(result.model, result.featurizer, data)}
     if kind == "full" and seed == 0:
         metrics = {"dev": doc["splits"]["dev"]["headline"], "best_epoch": result.best_epoch,
                    "wall_seconds": result.wall_seconds,
                    **({"averaging": averaging} if averaging else {})}
-        save_model(plan.model_dir(row), result.model, result.featurizer, mc, tc, name=row,
-                   metrics=metrics, card=model_card(row, mc, metrics, trained_on="train",
-                                                    embeddings=row_embeddings(row)))
+        save_model(plan.model_dir(name), result.model, result.featurizer, mc, tc, name=name,
+                   metrics=metrics, card=model_card(name, mc, metrics, trained_on="train",
+                                                    embeddings=r.embeddings))
     return _record(eval_path, doc, log)
 
 
-def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
+def _all_scores(model: Any, featurizer: Any, data: dict[str, Data]) -> dict[str, Any]:
+    """The scores on dev, and on the held-out maps where ``data`` has them."""
+    return {split: _scores(model, featurizer, data[split])
+            for split in ("dev", "heldout") if split in data}
+
+
+def _from_store(plan: Table3, name: str, mc: ModelConfig, tc: TrainConfig,
                 data: dict[str, Data], log: Callable[[str], None]) -> dict[str, Any] | None:
     """A full run's record rebuilt from its committed final model, when that model was
     trained with exactly this row's settings: evaluated afresh, with the training time
     and best epoch its ``metrics.json`` recorded (per-epoch history is not stored)."""
-    folder = plan.model_dir(row)
+    folder = plan.model_dir(name)
     if not is_model_folder(folder):
         return None
     model, featurizer, stored = load_model(folder)
     if stored.model_config != mc or stored.train_config != tc:
-        log(f"  {row}: {folder} was trained with other settings; training afresh")
+        log(f"  {name}: {folder} was trained with other settings; training afresh")
         return None
-    from app.experiments.results import shown_path
-
-    log(f"[{time.strftime('%H:%M:%S')}] {row} seed 0 full: scoring the stored model {folder}")
-    return {"row": row, "seed": 0, "kind": "full", "source": shown_path(folder),
+    log(f"[{time.strftime('%H:%M:%S')}] {name} seed 0 full: scoring the stored model {folder}")
+    return {"row": name, "seed": 0, "kind": "full", "source": shown_path(folder),
             "best_epoch": stored.metrics.get("best_epoch"), "epochs": None,
             "wall_seconds": stored.metrics.get("wall_seconds"), "epoch_seconds": [],
             "splits": {"dev": _scores(model, featurizer, data["dev"])}}
@@ -260,75 +217,71 @@ def _from_store(plan: Table3, row: str, mc: ModelConfig, tc: TrainConfig,
 def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] = print
                ) -> Path:
     """Train what is missing (unless ``train`` is False), then write the report."""
-    from app.experiments.results import write_results
-
-    for row in plan.rows:
-        row_config(row)
+    for name in plan.rows:
+        row(name)
     held, carved = carve_heldout(plan.data_dir, plan.runs_dir / "data" / "heldout",
                                  count=plan.heldout_maps, seed=plan.heldout_seed)
     full = {"train": load_split(plan.data_dir, "train"), "dev": load_split(plan.data_dir, "dev")}
-    order = [r for r in ROW_ORDER if r in plan.rows]
+    order = [name for name in ROW_ORDER if name in plan.rows]
     docs: list[dict[str, Any]] = _cached(plan)
     if train:  # every row's final model first, then the held-out-map runs
         for kind, data in (("full", full), ("heldout", carved)):
             if kind not in plan.kinds:
                 continue
             for seed in plan.seeds:
-                for row in order:
-                    if row_ensemble(row) and seed != 0:
+                for name in order:
+                    ensemble = row(name).ensemble is not None
+                    if ensemble and seed != 0:
                         continue  # one record, under seed 0, joins every seed's runs
-                    doc = (_run_ensemble(plan, row, kind, data, log) if row_ensemble(row)
-                           else _run_row(plan, row, seed, kind, data, log))
+                    doc = (_run_ensemble(plan, name, kind, data, log) if ensemble
+                           else _run_row(plan, name, seed, kind, data, log))
                     docs = [d for d in docs if (d["row"], d["seed"], d["kind"])
-                            != (row, seed, kind)] + [doc]
+                            != (name, seed, kind)] + [doc]
                     write_results(plan, docs, held, full, figures=kind == "full")
     return write_results(plan, _cached(plan), held, full)
 
 
-def _run_ensemble(plan: Table3, row: str, kind: str, data: dict[str, Data],
+def _run_ensemble(plan: Table3, name: str, kind: str, data: dict[str, Data],
                   log: Callable[[str], None]) -> dict[str, Any]:
     """The record of an ensemble row: its member row's runs of every seed (trained first
     where missing) joined into one model, scored like a run; the ``full`` one saved."""
-    from app.experiments.results import shown_path
-    from app.translator.models.ensemble import ensemble_card, ensemble_of, load_member
-
-    eval_path = plan.run_dir(row, 0, kind) / "eval.json"
+    eval_path = plan.run_dir(name, 0, kind) / "eval.json"
     if eval_path.exists():
         return _read_record(eval_path)
-    spec = row_ensemble(row)
-    assert spec is not None
+    spec = row(name).ensemble
+    if spec is None:
+        raise ConfigError(f"{name} is not an ensemble row")
     member_row, seeds = spec
     for seed in seeds:
         if not (plan.run_dir(member_row, seed, kind) / "eval.json").exists():
             _run_row(plan, member_row, seed, kind, data, log)
-    dirs = [plan.run_dir(row_runs(member_row), seed, kind) for seed in seeds]
-    log(f"[{time.strftime('%H:%M:%S')}] {row} {kind}: joining {member_row} seeds "
+    dirs = [plan.run_dir(row(member_row).runs, seed, kind) for seed in seeds]
+    log(f"[{time.strftime('%H:%M:%S')}] {name} {kind}: joining {member_row} seeds "
         f"{', '.join(map(str, seeds))}")
     members = [replace(load_member(d), source=shown_path(d)) for d in dirs]
     model = ensemble_of(members)
     featurizer = members[0].featurizer
-    doc: dict[str, Any] = {"row": row, "seed": 0, "kind": kind,
+    doc: dict[str, Any] = {"row": name, "seed": 0, "kind": kind,
                            "members": {"row": member_row, "seeds": list(seeds),
                                        "runs": [m.source for m in members]},
                            "best_epoch": None, "epochs": None, "wall_seconds": None,
-                           "epoch_seconds": [], "splits": {}}
-    for split in ("dev", "heldout"):
-        if split in data:
-            doc["splits"][split] = _scores(model, featurizer, data[split])
+                           "epoch_seconds": [], "splits": _all_scores(model, featurizer, data)}
     if kind == "full":
         metrics = {"dev": doc["splits"]["dev"]["headline"], "members": doc["members"]}
-        command = f"navplan table3 --rows {row} --kinds full"
-        save_model(plan.model_dir(row), model, featurizer, members[0].model_config,
-                   members[0].train_config, name=row, metrics=metrics,
-                   card=ensemble_card(row, members, {"scores": {"dev": metrics["dev"]}},
+        command = f"navplan table3 --rows {name} --kinds full"
+        save_model(plan.model_dir(name), model, featurizer, members[0].model_config,
+                   members[0].train_config, name=name, metrics=metrics,
+                   card=ensemble_card(name, members, {"scores": {"dev": metrics["dev"]}},
                                       command))
     return _record(eval_path, doc, log)
 
 
 def _cached(plan: Table3) -> list[dict[str, Any]]:
+    """The records of every run the report shows (the retired rows' too, on a whole table)."""
+    shown = set(plan.report_rows)
     out = []
     for path in sorted((plan.runs_dir / "table3").glob("*/s*/*/eval.json")):
         doc = json.loads(path.read_text("utf-8"))
-        if doc["row"] in plan.rows:
+        if doc["row"] in shown:
             out.append(doc)
     return out

@@ -1,27 +1,35 @@
 """The translator's configuration: one frozen dataclass for the model, one for training.
 
-The seven rows of the paper's Table 3 are named presets of :class:`ModelConfig`
-(:data:`ROWS`), so that they are one model class with switches, not seven copies.
+The rows of the paper's Table 3 are settings of these two, one model class with
+switches (:mod:`app.experiments.rows`). Saved configurations load back, also
+those written before a field was retired (:data:`RETIRED_FIELDS`), as long as
+they left it off.
 
->>> ROWS["ours-mask-ordered"].mask, ROWS["ours-mask-ordered"].ordered_triplets
-(True, True)
->>> ModelConfig.from_dict(ROWS["baseline"].to_dict()) == ROWS["baseline"]
+>>> ModelConfig.from_dict(ModelConfig(mask=False).to_dict()) == ModelConfig(mask=False)
 True
 >>> ModelConfig.from_dict({"hiden": 3})
 Traceback (most recent call last):
 ...
 app.translator.config.ConfigError: unknown ModelConfig field(s): hiden
+>>> ModelConfig.from_dict({"count_attention": False}) == ModelConfig()
+True
+>>> ModelConfig.from_dict({"count_attention": True})
+Traceback (most recent call last):
+...
+app.translator.config.ConfigError: ModelConfig.count_attention is True, but the option was \
+retired (the run count's own word attention, not kept); only its off value False loads
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
+from types import MappingProxyType
 from typing import Any, Literal, TypeVar
 
-__all__ = ["ROWS", "ROW_EMBEDDINGS", "ROW_ENSEMBLES", "ROW_RUNS", "ROW_TITLES", "ROW_TRAIN",
-           "ConfigError", "ModelConfig", "TrainConfig", "row_averaged", "row_config",
-           "row_embeddings", "row_ensemble", "row_runs", "row_train_config"]
+__all__ = ["MAX_MEMBERS", "RETIRED_FIELDS", "ConfigError", "ModelConfig", "TrainConfig"]
+
+MAX_MEMBERS = 8  # the most members an ensemble (and an ensemble folder) may hold
 
 
 class ConfigError(ValueError):
@@ -30,10 +38,32 @@ class ConfigError(ValueError):
 
 C = TypeVar("C", "ModelConfig", "TrainConfig")
 
+RETIRED_FIELDS: Mapping[str, tuple[Any, str]] = MappingProxyType({
+    "count_attention": (False, "the run count's own word attention, not kept"),
+    "free_count_loss": (0.0, "a loss on the run count where the route memory knows it, "
+                             "not kept"),
+})
+"""ModelConfig fields taken out, each with its off value and what it was. Model folders and
+run records written before still hold them, off: such a field is dropped on load, and one
+that is on is refused (the code that ran it is gone)."""
+
+
+def _without_retired(data: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(data)
+    for name, (off, what) in RETIRED_FIELDS.items():
+        if name in out:
+            value = out.pop(name)
+            if value != off or isinstance(value, bool) != isinstance(off, bool):
+                raise ConfigError(f"ModelConfig.{name} is {value!r}, but the option was "
+                                  f"retired ({what}); only its off value {off!r} loads")
+    return out
+
 
 def _from_dict(cls: type[C], data: Mapping[str, Any]) -> C:
     if not isinstance(data, Mapping):
         raise ConfigError(f"{cls.__name__} must be a mapping, got {type(data).__name__}")
+    if cls is ModelConfig:
+        data = _without_retired(data)
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(data) - known)
     if unknown:
@@ -68,10 +98,6 @@ class ModelConfig:
     # memory; 1.0 turns the memory off (the model then plans every map as a new one)
     route_memory: bool = False  # edge decoder with cf_runs: cf counts between the entry and
     # exit edges of a corridor, remembered from training routes (app.translator.models.routes)
-    count_attention: bool = False  # edge decoder with cf_runs: the run count reads the words
-    # through an attention of its own, not only the one that chooses the edge
-    free_count_loss: float = 0.0  # route memory: weight of a second loss on the gold count
-    # as the words alone predict it, also where the memory knows (and so forces) the count
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
@@ -91,14 +117,6 @@ class ModelConfig:
                               f"got {self.verify_max_changes!r}")
         if self.route_memory and not (self.decoder == "edge" and self.cf_runs):
             raise ConfigError("route_memory needs the edge decoder with cf_runs")
-        if not 0.0 <= self.free_count_loss <= 10.0:
-            raise ConfigError("ModelConfig.free_count_loss must be in [0, 10], "
-                              f"got {self.free_count_loss!r}")
-        if self.free_count_loss and not self.route_memory:
-            raise ConfigError("free_count_loss needs the route memory (without it no count "
-                              "is forced)")
-        if self.count_attention and not (self.decoder == "edge" and self.cf_runs):
-            raise ConfigError("count_attention needs the edge decoder with cf_runs")
         if self.decoder == "edge" and not self.use_graph:
             raise ConfigError("an edge-pointing decoder needs the graph (use_graph=True)")
 
@@ -114,7 +132,7 @@ class ModelConfig:
 class TrainConfig:
     """Optimisation settings; everything random derives from ``seed``."""
 
-    batch_size: int = 256  # the paper's best batch size (Sec. 6.3); see ROW_TRAIN
+    batch_size: int = 256  # the paper's best batch size (Sec. 6.3); the rows take 64
     lr: float = 2e-3  # Adam learning rate; 1e-3 learned too slowly for the CPU budget
     weight_decay: float = 0.0  # L2 penalty of Adam
     grad_clip: float = 5.0  # clip the gradient norm: GRUs on long inputs can blow up
@@ -148,7 +166,7 @@ class TrainConfig:
 
         >>> TrainConfig(ss_max=0.2, ss_ramp_epochs=4).sampling_prob(2, ModelConfig())
         0.1
-        >>> TrainConfig().sampling_prob(9, ROWS["baseline"])
+        >>> TrainConfig().sampling_prob(9, ModelConfig(scheduled_sampling=False))
         0.0
         """
         if not (self.scheduled_sampling and model.scheduled_sampling):
@@ -161,138 +179,3 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> TrainConfig:
         return _from_dict(cls, data)
-
-
-_PAPER = ModelConfig()
-ROWS: dict[str, ModelConfig] = {
-    "baseline": replace(_PAPER, use_graph=False, mask=False, verify_dfs=True,
-                        scheduled_sampling=False),
-    "ablation": replace(_PAPER, use_graph=False, mask=False),
-    "ablation-mask": replace(_PAPER, use_graph=False, mask=True),
-    "ours-nomask": replace(_PAPER, mask=False),
-    "ours-mask": replace(_PAPER, mask=True),
-    "ours-nomask-ordered": replace(_PAPER, mask=False, ordered_triplets=True),
-    "ours-mask-ordered": replace(_PAPER, mask=True, ordered_triplets=True),
-}
-"""Table 3 of the paper, one preset per row, and navplan's own model (``edge-pointer``)."""
-
-ROWS["edge-pointer"] = replace(_PAPER, decoder="edge", scheduled_sampling=False, dropout=0.3,
-                               cf_runs=True)
-# The same without the map memory: what the memory buys on seen maps, and costs on new ones.
-ROWS["edge-pointer-nomemory"] = replace(ROWS["edge-pointer"], memory_dropout=1.0)
-
-# Training settings that differ from TrainConfig's defaults, per row. The edge pointer
-# takes more, smaller steps: its loss is over a few candidate edges per step.
-ROWS["edge-pointer-routes"] = replace(ROWS["edge-pointer"], route_memory=True)
-# The same model, its word vectors started from a packaged pretrained table
-# (ROW_EMBEDDINGS; needs the optional "pretrained" install).
-ROWS["edge-pointer-wordpiece"] = ROWS["edge-pointer-routes"]
-ROW_EMBEDDINGS: dict[str, str] = {"edge-pointer-wordpiece": "wordpiece"}
-# The same again, the run count reading the words through its own attention: the count
-# cue ("the third door") need not be where the choice of the door looks.
-ROWS["edge-pointer-countatt"] = replace(ROWS["edge-pointer-wordpiece"], count_attention=True)
-ROW_EMBEDDINGS["edge-pointer-countatt"] = "wordpiece"
-# The same as edge-pointer-wordpiece, its run count also trained where the route memory
-# forces it: a forced count passes no gradient, so the count the words give is otherwise
-# learned only from the runs the memory does not know.
-ROWS["edge-pointer-countloss"] = replace(ROWS["edge-pointer-wordpiece"], free_count_loss=1.0)
-ROW_EMBEDDINGS["edge-pointer-countloss"] = "wordpiece"
-# The same runs again, finished differently: the final weights are the mean of the run's
-# best and last epochs (app.translator.training.averaging). Such a row shares the run folders of the
-# row ROW_RUNS names, so it costs no training, and it takes that row's model, training
-# settings and word vectors (below), so that the runs it reads are its own.
-ROW_RUNS: dict[str, str] = {"edge-pointer-averaged": "edge-pointer-wordpiece",
-                            "edge-pointer-routes-averaged": "edge-pointer-routes"}
-
-ROW_TRAIN: dict[str, dict[str, Any]] = {
-    "edge-pointer": {"batch_size": 64, "max_epochs": 30, "patience": 4, "lr": 2e-3},
-}
-# The paper's rows also train with batch 64. With the paper's 256, ours-mask-ordered made
-# 29 updates an epoch and reached only 8.4% dev EM after 6 epochs (best of epochs 1-6:
-# 0.0, 3.4, 8.4, 6.3, 6.5, 4.3), so early stopping ended it far from the paper's figures;
-# a budget of ~20 CPU epochs needs the smaller batch's four times as many updates.
-for _row, _config in ROWS.items():
-    if _config.decoder == "behavior":
-        ROW_TRAIN[_row] = {"batch_size": 64}
-ROW_TRAIN["edge-pointer-nomemory"] = dict(ROW_TRAIN["edge-pointer"])
-ROW_TRAIN["edge-pointer-routes"] = dict(ROW_TRAIN["edge-pointer"])
-ROW_TRAIN["edge-pointer-wordpiece"] = dict(ROW_TRAIN["edge-pointer"])
-ROW_TRAIN["edge-pointer-countatt"] = dict(ROW_TRAIN["edge-pointer"])
-ROW_TRAIN["edge-pointer-countloss"] = dict(ROW_TRAIN["edge-pointer"])
-for _row, _runs_of in ROW_RUNS.items():
-    ROWS[_row] = ROWS[_runs_of]
-    ROW_TRAIN[_row] = dict(ROW_TRAIN[_runs_of])
-    if _runs_of in ROW_EMBEDDINGS:
-        ROW_EMBEDDINGS[_row] = ROW_EMBEDDINGS[_runs_of]
-
-# One model from one row's runs of several seeds (app.translator.models.ensemble): it trains
-# nothing of its own, and its one record sits under seed 0 of its own folder.
-ROW_ENSEMBLES: dict[str, tuple[str, tuple[int, ...]]] = {
-    "edge-pointer-ensemble": ("edge-pointer-averaged", (0, 1, 2)),
-}
-for _row, (_member, _) in ROW_ENSEMBLES.items():
-    ROWS[_row] = ROWS[_member]
-    ROW_TRAIN[_row] = dict(ROW_TRAIN[_member])
-
-ROW_TITLES: dict[str, str] = {
-    "baseline": "Baseline (seq2seq + DFS path verification)",
-    "ablation": "Ablation (instruction only)",
-    "ablation-mask": "Ablation with mask",
-    "ours-nomask": "Ours without mask",
-    "ours-mask": "Ours with mask",
-    "ours-nomask-ordered": "Ours without mask, ordered triplets",
-    "ours-mask-ordered": "Ours with mask, ordered triplets",
-    "edge-pointer": "navplan edge pointer (cf runs, map memory)",
-    "edge-pointer-nomemory": "navplan edge pointer without the map memory",
-    "edge-pointer-routes": "navplan edge pointer with the route memory",
-    "edge-pointer-wordpiece": "navplan edge pointer with the route memory, word-piece vectors",
-    "edge-pointer-countatt": "navplan edge pointer with the route memory, word-piece vectors, "
-                             "the run count's own word attention",
-    "edge-pointer-countloss": "navplan edge pointer with the route memory, word-piece vectors, "
-                              "the run count also trained where the memory knows it",
-    "edge-pointer-averaged": "navplan edge pointer with the route memory, word-piece vectors, "
-                             "best and last epochs averaged",
-    "edge-pointer-routes-averaged": "navplan edge pointer with the route memory, best and "
-                                    "last epochs averaged",
-    "edge-pointer-ensemble": "navplan ensemble of edge-pointer-averaged, seeds 0, 1 and 2 "
-                             "(the default model)",
-}
-
-
-def row_runs(name: str) -> str:
-    """The row whose training runs ``name`` uses: itself, or the one ROW_RUNS names."""
-    row_config(name)
-    return ROW_RUNS.get(name, name)
-
-
-def row_averaged(name: str) -> bool:
-    """Whether the row's final weights average its run's best and last epochs."""
-    return row_runs(name) != name
-
-
-def row_ensemble(name: str) -> tuple[str, tuple[int, ...]] | None:
-    """The (row, seeds) whose runs an ensemble row joins; None for a row that trains."""
-    row_config(name)
-    return ROW_ENSEMBLES.get(name)
-
-
-def row_embeddings(name: str) -> str | None:
-    """How a row's word vectors start: ``None`` (learned from scratch) or a
-    :func:`app.translator.train.load_embeddings` spec such as ``"wordpiece"``."""
-    row_config(name)
-    return ROW_EMBEDDINGS.get(name)
-
-
-def row_train_config(name: str, *, seed: int = 0, base: TrainConfig | None = None
-                     ) -> TrainConfig:
-    """The training settings of a row: ``base`` (defaults) with the row's own changes."""
-    row_config(name)
-    return replace(base or TrainConfig(), seed=seed, **ROW_TRAIN.get(name, {}))
-
-
-def row_config(name: str) -> ModelConfig:
-    """The preset for a Table 3 row, with an error that lists the known rows."""
-    try:
-        return ROWS[name]
-    except KeyError:
-        raise ConfigError(f"unknown row {name!r} (known: {', '.join(ROWS)})") from None

@@ -23,7 +23,6 @@ from typing import Any
 
 import torch
 
-from app.translator.config import row_averaged
 from app.translator.evaluate import evaluate_items
 from app.translator.item import Item
 from app.translator.training.train import RunMismatch, RunResult, load_run
@@ -44,11 +43,11 @@ def mean_state(a: Mapping[str, torch.Tensor], b: Mapping[str, torch.Tensor]
             for k, v in a.items()}
 
 
-def finish_run(row: str, result: RunResult, dev_items: Sequence[Item]
+def finish_run(result: RunResult, dev_items: Sequence[Item], *, averaged: bool
                ) -> tuple[RunResult, dict[str, Any]]:
-    """A trained run with the weights its row keeps, and the averaging record ({} for a
-    row that keeps the best epoch's)."""
-    return average_run(result, dev_items) if row_averaged(row) else (result, {})
+    """A trained run with the weights its row keeps (``averaged``: the mean of the best and
+    last epochs where dev allows), and the averaging record ({} for the best epoch's)."""
+    return average_run(result, dev_items) if averaged else (result, {})
 
 
 def average_run(result: RunResult, dev_items: Sequence[Item]) -> tuple[RunResult, dict[str, Any]]:

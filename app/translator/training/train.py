@@ -173,21 +173,8 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
     mc, tc = model_config, train_config
     torch.set_num_threads(tc.num_threads)
     _open_run(run_dir, _run_doc(mc, tc, train, dev, embeddings))
-    fz_path = run_dir / "featurizer.json"
     t_setup = time.perf_counter()
-    if fz_path.exists():
-        featurizer = Featurizer.from_dict(json.loads(fz_path.read_text(encoding="utf-8")))
-    else:
-        featurizer = Featurizer.build(train[0], train[1], ordered=mc.ordered_triplets,
-                                      max_triplets=mc.max_triplets, max_words=mc.max_words,
-                                      min_word_count=tc.min_word_count)
-        _write_json(fz_path, featurizer.to_dict())
-    vectors, emb_info = load_embeddings(embeddings, featurizer, mc.word_dim, tc.seed)
-    torch.manual_seed(tc.seed)
-    model = build_model(mc, featurizer, vectors)
-    learn = getattr(model, "learn_routes", None)
-    if mc.route_memory and learn is not None:
-        learn(list(train[0]), dict(train[1]))
+    featurizer, model, emb_info = _start(run_dir, mc, tc, train, embeddings)
     done_path = run_dir / "done.json"
     if done_path.exists():
         return _load_finished(run_dir, model, featurizer, mc, tc, cached=True)
@@ -231,6 +218,27 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
                             "epochs": state["epoch"], "wall_seconds": round(state["wall"], 3),
                             "history": state["history"], "info": info})
     return _load_finished(run_dir, model, featurizer, mc, tc, cached=False)
+
+
+def _start(run_dir: Path, mc: ModelConfig, tc: TrainConfig, train: Data,
+           embeddings: str | None) -> tuple[Featurizer, torch.nn.Module, dict[str, Any]]:
+    """The run's featurizer (built at the first start, then read back), its freshly seeded
+    model with the word vectors and route memory it starts from, and the vectors' record."""
+    fz_path = run_dir / "featurizer.json"
+    if fz_path.exists():
+        featurizer = Featurizer.from_dict(json.loads(fz_path.read_text(encoding="utf-8")))
+    else:
+        featurizer = Featurizer.build(train[0], train[1], ordered=mc.ordered_triplets,
+                                      max_triplets=mc.max_triplets, max_words=mc.max_words,
+                                      min_word_count=tc.min_word_count)
+        _write_json(fz_path, featurizer.to_dict())
+    vectors, emb_info = load_embeddings(embeddings, featurizer, mc.word_dim, tc.seed)
+    torch.manual_seed(tc.seed)
+    model = build_model(mc, featurizer, vectors)
+    learn = getattr(model, "learn_routes", None)
+    if mc.route_memory and learn is not None:
+        learn(list(train[0]), dict(train[1]))
+    return featurizer, model, emb_info
 
 
 def _epoch(model: torch.nn.Module, optim: torch.optim.Optimizer, items: Sequence[Item],
