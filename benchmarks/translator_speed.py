@@ -2,16 +2,17 @@
 
     .venv/bin/python benchmarks/translator_speed.py                    # model_store/default
     .venv/bin/python benchmarks/translator_speed.py --model model_store/table3/ours-mask
-    .venv/bin/python benchmarks/translator_speed.py --engine both   # torch, then NumPy
+    .venv/bin/python benchmarks/translator_speed.py --engine both   # eager torch, then ONNX
 
 It plans on the dataset's largest map (map20, 132 triplets) and on a generated
 place-level map of 300 triplets, at batch 1 (one ``translator.plan`` call per
 instruction) and batch 32 (``plan_batch``), first with a cold graph-encoding
 cache (cleared before every call) and then warm (every start encoded before
 timing). The instructions are written for the benchmark; the dataset is only
-read for the map. ``--engine numpy`` times the torch-free engine (:mod:`app.lite`,
-edge-pointer models only; its batch of 32 is 32 calls in a row); ``both`` times
-the two in one run, so that their ratio is measured under the same load.
+read for the map. ``--engine onnx`` (the service's default) times the decoding
+stages exported to ONNX Runtime (edge-pointer models only); ``torch`` times them
+eager; ``both`` times the two in one run, so that their ratio is measured under
+the same load.
 """
 
 from __future__ import annotations
@@ -29,7 +30,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
-from app.lite.translator import LiteTranslator  # noqa: E402
 from app.maps.schema import NavMap  # noqa: E402
 from app.maps.validate import load_map  # noqa: E402
 from app.translator.api import PlanRequest, Translator  # noqa: E402
@@ -80,7 +80,7 @@ def _percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
 
 
-def measure(translator: Translator | LiteTranslator, navmap: NavMap, batch: int, repeats: int,
+def measure(translator: Translator, navmap: NavMap, batch: int, repeats: int,
             warm: bool) -> dict[str, float]:
     starts = sorted(n.id for n in navmap.nodes if n.type != "corridor")
     requests = [PlanRequest(navmap, starts[i % len(starts)], INSTRUCTIONS[i % len(INSTRUCTIONS)])
@@ -109,23 +109,22 @@ def main() -> None:
     parser.add_argument("--model", default=str(ROOT / "model_store" / "default"))
     parser.add_argument("--repeats", type=int, default=60, help="calls per setting")
     parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads")
-    parser.add_argument("--engine", choices=("torch", "numpy", "both"), default="torch")
+    parser.add_argument("--engine", choices=("onnx", "torch", "both"), default="onnx")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     maps = [generated_map(300)]
     big = DEFAULT_DATA_DIR / "maps" / "map20.json"
     if big.exists():
         maps.insert(0, load_map(big))
-    engines = ("torch", "numpy") if args.engine == "both" else (args.engine,)
+    engines = ("torch", "onnx") if args.engine == "both" else (args.engine,)
     for engine in engines:
-        translator = (Translator.load(args.model) if engine == "torch"
-                      else LiteTranslator.load(args.model))
+        translator = Translator.load(args.model, compiled=engine == "onnx")
         print(f"model {translator.name} {translator.version}, engine {engine}, "
               f"torch threads {args.threads}")
         table(translator, maps, args.repeats)
 
 
-def table(translator: Translator | LiteTranslator, maps: list[NavMap], repeats_1: int) -> None:
+def table(translator: Translator, maps: list[NavMap], repeats_1: int) -> None:
     print(f"{'map':<14} {'triplets':>8} {'batch':>5} {'cache':>5} {'p50 ms':>8} {'p99 ms':>8} "
           f"{'plans/s':>8}")
     for navmap in maps:

@@ -8,15 +8,9 @@ from map_factory import place_level_doc
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import encode_triplets
 from app.maps.schema import NavMap
-from app.translator.decoding.constraints import GraphTensors
-from app.translator.decoding.runs import (
-    RunConstraint,
-    expand,
-    run_targets,
-    self_loops,
-    split_token,
-    token,
-)
+from app.translator.batch import GraphTensors
+from app.translator.decoding.constraints import RunConstraint, run_targets, self_loops
+from app.translator.decoding.runtokens import expand, split_token, token
 
 
 def _setup() -> tuple[GraphTensors, list[str]]:

@@ -6,10 +6,8 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
-from app.lite.translator import LiteTranslator, split_members
 from test_translator_config import _two_map_data
 from translator_fixture import (
     fixture_data,
@@ -57,19 +55,20 @@ def test_an_ensemble_of_one_model_twice_plans_as_that_model(tmp_path: Path) -> N
     single = save_model(tmp_path / "single", model, fz, config, TrainConfig(), name="single")
     twice = _save_ensemble(tmp_path, [model, tiny_model(ROW)[0]], fz)  # the same weights
     examples, maps = fixture_data()
-    for engine in (Translator, LiteTranslator):
-        one, two = engine.load(single), engine.load(twice)
+    for compiled in (False, True):
+        one, two = (Translator.load(single, compiled=compiled),
+                    Translator.load(twice, compiled=compiled))
         for ex in examples:
             for beam in (1, 3):
                 same_plans(two.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam),
                            one.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=beam))
 
 
-def test_members_of_different_seeds_plan_alike_in_both_engines(tmp_path: Path) -> None:
+def test_members_of_different_seeds_plan_alike_eager_and_compiled(tmp_path: Path) -> None:
     members = [tiny_model(ROW, seed=s)[0] for s in (0, 1, 2)]
     fz = tiny_model(ROW)[1]
     folder = _save_ensemble(tmp_path, members, fz)
-    lite, ref = LiteTranslator.load(folder), Translator.load(folder)
+    lite, ref = Translator.load(folder, compiled=True), Translator.load(folder)
     assert lite.stored.members == ref.stored.members == 3
     examples, maps = fixture_data()
     for ex in examples:
@@ -112,9 +111,8 @@ def test_a_bad_member_count_is_named(tmp_path: Path, members: object) -> None:
     config = json.loads((folder / "config.json").read_text())
     config["members"] = members
     _rewrite(folder, "config.json", json.dumps(config).encode())
-    for engine in (Translator, LiteTranslator):
-        with pytest.raises(ModelStoreError, match="members must be an integer from 1 to 8"):
-            engine.load(folder)
+    with pytest.raises(ModelStoreError, match="members must be an integer from 1 to 8"):
+        Translator.load(folder)
 
 
 def test_weights_for_fewer_members_than_config_names_are_refused(tmp_path: Path) -> None:
@@ -123,22 +121,17 @@ def test_weights_for_fewer_members_than_config_names_are_refused(tmp_path: Path)
     config = json.loads((folder / "config.json").read_text())
     config["members"] = 3
     _rewrite(folder, "config.json", json.dumps(config).encode())
-    for engine in (Translator, LiteTranslator):
-        with pytest.raises(ModelStoreError, match=r"weights.pt (does not match|lacks the "
-                                                  r"weights .* \(member 2\)) .*config.json"):
-            engine.load(folder)
+    with pytest.raises(ModelStoreError, match=r"weights.pt does not match .*config.json"):
+        Translator.load(folder)
 
 
-def test_members_with_different_route_memories_are_refused_by_both_engines(
-        tmp_path: Path) -> None:
+def test_members_with_different_route_memories_are_refused(tmp_path: Path) -> None:
     learned, fz, _ = tiny_model(ROW)
     empty = tiny_model(ROW)[0]
     empty.route_keys.fill_(-1)
     folder = _save_ensemble(tmp_path, [learned, empty], fz)
     with pytest.raises(ModelStoreError, match="route_keys differ"):
-        LiteTranslator.load(folder)
-    # The torch engine plans with each member's own memory; the NumPy one keeps one.
-    assert Translator.load(folder).stored.members == 2
+        Translator.load(folder)
 
 
 def test_members_that_met_the_maps_in_another_order_share_one_map_memory(
@@ -148,17 +141,13 @@ def test_members_that_met_the_maps_in_another_order_share_one_map_memory(
     a._remember(torch.tensor([11, 12]))
     b.seen_maps.fill_(-1)
     b._remember(torch.tensor([12, 11, int(a.seen_maps[0])]))
-    lite = LiteTranslator.load(_save_ensemble(tmp_path, [a, b], fz))
-    assert lite.net.seen_maps == {int(k) for k in a.seen_maps.tolist() if k >= 0}
-
-
-def test_split_members_names_a_weight_outside_the_members() -> None:
-    state = {"members.0.go": np.zeros(2), "members.1.go": np.ones(2)}
-    assert [s["go"].tolist() for s in split_members(state, 2)] == [[0, 0], [1, 1]]
-    with pytest.raises(KeyError, match="members.<i>.<name>"):
-        split_members({"go": np.zeros(2)}, 2)
-    with pytest.raises(ValueError, match="belongs to member 2"):
-        split_members({"members.2.go": np.zeros(2)}, 2)
+    c = tiny_model(ROW)[0]
+    loaded = Translator.load(_save_ensemble(tmp_path, [a, b], fz))
+    batch = fz.batch([(fixture_map(), "O-1", "exit left")])
+    assert loaded.model.keep_memory(batch).all()  # the fixture map is known to both
+    c.seen_maps.fill_(-1)
+    with pytest.raises(ModelStoreError, match="seen_maps differ"):
+        Translator.load(_save_ensemble(tmp_path, [a, c], fz))
 
 
 def test_members_that_read_input_differently_are_refused(tmp_path: Path) -> None:
@@ -195,7 +184,7 @@ def test_ensemble_command_joins_members_scores_them_and_saves_a_folder(tmp_path:
     assert set(metrics["scores"]["dev"]) == {"EM", "F1", "ED", "GM"}
     assert "seed 1, stored weights" in (out / "MODEL_CARD.md").read_text()
     navmap = fixture_map()
-    same_plans(LiteTranslator.load(out).plan(navmap, "O-1", "exit left"),
+    same_plans(Translator.load(out, compiled=True).plan(navmap, "O-1", "exit left"),
                Translator.load(out).plan(navmap, "O-1", "exit left"))
 
 

@@ -6,11 +6,11 @@ import torch
 from map_factory import fine_grained_doc, graph, place_level_doc
 
 from app.maps.schema import BEHAVIORS
+from app.translator.batch import GraphTensors
 from app.translator.decoding.constraints import (
     NEG_INF,
     OUTPUT_VOCAB,
     STOP,
-    GraphTensors,
     behavior_mask,
     edge_mask,
 )

@@ -13,7 +13,8 @@ from app.graph.trace import count_paths, trace_behaviors
 from app.maps.notation import format_triplets, map_from_triplets
 from app.maps.schema import BEHAVIORS, LANDMARK_TYPES, NavMap
 from app.maps.validate import validate_map
-from app.translator.decoding.constraints import OUTPUT_VOCAB, STOP, GraphTensors, behavior_mask
+from app.translator.batch import GraphTensors
+from app.translator.decoding.constraints import OUTPUT_VOCAB, STOP, behavior_mask
 
 SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])

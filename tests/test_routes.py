@@ -14,7 +14,7 @@ from app.maps.schema import NavMap, Route
 from app.translator.batch import collate
 from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.decoding.constraints import NEG_INF
-from app.translator.decoding.runs import RUN_CHOICES, token
+from app.translator.decoding.runtokens import RUN_CHOICES, token
 from app.translator.featurizer import Featurizer
 from app.translator.models.interface import build_model
 from app.translator.models.mapkeys import map_key
@@ -122,7 +122,7 @@ def _run_logits_after(model: torch.nn.Module, featurizer: Featurizer, entry: str
     names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
              for t in batch.encodings[0].triplets]
     with torch.no_grad():
-        state = model._start(batch, None)
+        state = model.initial_state(batch)
         _, _, state = model.step(state, torch.zeros(1, dtype=torch.long))
         prev = torch.tensor([token(edge=names.index(entry), run=0)])
         logits, _, _ = model.step(state, prev)
@@ -139,24 +139,6 @@ def test_a_known_count_is_the_only_count_the_model_can_choose_for_that_exit() ->
     assert (unknown > NEG_INF / 2).all()
 
 
-def test_the_free_count_loss_trains_the_count_also_where_the_memory_forces_it() -> None:
-    maps = {NAVMAP.id: NAVMAP}
-    featurizer = Featurizer.build(EXAMPLES, maps)
-    batch = collate(featurizer.items(EXAMPLES, maps))
-    losses, grads = {}, {}
-    for weight in (0.0, 1.0):
-        torch.manual_seed(0)
-        model = build_model(replace(CONFIG, memory_dropout=0.0, free_count_loss=weight),
-                            featurizer)
-        model.learn_routes(EXAMPLES * 2, maps)  # every count known, also leaving one out
-        model.train()
-        _, loss = model(batch)
-        loss.backward()
-        losses[weight], grads[weight] = float(loss), model.run_out.weight.grad.clone()
-    assert losses[1.0] > losses[0.0]  # the second loss adds -log p(gold count) > 0
-    assert not torch.allclose(grads[1.0], grads[0.0])
-
-
 def test_a_map_whose_structure_changed_gets_no_known_counts() -> None:
     model, featurizer = _model()
     model.eval()
@@ -164,15 +146,15 @@ def test_a_map_whose_structure_changed_gets_no_known_counts() -> None:
     doc["edges"] = doc["edges"][:-1]
     other = NavMap.model_validate(doc)
     batch = featurizer.batch([(other, "O-1", "go out right")])
-    assert not model._known(batch, torch.ones(1, dtype=torch.bool)).any()
+    assert not model.routes.known(batch, torch.ones(1, dtype=torch.bool)).any()
 
 
 def test_the_route_memory_survives_the_model_store(tmp_path) -> None:
     model, featurizer = _model()
     save_model(tmp_path / "m", model, featurizer, CONFIG, TrainConfig(), name="m")
     loaded, _, _ = load_model(tmp_path / "m")
-    assert loaded._route_table().counts == model._route_table().counts
-    assert loaded._route_table().support == model._route_table().support
+    assert loaded.routes.table().counts == model.routes.table().counts
+    assert loaded.routes.table().support == model.routes.table().support
 
 
 # --- routes driven on the map itself ------------------------------------------------
@@ -224,7 +206,7 @@ def test_known_counts_follow_the_maps_routes_with_no_stale_cache() -> None:
     for loops in (0, 4, 1):  # the same (map, start) again with other routes: no stale cache
         navmap = _driven(f"O-1 oor C-1{' cf C-1' * loops} iol O-3")
         batch = featurizer.batch([(navmap, "O-1", "go out right")])
-        known = model._known(batch, None)[0]
+        known = model.routes.known(batch, None)[0]
         names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
                  for t in batch.encodings[0].triplets]
         assert known[1 + names.index("O-1 oor C-1"), names.index("C-1 iol O-3")] == 1 + loops

@@ -68,8 +68,6 @@ def test_evaluate_scores_a_finished_training_run(trained: tuple[Path, Path]) -> 
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert result.output.startswith(f"run {run} (best epoch ") and "EM " in result.output
-    refused = runner.invoke(app, [*args, "--engine", "numpy"])
-    assert refused.exit_code == 2 and "is a training run" in refused.output
 
 
 def test_evaluate_names_a_missing_split(trained: tuple[Path, Path]) -> None:

@@ -8,15 +8,10 @@ from torch import nn
 from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 from translator_fixture import featurized, small
 
+from app.experiments.rows import MODELS as ROWS
 from app.translator.batch import IGNORE, collate
-from app.translator.config import ROWS
-from app.translator.decoding.constraints import OUTPUT_VOCAB, STOP
-from app.translator.decoding.search import (
-    BeamSearch,
-    BehaviorConstraint,
-    GreedySearch,
-    NoConstraint,
-)
+from app.translator.decoding.constraints import OUTPUT_VOCAB, STOP, BehaviorConstraint, NoConstraint
+from app.translator.decoding.search import BeamSearch, GreedySearch
 from app.translator.models.interface import PlanModel, build_model
 from app.translator.models.seq2plan import GO, BiGRU
 

@@ -11,11 +11,12 @@ import torch
 from map_factory import place_level_doc
 
 from app.data.dataset import Example, write_split
+from app.experiments.rows import MODELS as ROWS
 from app.experiments.table3 import Table3
 from app.graph.behavioral import BehavioralGraph, Step
 from app.maps.schema import NavMap
 from app.translator.batch import Item
-from app.translator.config import ROWS, ModelConfig, TrainConfig
+from app.translator.config import ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
 from app.translator.models.interface import build_model
 from app.translator.plans import PlanResult

@@ -7,13 +7,11 @@ Two ways to run concurrent requests, chosen by ``Settings.inference``:
   together into one ``translator.plan_batch`` call (no timer: a lone request
   starts at once, so latency at concurrency 1 stays that of a single plan).
 
-With ``Settings.single_engine = "numpy"`` (the default), a request that finds
-the planner idle goes to the NumPy engine (:mod:`app.lite`), which gives the
-torch plans faster one at a time; batches stay with torch, and so does every
-request for a model the NumPy engine does not run (behavior decoders).
-``benchmarks/service_bench.py`` measures both: with the default ensemble, NumPy
-cut a lone client's p50 to a third and served as many plans per second at
-concurrency 8 and 32 as torch did (README, Speed).
+Every request, alone or in a batch, runs on the one translator. With
+``Settings.engine = "onnx"`` (the default) an edge pointer's decoding stages run
+in ONNX Runtime, exported from the torch module at load
+(:mod:`app.translator.compiled`); ``torch`` runs them eagerly. Behavior decoders
+always run eager torch.
 """
 
 from __future__ import annotations
@@ -28,13 +26,13 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from app.lite.translator import LiteTranslator
 from app.maps.schema import NavMap
 from app.service.catalog import MapRecord
 from app.text.lexicon import lexicon
 from app.translator.api import PlanRequest as PlanJob
 from app.translator.api import PlanResult, Translator
 from app.translator.errors import ModelStoreError
+from app.translator.store.files import read_model_folder
 from app.translator.store.files import resolve_model_dir as stored_model_dir
 
 __all__ = [
@@ -44,12 +42,12 @@ __all__ = [
     "Planner",
     "StartNotInMap",
     "TranslatorFactory",
-    "load_single",
     "load_translator",
     "resolve_model_dir",
 ]
 
 TranslatorFactory = Callable[[Path], Translator]
+ENGINES = ("onnx", "torch")
 WARMUP_INSTRUCTION = "go out of the room and turn left"  # any short sentence will do
 
 
@@ -80,8 +78,14 @@ def resolve_model_dir(model_dir: Path | None, model_store: Path) -> Path:
         raise ModelNotFound(str(err)) from err
 
 
-def load_translator(directory: Path) -> Translator:
-    return Translator.load(directory)
+def load_translator(directory: Path, engine: str = "onnx") -> Translator:
+    """The translator of ``directory``; ``engine`` onnx compiles an edge pointer's stages
+    (a behavior decoder runs eager torch either way)."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
+    stored = read_model_folder(directory).stored
+    edge = stored.model_config.decoder == "edge"
+    return Translator.load(directory, compiled=engine == "onnx" and edge)
 
 
 def _read_json(path: Path) -> Any:
@@ -103,7 +107,7 @@ class ModelInfo:
     card: str = ""
     load_seconds: float = 0.0
     warmup_seconds: float = 0.0
-    single_engine: str = "torch"  # what plans a request alone: "numpy" or "torch"
+    engine: str = "torch"  # what runs the decoding stages: "onnx" or "torch"
 
     @classmethod
     def describe(cls, translator: Translator, directory: Path) -> ModelInfo:
@@ -118,14 +122,15 @@ class ModelInfo:
                 break
         return cls(translator.name, translator.version, str(directory),
                    config if isinstance(config, dict) else {},
-                   metrics if isinstance(metrics, dict) else {}, card)
+                   metrics if isinstance(metrics, dict) else {}, card,
+                   engine=str(getattr(translator, "engine", "torch")))
 
     @property
     def label(self) -> str:
         return f"{self.name}@{self.version}"
 
 
-def warm_up(translator: Translator | LiteTranslator, navmap: NavMap) -> float:
+def warm_up(translator: Translator, navmap: NavMap) -> float:
     """Run one plan (and one batch) so that the first request pays no lazy set-up; load the
     English tables too, which only an instruction with an unseen word reads."""
     starts = [e.source for e in navmap.edges] or [navmap.nodes[0].id]
@@ -136,26 +141,12 @@ def warm_up(translator: Translator | LiteTranslator, navmap: NavMap) -> float:
     return time.perf_counter() - t0
 
 
-def load_single(translator: Translator, directory: Path) -> LiteTranslator | None:
-    """The NumPy engine for ``directory`` when it runs the model ``translator`` loaded."""
-    stored = getattr(translator, "stored", None)
-    config = getattr(stored, "model_config", None)
-    if config is None or config.decoder != "edge" or not config.use_graph:
-        return None
-    lite = LiteTranslator.load(directory)
-    if lite.version != translator.version:
-        raise RuntimeError(f"{directory} changed while loading: weights {lite.version}, "
-                           f"not {translator.version}")
-    return lite
-
-
 class Planner:
     """Runs plans for the HTTP layer; ``await plan(...)`` never blocks the event loop."""
 
     def __init__(self, translator: Translator, info: ModelInfo, *, mode: str = "threads",
-                 workers: int = 2, max_batch: int = 32, single: LiteTranslator | None = None):
+                 workers: int = 2, max_batch: int = 32):
         self.translator = translator
-        self.single: Translator | LiteTranslator = single or translator
         self.info = info
         self.mode = mode
         self.max_batch = max_batch
@@ -163,7 +154,6 @@ class Planner:
         self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="navplan-infer")
         self._queue: list[tuple[PlanJob, asyncio.Future[PlanResult]]] = []
         self._running = 0
-        self._in_flight = 0  # threads mode: requests being planned
         self.batches_run = 0  # how many plan_batch calls the batch mode made
 
     @staticmethod
@@ -178,13 +168,9 @@ class Planner:
         if self.mode == "batch":
             return await self._submit(job)
         loop = asyncio.get_running_loop()
-        engine = self.single if self._in_flight == 0 else self.translator
-        fn = partial(engine.plan, job.map, job.start, job.instruction, beam_size=job.beam_size)
-        self._in_flight += 1
-        try:
-            return await loop.run_in_executor(self._pool, fn)
-        finally:
-            self._in_flight -= 1
+        fn = partial(self.translator.plan, job.map, job.start, job.instruction,
+                     beam_size=job.beam_size)
+        return await loop.run_in_executor(self._pool, fn)
 
     async def _submit(self, job: PlanJob) -> PlanResult:
         fut: asyncio.Future[PlanResult] = asyncio.get_running_loop().create_future()
@@ -195,30 +181,27 @@ class Planner:
     def _dispatch(self) -> None:
         while self._queue and self._running < self._workers:
             batch, self._queue = self._queue[: self.max_batch], self._queue[self.max_batch:]
-            idle = self._running == 0 and not self._queue
             self._running += 1
             self.batches_run += 1
             loop = asyncio.get_running_loop()
-            done = loop.run_in_executor(self._pool, self._run_batch, [j for j, _ in batch],
-                                        self.single if idle else self.translator)
+            done = loop.run_in_executor(self._pool, self._run_batch, [j for j, _ in batch])
             done.add_done_callback(partial(self._deliver, batch))
 
-    def _run_batch(self, jobs: Sequence[PlanJob], alone: Translator | LiteTranslator
-                   ) -> list[PlanResult | BaseException]:
+    def _run_batch(self, jobs: Sequence[PlanJob]) -> list[PlanResult | BaseException]:
         if len(jobs) == 1:
-            return self._run_one(jobs[0], alone)
+            return self._run_one(jobs[0])
         try:
             results = list(self.translator.plan_batch(jobs))
             if len(results) == len(jobs):
                 return list(results)
         except Exception:  # one bad item must not fail its neighbours: retry them alone
             pass
-        return [r for job in jobs for r in self._run_one(job, self.translator)]
+        return [r for job in jobs for r in self._run_one(job)]
 
-    def _run_one(self, job: PlanJob, engine: Translator | LiteTranslator
-                 ) -> list[PlanResult | BaseException]:
+    def _run_one(self, job: PlanJob) -> list[PlanResult | BaseException]:
         try:
-            return [engine.plan(job.map, job.start, job.instruction, beam_size=job.beam_size)]
+            return [self.translator.plan(job.map, job.start, job.instruction,
+                                         beam_size=job.beam_size)]
         except Exception as err:
             return [err]
 

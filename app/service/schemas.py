@@ -202,7 +202,7 @@ class ModelCard(_Out):
     version: str
     directory: str
     inference: str = Field(description="threads or batch")
-    single_engine: str = Field(description="what plans a request alone: numpy or torch")
+    engine: str = Field(description="what runs the decoding stages: onnx or torch")
     config: dict[str, Any]
     metrics: dict[str, Any]
     card: str

@@ -78,9 +78,9 @@ class Settings(BaseSettings):
         default="batch", description="a thread pool of single plans, or micro-batches")
     max_batch_size: int = Field(default=32, ge=1, le=256,
                                 description="largest micro-batch handed to plan_batch")
-    single_engine: Literal["numpy", "torch"] = Field(
-        default="numpy", description="engine for a request that finds the planner idle: numpy "
-        "(edge-pointer models; torch plans the others) or torch")
+    engine: Literal["onnx", "torch"] = Field(
+        default="onnx", description="what runs an edge pointer's decoding: onnx (exported "
+        "from the torch model at start-up, run by ONNX Runtime) or torch (eager)")
     map_cache_size: int = Field(default=256, ge=1, description="parsed maps kept in memory")
     shutdown_timeout_s: float = Field(default=30.0, gt=0,
                                       description="on SIGTERM, longest wait for requests")

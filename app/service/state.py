@@ -21,7 +21,6 @@ from app.service.inference import (
     ModelNotReady,
     Planner,
     TranslatorFactory,
-    load_single,
     load_translator,
     resolve_model_dir,
     warm_up,
@@ -85,12 +84,8 @@ class ServiceState:
         first = min(bundled) if bundled else None
         warm_map = bundled[first].map if first else _WARMUP_MAP
         info.warmup_seconds = warm_up(translator, warm_map)
-        single = load_single(translator, directory) if s.single_engine == "numpy" else None
-        if single is not None:
-            info.single_engine = "numpy"
-            info.warmup_seconds += warm_up(single, warm_map)
         return Planner(translator, info, mode=s.inference, workers=s.worker_threads,
-                       max_batch=s.max_batch_size, single=single)
+                       max_batch=s.max_batch_size)
 
     async def _load(self) -> None:
         s = self.settings
@@ -110,7 +105,7 @@ class ServiceState:
         log.info("model ready", extra={"event": "model_ready", "model": info.label,
                                        "directory": info.directory,
                                        "inference": self.planner.mode,
-                                       "single_engine": info.single_engine,
+                                       "engine": info.engine,
                                        "load_s": round(info.load_seconds, 3),
                                        "warmup_s": round(info.warmup_seconds, 3)})
 

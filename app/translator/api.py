@@ -9,6 +9,11 @@ requests in one forward pass. Errors come from one tree
 
 Thread-safe: inference runs under ``torch.inference_mode`` on a model in eval
 mode; the only shared mutable state is the graph-encoding cache (locked).
+
+``Translator.load(dir, compiled=True)`` runs an edge pointer's decoding stages in
+ONNX Runtime, exported from the same torch module at load
+(:mod:`app.translator.compiled`); the search, the mask and the plans stay the same
+Python. The service plans that way; training and evaluation run eager torch.
 """
 
 from __future__ import annotations
@@ -23,8 +28,9 @@ from app.graph.behavioral import BehavioralGraph
 from app.maps.fingerprints import map_fingerprint
 from app.maps.schema import NavMap
 from app.translator.batch import Batch
+from app.translator.compiled import compile_stages
+from app.translator.decoding.decoded import Decoded
 from app.translator.decoding.paths import most_likely_path
-from app.translator.decoding.search import Decoded
 from app.translator.errors import (
     EmptyInstruction,
     ModelStoreError,
@@ -33,6 +39,8 @@ from app.translator.errors import (
     UnknownStart,
 )
 from app.translator.featurizer import _LRU, Featurizer, graph_cache
+from app.translator.models.edge_pointer import DecodingStages, EdgePointerModel, plan_edges
+from app.translator.models.ensemble import EnsembleModel
 from app.translator.plans import (
     PlanRequest,
     PlanResult,
@@ -70,6 +78,18 @@ def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tu
     return path, warnings
 
 
+# What the compiled stages are traced on: any inference batch of two rows will do.
+_EXPORT_MAP = NavMap.model_validate({
+    "id": "export", "nodes": [{"id": "O-1", "type": "office"}, {"id": "C-1", "type": "corridor"},
+                              {"id": "R-1", "type": "room"}],
+    "edges": [{"source": "O-1", "behavior": "oor", "target": "C-1"},
+              {"source": "C-1", "behavior": "cf", "target": "C-1"},
+              {"source": "C-1", "behavior": "iol", "target": "R-1"},
+              {"source": "R-1", "behavior": "oor", "target": "C-1"}]})
+EXPORT_REQUESTS = [(_EXPORT_MAP, "O-1", "go out and turn right then enter the room on the left"),
+                   (_EXPORT_MAP, "R-1", "leave the room")]
+
+
 def _new_graph_cache() -> _LRU:
     """Keyed by (map contents, start, ...); a hit is one row's encoding tensor."""
     return graph_cache(lambda t: t.element_size() * t.nelement())
@@ -81,7 +101,8 @@ class Translator:
     name: str
     version: str
 
-    def __init__(self, model: torch.nn.Module, featurizer: Featurizer, stored: StoredModel):
+    def __init__(self, model: torch.nn.Module, featurizer: Featurizer, stored: StoredModel,
+                 *, compiled: bool = False):
         self.model = model.eval()
         self.featurizer = featurizer
         self.stored = stored
@@ -91,11 +112,22 @@ class Translator:
         self._graph_cache = _new_graph_cache()
         self._cacheable = hasattr(model, "encode_graph") and stored.model_config.use_graph
         self.reads_routes = reads_driven_routes(stored.model_config)
+        self.edge_model: EdgePointerModel | EnsembleModel | None = (
+            model if isinstance(model, EdgePointerModel | EnsembleModel) else None)
+        self.stages: DecodingStages | None = self.edge_model
+        if compiled:
+            if self.edge_model is None:
+                raise ModelStoreError(f"model {stored.name!r} has a {stored.model_config.decoder!r}"
+                                      " decoder; only edge pointers run compiled")
+            self.stages = compile_stages(self.edge_model, featurizer.batch(EXPORT_REQUESTS))
+        self.engine = "onnx" if compiled else "torch"
 
     @classmethod
-    def load(cls, directory: str | Path) -> Translator:
+    def load(cls, directory: str | Path, *, compiled: bool = False) -> Translator:
+        """Verify and load a model folder; ``compiled`` runs an edge pointer in ONNX
+        Runtime (:mod:`app.translator.compiled`)."""
         model, featurizer, stored = load_model(directory)
-        return cls(model, featurizer, stored)
+        return cls(model, featurizer, stored, compiled=compiled)
 
     def clear_cache(self) -> None:
         """Forget every cached graph encoding (keys are map contents, so edits never hit)."""
@@ -124,12 +156,14 @@ class Translator:
         if not self._cacheable:
             decoded: list[Decoded] = model.decode(batch, beam_size=beam)
             return decoded
+        edge, stages = self.edge_model, self.stages
         fz = self.featurizer
         keys = [(map_fingerprint(g.map), s, fz.ordered, fz.max_triplets)
                 for g, s in zip(batch.graphs, batch.starts, strict=True)]
         hits = [self._graph_cache.get(k) for k in keys]
         if any(h is None for h in hits):
-            fresh = model.encode_graph(batch)  # (B, L, D)
+            fresh = (model.encode_graph(batch) if edge is None or stages is None  # (B, L, D)
+                     else stages.edge_states(*edge.edge_inputs(batch, edge.keep_memory(batch))))
             for row, k in enumerate(keys):
                 if hits[row] is None:
                     hits[row] = fresh[row, : int(batch.triplet_lengths[row])].clone()
@@ -138,8 +172,10 @@ class Translator:
         enc = torch.zeros(batch.size, length, hits[0].shape[-1])  # (B, L, D)
         for row, h in enumerate(hits):
             enc[row, : h.shape[0]] = h
-        decoded = model.decode(batch, beam_size=beam, graph_encoding=enc)
-        return decoded
+        if edge is None or stages is None:
+            decoded = model.decode(batch, beam_size=beam, graph_encoding=enc)
+            return decoded
+        return plan_edges(edge, stages, batch, beam_size=beam, graph_encoding=enc)
 
     def _result(self, batch: Batch, row: int, d: Decoded, *, top: bool = True) -> PlanResult:
         graph, start, enc = batch.graphs[row], batch.starts[row], batch.encodings[row]

@@ -24,13 +24,80 @@ import torch
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
+from app.graph.behaviors import BEHAVIOR_INDEX, STOP
 from app.graph.triplets import TripletEncoding
-from app.translator.decoding.constraints import BEHAVIOR_INDEX, STOP, GraphTensors
+from app.maps.schema import Edge
 from app.translator.item import Item
 
-__all__ = ["IGNORE", "Batch", "Item", "collate"]
+__all__ = ["IGNORE", "Batch", "GraphTensors", "Item", "collate"]
 
 IGNORE = -100  # the padding target, ignored by cross-entropy
+
+
+@dataclass
+class GraphTensors:
+    """Edge lists of a batch of maps, padded to the longest one.
+
+    ``src``, ``beh`` and ``dst`` are ``(B, E)``; padding edges have ``beh == -1``.
+    Edge ``e`` of row ``b`` is ``edges[b][e]``, the order the caller gave.
+    """
+
+    src: torch.Tensor
+    beh: torch.Tensor
+    dst: torch.Tensor
+    num_nodes: int
+    node_index: list[dict[str, int]]
+    edges: list[list[Edge]]
+
+    @classmethod
+    def from_graphs(cls, graphs: Sequence[BehavioralGraph],
+                    edges: Sequence[Sequence[Edge]] | None = None) -> GraphTensors:
+        if edges is None:
+            edges = [sorted(g.map.edges, key=lambda e: (e.source, e.behavior, e.target))
+                     for g in graphs]
+        b = len(graphs)
+        e_max = max((len(es) for es in edges), default=0) or 1
+        src = torch.zeros(b, e_max, dtype=torch.long)
+        dst = torch.zeros(b, e_max, dtype=torch.long)
+        beh = torch.full((b, e_max), -1, dtype=torch.long)
+        for row, (g, es) in enumerate(zip(graphs, edges, strict=True)):
+            if es:
+                src[row, : len(es)] = torch.tensor([g.index[e.source] for e in es])
+                dst[row, : len(es)] = torch.tensor([g.index[e.target] for e in es])
+                beh[row, : len(es)] = torch.tensor([BEHAVIOR_INDEX[e.behavior] for e in es])
+        n_max = max(len(g.node_ids) for g in graphs)
+        return cls(src, beh, dst, n_max, [g.index for g in graphs], [list(es) for es in edges])
+
+    def start_sets(self, starts: Sequence[str]) -> torch.Tensor:
+        """One-node sets ``(B, N)`` for each row's start node."""
+        sets = torch.zeros(len(starts), self.num_nodes, dtype=torch.bool)
+        for row, s in enumerate(starts):
+            sets[row, self.node_index[row][s]] = True
+        return sets
+
+    def _active(self, node_sets: torch.Tensor) -> torch.Tensor:
+        """Edges leaving any node of each row's set: ``(B, E)``."""
+        return torch.gather(node_sets, 1, self.src) & (self.beh >= 0)
+
+    def advance(self, node_sets: torch.Tensor, behaviors: torch.Tensor) -> torch.Tensor:
+        """Nodes reachable by taking ``behaviors`` ``(B,)`` from each set; empty if invalid."""
+        take = self._active(node_sets) & (self.beh == behaviors[:, None])  # (B, E)
+        out = torch.zeros(node_sets.shape, dtype=torch.float32)
+        out.scatter_add_(1, self.dst, take.float())  # (B, N)
+        return out > 0
+
+    def follow(self, current: torch.Tensor, edge_choice: torch.Tensor) -> torch.Tensor:
+        """Target node index ``(B,)`` of the chosen edge column (1-based; 0 is stop)."""
+        col = (edge_choice - 1).clamp(min=0)
+        nxt = torch.gather(self.dst, 1, col[:, None]).squeeze(1)
+        return torch.where(edge_choice > 0, nxt, current)
+
+    def select(self, index: torch.Tensor) -> GraphTensors:
+        """The rows ``index`` (kept or reordered, as beam search needs)."""
+        rows = index.tolist()
+        return GraphTensors(self.src.index_select(0, index), self.beh.index_select(0, index),
+                            self.dst.index_select(0, index), self.num_nodes,
+                            [self.node_index[r] for r in rows], [self.edges[r] for r in rows])
 
 
 @dataclass

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import torch
 
 from app.translator.batch import Item, collate
-from app.translator.decoding.search import Decoded
+from app.translator.decoding.decoded import Decoded
 from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
 
 __all__ = ["corpus_items", "decode_items", "evaluate_items"]

@@ -110,15 +110,3 @@ def test_model_dir_resolution(tmp_path: Path) -> None:
     assert resolve_model_dir(store / "default", store) == (store / "v1").resolve()
 
 
-@pytest.mark.parametrize("mode", ["threads", "batch"])
-def test_only_requests_that_find_the_planner_idle_go_to_the_single_planner(mode: str) -> None:
-    batched, single = FirstValidPlannerDouble(delay_s=0.02), FirstValidPlannerDouble()
-    info = ModelInfo(batched.name, batched.version, "/nowhere")
-    p = Planner(batched, info, mode=mode, workers=2, max_batch=8,  # type: ignore[arg-type]
-                single=single)  # type: ignore[arg-type]
-    for start in STARTS:  # one after the other: each finds the planner idle
-        assert asyncio.run(_many(p, [start]))[0].path[0] == start
-    assert single.calls == 4 and batched.calls == 0
-    asyncio.run(_many(p, STARTS * 5))  # twenty at once: only the first finds it idle
-    p.close()
-    assert single.calls == 5 and batched.calls + sum(batched.batch_sizes) >= 19

@@ -132,19 +132,19 @@ def test_a_replaced_map_is_planned_on_as_it_is_now(real: TestClient) -> None:
 def test_models_card_of_the_real_model(real: TestClient) -> None:
     body = real.get("/models").json()
     assert body["name"] and body["version"] and body["config"]
-    assert body["single_engine"] == "numpy"  # the default for an edge pointer
+    assert body["engine"] == "onnx"  # the default for an edge pointer
     assert Path(body["directory"]).resolve() == MODEL_DIR.resolve()  # type: ignore[union-attr]
 
 
-def test_torch_engine_serves_lone_requests_with_the_numpy_plans(tmp_path: Path,
-                                                               real: TestClient) -> None:
+def test_torch_engine_serves_the_plans_of_the_onnx_engine(tmp_path: Path,
+                                                          real: TestClient) -> None:
     app = create_app(Settings(db_path=tmp_path / "db.sqlite3", log_level="warning",
-                              single_engine="torch"))
+                              engine="torch"))
     doc = json.loads(BUNDLED[0].read_text(encoding="utf-8"))
     ask = {"map_id": doc["id"], "start": room_start(doc), "instruction": INSTRUCTION}
     with TestClient(app) as c:
         wait_ready(c, timeout_s=120)
-        assert c.get("/models").json()["single_engine"] == "torch"
+        assert c.get("/models").json()["engine"] == "torch"
         mine = c.post("/plan", json=ask).json()
     theirs = real.post("/plan", json=ask).json()
     assert (mine["behaviors"], mine["path"]) == (theirs["behaviors"], theirs["path"])

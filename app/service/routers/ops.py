@@ -64,7 +64,7 @@ async def metrics(metrics: MetricsDep) -> Response:
 async def models(planner: PlannerDep) -> ModelCard:
     info = planner.info
     return ModelCard(name=info.name, version=info.version, directory=info.directory,
-                     inference=planner.mode, single_engine=info.single_engine,
+                     inference=planner.mode, engine=info.engine,
                      config=info.config, metrics=info.metrics,
                      card=info.card, load_seconds=round(info.load_seconds, 4),
                      warmup_seconds=round(info.warmup_seconds, 4))

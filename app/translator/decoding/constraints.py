@@ -1,9 +1,15 @@
-"""The output mask of Eq. (8), vectorised over a batch of maps.
+"""Where the map constrains decoding: the output masks of Eq. 8, in one module.
 
-Node sets are boolean tensors ``(B, N)``: on a place-level map the behaviors
-decoded so far may have led to several nodes, and the mask allows a behavior
-when it is possible from any of them. The stop symbol is always allowed, so no
-row is ever fully masked.
+Every decoder's allowed set comes from here, in training (teacher forcing) and in
+search alike, and :func:`apply_mask` is the one place a mask is applied, with the
+one constant ``NEG_INF``. The stop symbol is always allowed, so no row is ever
+fully masked. A :class:`Constraint` is a hook the search calls before each pick:
+
+- :class:`BehaviorConstraint`: behaviors possible from the SET of nodes the plan so
+  far may have reached (on a place-level map one behavior can lead to several);
+- :class:`EdgeConstraint`: stop, or an edge leaving the current node;
+- :class:`RunConstraint`: stop, or a cf-run token (k loops, then an edge) leaving it;
+- :class:`NoConstraint`: every token (the "without mask" rows).
 
 >>> from app.maps import NavMap
 >>> from app.graph.behavioral import BehavioralGraph
@@ -12,87 +18,48 @@ row is ever fully masked.
 ...     "edges": [{"source": "O-1", "behavior": "oor", "target": "C-1"},
 ...               {"source": "C-1", "behavior": "cf", "target": "C-1"}]})
 >>> gt = GraphTensors.from_graphs([BehavioralGraph(m)])
->>> here = gt.start_sets(["O-1"])
->>> [OUTPUT_VOCAB[i] for i in behavior_mask(gt, here)[0].nonzero().flatten().tolist()]
+>>> here = BehaviorConstraint.start(gt, ["O-1"])
+>>> [OUTPUT_VOCAB[i] for i in here.allowed()[0].nonzero().flatten().tolist()]
 ['<stop>', 'oor']
->>> there = gt.advance(here, torch.tensor([OUTPUT_VOCAB.index("oor")]))
->>> [OUTPUT_VOCAB[i] for i in behavior_mask(gt, there)[0].nonzero().flatten().tolist()]
+>>> there = here.advance(torch.tensor([OUTPUT_VOCAB.index("oor")]))
+>>> [OUTPUT_VOCAB[i] for i in there.allowed()[0].nonzero().flatten().tolist()]
 ['<stop>', 'cf']
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import torch
 
-from app.graph.behavioral import BehavioralGraph
 from app.graph.behaviors import BEHAVIOR_INDEX, NEG_INF, OUTPUT_VOCAB, STOP
-from app.maps.schema import Edge
+from app.translator.batch import IGNORE, GraphTensors
+from app.translator.decoding.runtokens import MAX_RUN, RUN_CHOICES, token
 
-__all__ = ["BEHAVIOR_INDEX", "NEG_INF", "OUTPUT_VOCAB", "STOP", "GraphTensors", "behavior_mask",
-           "edge_mask"]
+__all__ = ["BEHAVIOR_INDEX", "NEG_INF", "OUTPUT_VOCAB", "STOP", "BehaviorConstraint",
+           "Constraint", "EdgeConstraint", "GraphTensors", "NoConstraint", "RunConstraint",
+           "apply_mask", "behavior_mask", "edge_mask", "run_targets", "self_loops"]
+
+CF = BEHAVIOR_INDEX["cf"]
 
 
+class Constraint(Protocol):
+    """The mask hook. ``allowed`` must keep the stop symbol allowed in every row."""
 
-@dataclass
-class GraphTensors:
-    """Edge lists of a batch of maps, padded to the longest one.
+    def allowed(self) -> torch.Tensor:  # (R, V) bool
+        ...
 
-    ``src``, ``beh`` and ``dst`` are ``(B, E)``; padding edges have ``beh == -1``.
-    Edge ``e`` of row ``b`` is ``edges[b][e]``, the order the caller gave.
-    """
+    def advance(self, tokens: torch.Tensor) -> Constraint:  # tokens (R,)
+        ...
 
-    src: torch.Tensor
-    beh: torch.Tensor
-    dst: torch.Tensor
-    num_nodes: int
-    node_index: list[dict[str, int]]
-    edges: list[list[Edge]]
+    def select(self, index: torch.Tensor) -> Constraint:  # keep/reorder rows
+        ...
 
-    @classmethod
-    def from_graphs(cls, graphs: Sequence[BehavioralGraph],
-                    edges: Sequence[Sequence[Edge]] | None = None) -> GraphTensors:
-        if edges is None:
-            edges = [sorted(g.map.edges, key=lambda e: (e.source, e.behavior, e.target))
-                     for g in graphs]
-        b = len(graphs)
-        e_max = max((len(es) for es in edges), default=0) or 1
-        src = torch.zeros(b, e_max, dtype=torch.long)
-        dst = torch.zeros(b, e_max, dtype=torch.long)
-        beh = torch.full((b, e_max), -1, dtype=torch.long)
-        for row, (g, es) in enumerate(zip(graphs, edges, strict=True)):
-            if es:
-                src[row, : len(es)] = torch.tensor([g.index[e.source] for e in es])
-                dst[row, : len(es)] = torch.tensor([g.index[e.target] for e in es])
-                beh[row, : len(es)] = torch.tensor([BEHAVIOR_INDEX[e.behavior] for e in es])
-        n_max = max(len(g.node_ids) for g in graphs)
-        return cls(src, beh, dst, n_max, [g.index for g in graphs], [list(es) for es in edges])
 
-    def start_sets(self, starts: Sequence[str]) -> torch.Tensor:
-        """One-node sets ``(B, N)`` for each row's start node."""
-        sets = torch.zeros(len(starts), self.num_nodes, dtype=torch.bool)
-        for row, s in enumerate(starts):
-            sets[row, self.node_index[row][s]] = True
-        return sets
-
-    def _active(self, node_sets: torch.Tensor) -> torch.Tensor:
-        """Edges leaving any node of each row's set: ``(B, E)``."""
-        return torch.gather(node_sets, 1, self.src) & (self.beh >= 0)
-
-    def advance(self, node_sets: torch.Tensor, behaviors: torch.Tensor) -> torch.Tensor:
-        """Nodes reachable by taking ``behaviors`` ``(B,)`` from each set; empty if invalid."""
-        take = self._active(node_sets) & (self.beh == behaviors[:, None])  # (B, E)
-        out = torch.zeros(node_sets.shape, dtype=torch.float32)
-        out.scatter_add_(1, self.dst, take.float())  # (B, N)
-        return out > 0
-
-    def follow(self, current: torch.Tensor, edge_choice: torch.Tensor) -> torch.Tensor:
-        """Target node index ``(B,)`` of the chosen edge column (1-based; 0 is stop)."""
-        col = (edge_choice - 1).clamp(min=0)
-        nxt = torch.gather(self.dst, 1, col[:, None]).squeeze(1)
-        return torch.where(edge_choice > 0, nxt, current)
+def apply_mask(logits: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
+    """Eq. 8: add ``NEG_INF`` to every disallowed logit. The one place a mask is applied."""
+    return logits + (~allowed).to(logits.dtype) * NEG_INF  # (R, V)
 
 
 def behavior_mask(gt: GraphTensors, node_sets: torch.Tensor) -> torch.Tensor:
@@ -110,3 +77,139 @@ def edge_mask(gt: GraphTensors, current: torch.Tensor) -> torch.Tensor:
     out = (gt.src == current[:, None]) & (gt.beh >= 0)  # (B, E)
     stop = torch.ones(current.shape[0], 1, dtype=torch.bool)
     return torch.cat([stop, out], dim=1)
+
+
+@dataclass(frozen=True)
+class NoConstraint:
+    """Every token allowed (the "without mask" rows)."""
+
+    vocab: int
+    rows: int
+
+    def allowed(self) -> torch.Tensor:
+        return torch.ones(self.rows, self.vocab, dtype=torch.bool)
+
+    def advance(self, tokens: torch.Tensor) -> NoConstraint:
+        return self
+
+    def select(self, index: torch.Tensor) -> NoConstraint:
+        return NoConstraint(self.vocab, int(index.shape[0]))
+
+
+@dataclass(frozen=True)
+class BehaviorConstraint:
+    """Behaviors possible from the SET of nodes the plan so far may have reached."""
+
+    gt: GraphTensors
+    node_sets: torch.Tensor  # (R, N) bool
+
+    @classmethod
+    def start(cls, gt: GraphTensors, starts: list[str]) -> BehaviorConstraint:
+        return cls(gt, gt.start_sets(starts))
+
+    def allowed(self) -> torch.Tensor:
+        return behavior_mask(self.gt, self.node_sets)  # (R, V)
+
+    def advance(self, tokens: torch.Tensor) -> BehaviorConstraint:
+        nxt = self.gt.advance(self.node_sets, tokens)  # (R, N)
+        return BehaviorConstraint(self.gt, nxt)
+
+    def select(self, index: torch.Tensor) -> BehaviorConstraint:
+        return BehaviorConstraint(self.gt.select(index),
+                                  self.node_sets.index_select(0, index))
+
+
+@dataclass(frozen=True)
+class EdgeConstraint:
+    """For edge-pointing decoders: stop, or an edge leaving the current node (1 + E tokens)."""
+
+    gt: GraphTensors
+    current: torch.Tensor  # (R,) node index
+
+    @classmethod
+    def start(cls, gt: GraphTensors, starts: list[str]) -> EdgeConstraint:
+        idx = [gt.node_index[r][s] for r, s in enumerate(starts)]
+        return cls(gt, torch.tensor(idx, dtype=torch.long))
+
+    def allowed(self) -> torch.Tensor:
+        return edge_mask(self.gt, self.current)  # (R, 1 + E)
+
+    def advance(self, tokens: torch.Tensor) -> EdgeConstraint:
+        return EdgeConstraint(self.gt, self.gt.follow(self.current, tokens))
+
+    def select(self, index: torch.Tensor) -> EdgeConstraint:
+        return EdgeConstraint(self.gt.select(index),
+                              self.current.index_select(0, index))
+
+
+def self_loops(gt: GraphTensors) -> tuple[torch.Tensor, torch.Tensor]:
+    """``is_loop (B, E)`` for cf self-loop edges and ``loop_of (B, N)``: each node's loop or -1."""
+    is_loop = (gt.beh == CF) & (gt.src == gt.dst)  # (B, E)
+    loop_of = torch.full((gt.src.shape[0], gt.num_nodes), -1, dtype=torch.long)
+    rows, cols = is_loop.nonzero(as_tuple=True)
+    loop_of[rows, gt.src[rows, cols]] = cols
+    return is_loop, loop_of
+
+
+def run_targets(target_edges: torch.Tensor, is_loop: torch.Tensor) -> torch.Tensor:
+    """Per-edge gold targets ``(B, S)`` (1 + edge, 0 stop) → cf-run tokens ``(B, S')``."""
+    rows: list[list[int]] = []
+    loops = is_loop.tolist()
+    for r, steps in enumerate(target_edges.tolist()):
+        out: list[int] = []
+        run = 0
+        for t in steps:
+            if t == IGNORE:
+                break
+            if t == STOP:
+                out.append(STOP if run == 0 else IGNORE)
+                break
+            if loops[r][t - 1]:
+                run += 1
+                continue
+            out.append(token(edge=t - 1, run=run) if run <= MAX_RUN else IGNORE)
+            run = 0
+        rows.append(out)
+    width = max(len(r) for r in rows)
+    result = torch.full((len(rows), width), IGNORE, dtype=torch.long)
+    for r, out in enumerate(rows):
+        result[r, : len(out)] = torch.tensor(out, dtype=torch.long)
+    return result
+
+
+@dataclass(frozen=True)
+class RunConstraint:
+    """Allowed cf-run tokens ``(R, 1 + E * RUN_CHOICES)`` at each row's current node."""
+
+    gt: GraphTensors
+    current: torch.Tensor  # (R,) node index
+    is_loop: torch.Tensor  # (R, E)
+    loop_of: torch.Tensor  # (R, N)
+
+    @classmethod
+    def start(cls, gt: GraphTensors, starts: list[str]) -> RunConstraint:
+        is_loop, loop_of = self_loops(gt)
+        idx = [gt.node_index[r][s] for r, s in enumerate(starts)]
+        return cls(gt, torch.tensor(idx, dtype=torch.long), is_loop, loop_of)
+
+    def allowed(self) -> torch.Tensor:
+        edges = (self.gt.src == self.current[:, None]) & (self.gt.beh >= 0) & ~self.is_loop
+        has_loop = self.loop_of.gather(1, self.current[:, None]) >= 0  # (R, 1)
+        runs = torch.zeros(RUN_CHOICES, dtype=torch.bool)
+        runs[0] = True
+        by_run = runs[None, None, :] | has_loop[:, :, None]  # (R, 1, K)
+        pairs = (edges[:, :, None] & by_run).reshape(edges.shape[0], -1)  # (R, E*K)
+        stop = torch.ones(edges.shape[0], 1, dtype=torch.bool)
+        return torch.cat([stop, pairs], dim=1)
+
+    def advance(self, tokens: torch.Tensor) -> RunConstraint:
+        edge = ((tokens - 1) // RUN_CHOICES).clamp(min=0)
+        nxt = self.gt.dst.gather(1, edge[:, None]).squeeze(1)
+        current = torch.where(tokens > 0, nxt, self.current)
+        return RunConstraint(self.gt, current, self.is_loop, self.loop_of)
+
+    def select(self, index: torch.Tensor) -> RunConstraint:
+        return RunConstraint(self.gt.select(index),
+                             self.current.index_select(0, index),
+                             self.is_loop.index_select(0, index),
+                             self.loop_of.index_select(0, index))

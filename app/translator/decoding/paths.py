@@ -27,14 +27,12 @@ import math
 from collections.abc import Sequence
 
 from app.graph.behavioral import BehavioralGraph
-from app.graph.triplets import TripletEncoding
 from app.translator.decoding.constraints import OUTPUT_VOCAB
-from app.translator.decoding.runtokens import edge_choices
-from app.translator.decoding.search import Decoded, Hypothesis
+from app.translator.decoding.decoded import Decoded
+from app.translator.decoding.search import Hypothesis
 from app.translator.decoding.verify import verify_plan
-from app.translator.plans import edge_plan
 
-__all__ = ["behavior_decoded", "edge_decoded", "edge_plan", "most_likely_path", "plan_nodes"]
+__all__ = ["behavior_decoded", "most_likely_path", "plan_nodes"]
 
 EPS = 1e-9
 
@@ -115,18 +113,3 @@ def behavior_decoded(hyps: Sequence[Hypothesis], graph: BehavioralGraph, start: 
     return out[0].with_alternatives(out[1:])
 
 
-def edge_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: str) -> Decoded:
-    """The best hypothesis of an edge-pointing decoder (tokens 1 + triplet index)."""
-    out = []
-    memory = len(encoding.triplets)
-    for h in hyps:
-        idx = [t - 1 for t in h.tokens if 0 < t <= memory]
-        behaviors, path = edge_plan(start, [encoding.triplets[i].edge for i in idx])
-        end = frozenset([path[-1]]) if path is not None else frozenset()
-        attention = [row[:memory] for row in h.attention]
-        choices = [edge_choices(row, memory, runs=False) for row in h.log_probs]
-        out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
-                           choices=choices))
-    if not out:
-        return Decoded([], [start], frozenset([start]), 0.0, [], "triplets", edges=[])
-    return out[0].with_alternatives(out[1:])

@@ -1,16 +1,18 @@
 """Greedy and beam search: two implementations of one decoding interface.
 
 A model exposes one decoding step (:class:`StepFunction`): previous tokens in,
-logits and attention out. The graph constraint of Eq. 8 is a hook
-(:class:`Constraint`) whose allowed set is applied to the logits in one place,
-:func:`apply_mask`, with one constant, ``NEG_INF``. The stop symbol (token 0)
-is always allowed, so no row is ever fully masked.
+logits and attention out. The map constrains each pick through a hook
+(:class:`~app.translator.decoding.constraints.Constraint`) whose allowed set
+:func:`~app.translator.decoding.constraints.apply_mask` applies to the logits,
+the one place a mask is applied. Training-time evaluation, the CLI and the
+service all decode through :func:`make_search`.
 
 Every tensor of a decoding state has the row (batch × beam) as its first
 dimension, so that beam search can reorder it with one ``index_select``.
 
 >>> import torch
->>> def step(state, prev):  # a toy model that prefers token 2, then stop
+>>> from app.translator.decoding.constraints import NoConstraint
+>>> def step(state, prev, allowed):  # a toy model that prefers token 2, then stop
 ...     logits = torch.tensor([[0.0, 1.0, 2.0]]).repeat(prev.shape[0], 1)
 ...     logits[:, 0] += 3.0 * (prev == 2).float()
 ...     logits[:, 2] += 1.0 * (prev == 1).float()
@@ -23,61 +25,17 @@ dimension, so that beam search can reorder it with one ``index_select``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Protocol
 
 import torch
 
-from app.translator.decoding.constraints import (
-    NEG_INF,
-    STOP,
-    GraphTensors,
-    behavior_mask,
-    edge_mask,
-)
+from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
 
-__all__ = [
-    "BeamSearch",
-    "BehaviorConstraint",
-    "Constraint",
-    "Decoded",
-    "EdgeConstraint",
-    "GreedySearch",
-    "Hypothesis",
-    "NoConstraint",
-    "Search",
-    "StepFunction",
-    "apply_mask",
-    "make_search",
-    "select_graph_rows",
-    "select_state",
-]
+__all__ = ["BeamSearch", "GreedySearch", "Hypothesis", "Search", "State", "StepFunction",
+           "make_search", "select_state"]
 
 State = dict[str, torch.Tensor]
-
-
-@dataclass(frozen=True)
-class Decoded:
-    """One decoded plan for one input row."""
-
-    behaviors: list[str]
-    path: list[str] | None  # start first, one node per behavior; None unless unique
-    end_nodes: frozenset[str]  # where the plan may end; empty when it cannot run
-    score: float  # log-probability under the (masked) model
-    attention: list[list[float]]  # one row per decoding step (stop step included)
-    attends_to: str = "triplets"  # "triplets" (the row's, in input order) or "words"
-    alternatives: list[Decoded] = field(default_factory=list)  # n-best after this one
-    edges: list[int] | None = None  # edge decoders: the row's triplet index of each step
-    changed: int = 0  # behaviors changed by the baseline's path verification
-    # edge decoders: per step (as attention), the probability of each triplet being taken
-    choices: list[list[float]] = field(default_factory=list)
-
-    @property
-    def valid(self) -> bool:
-        return bool(self.end_nodes)
-
-    def with_alternatives(self, others: list[Decoded]) -> Decoded:
-        return replace(self, alternatives=others)
 
 
 @dataclass(frozen=True)
@@ -92,102 +50,18 @@ class Hypothesis:
 
 
 class StepFunction(Protocol):
-    """One decoder step: ``prev (R,)`` → ``logits (R, V)``, ``attention (R, M)``, new state."""
+    """One decoder step: ``prev (R,)`` → ``logits (R, V)``, ``attention (R, M)``, new state.
 
-    def __call__(self, state: State, prev: torch.Tensor
+    ``allowed (R, V)`` is the constraint's mask for this step; a step may leave the
+    logits it disallows uncomputed (any value: the search masks them).
+    """
+
+    def __call__(self, state: State, prev: torch.Tensor, allowed: torch.Tensor
                  ) -> tuple[torch.Tensor, torch.Tensor, State]: ...
-
-
-class Constraint(Protocol):
-    """The mask hook. ``allowed`` must keep the stop symbol allowed in every row."""
-
-    def allowed(self) -> torch.Tensor:  # (R, V) bool
-        ...
-
-    def advance(self, tokens: torch.Tensor) -> Constraint:  # tokens (R,)
-        ...
-
-    def select(self, index: torch.Tensor) -> Constraint:  # keep/reorder rows
-        ...
-
-
-def apply_mask(logits: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
-    """Eq. 8: add ``NEG_INF`` to every disallowed logit. The one place a mask is applied."""
-    return logits + (~allowed).to(logits.dtype) * NEG_INF  # (R, V)
 
 
 def select_state(state: State, index: torch.Tensor) -> State:
     return {k: v.index_select(0, index) for k, v in state.items()}
-
-
-def select_graph_rows(gt: GraphTensors, index: torch.Tensor) -> GraphTensors:
-    rows = index.tolist()
-    return GraphTensors(gt.src.index_select(0, index), gt.beh.index_select(0, index),
-                        gt.dst.index_select(0, index), gt.num_nodes,
-                        [gt.node_index[r] for r in rows], [gt.edges[r] for r in rows])
-
-
-@dataclass(frozen=True)
-class NoConstraint:
-    """Every token allowed (the "without mask" rows)."""
-
-    vocab: int
-    rows: int
-
-    def allowed(self) -> torch.Tensor:
-        return torch.ones(self.rows, self.vocab, dtype=torch.bool)
-
-    def advance(self, tokens: torch.Tensor) -> NoConstraint:
-        return self
-
-    def select(self, index: torch.Tensor) -> NoConstraint:
-        return NoConstraint(self.vocab, int(index.shape[0]))
-
-
-@dataclass(frozen=True)
-class BehaviorConstraint:
-    """Behaviors possible from the SET of nodes the plan so far may have reached."""
-
-    gt: GraphTensors
-    node_sets: torch.Tensor  # (R, N) bool
-
-    @classmethod
-    def start(cls, gt: GraphTensors, starts: list[str]) -> BehaviorConstraint:
-        return cls(gt, gt.start_sets(starts))
-
-    def allowed(self) -> torch.Tensor:
-        return behavior_mask(self.gt, self.node_sets)  # (R, V)
-
-    def advance(self, tokens: torch.Tensor) -> BehaviorConstraint:
-        nxt = self.gt.advance(self.node_sets, tokens)  # (R, N)
-        return BehaviorConstraint(self.gt, nxt)
-
-    def select(self, index: torch.Tensor) -> BehaviorConstraint:
-        return BehaviorConstraint(select_graph_rows(self.gt, index),
-                                  self.node_sets.index_select(0, index))
-
-
-@dataclass(frozen=True)
-class EdgeConstraint:
-    """For edge-pointing decoders: stop, or an edge leaving the current node (1 + E tokens)."""
-
-    gt: GraphTensors
-    current: torch.Tensor  # (R,) node index
-
-    @classmethod
-    def start(cls, gt: GraphTensors, starts: list[str]) -> EdgeConstraint:
-        idx = [gt.node_index[r][s] for r, s in enumerate(starts)]
-        return cls(gt, torch.tensor(idx, dtype=torch.long))
-
-    def allowed(self) -> torch.Tensor:
-        return edge_mask(self.gt, self.current)  # (R, 1 + E)
-
-    def advance(self, tokens: torch.Tensor) -> EdgeConstraint:
-        return EdgeConstraint(self.gt, self.gt.follow(self.current, tokens))
-
-    def select(self, index: torch.Tensor) -> EdgeConstraint:
-        return EdgeConstraint(select_graph_rows(self.gt, index),
-                              self.current.index_select(0, index))
 
 
 class Search(Protocol):
@@ -216,8 +90,9 @@ class GreedySearch:
         attns: list[torch.Tensor] = []
         logps: list[torch.Tensor] = []
         for _ in range(max_steps):
-            logits, attn, state = step(state, prev)  # (R, V), (R, M)
-            logp = torch.log_softmax(apply_mask(logits, constraint.allowed()), dim=-1)
+            allowed = constraint.allowed()  # (R, V)
+            logits, attn, state = step(state, prev, allowed)  # (R, V), (R, M)
+            logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
             best, tok = logp.topk(1, dim=-1)  # (R, 1)
             tok = tok.squeeze(1).masked_fill(done, STOP)  # (R,)
             score = score + best.squeeze(1).masked_fill(done, 0.0)
@@ -258,8 +133,9 @@ class BeamSearch:
         attns: torch.Tensor | None = None
         logps: torch.Tensor | None = None
         for _ in range(max_steps):
-            logits, attn, state = step(state, prev)  # (R*k, V), (R*k, M)
-            logp = torch.log_softmax(apply_mask(logits, constraint.allowed()), dim=-1)
+            allowed = constraint.allowed()  # (R*k, V)
+            logits, attn, state = step(state, prev, allowed)  # (R*k, V), (R*k, M)
+            logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
             forced = torch.full_like(logp, NEG_INF)
             forced[:, STOP] = 0.0
             logp = torch.where(done[:, None], forced, logp)  # (R*k, V)

@@ -9,35 +9,26 @@ search then run unchanged (:mod:`app.translator.decoding.search`).
 
 An ensemble is stored as one model folder (:mod:`app.translator.store.folder`): the
 members' weights in one state dict under ``members.<i>.``, and ``"members": n``
-in ``config.json``. It is built from finished members, not trained:
-:func:`ensemble_of` checks that they fit together.
+in ``config.json``. It is built from finished members, not trained
+(:mod:`app.translator.training.members`).
 """
 
 from __future__ import annotations
 
-import json
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, cast
+from collections.abc import Sequence
+from typing import cast
 
 import torch
 from torch import nn
 
 from app.translator.batch import Batch
-from app.translator.config import ModelConfig, TrainConfig
-from app.translator.decoding.search import Decoded, State
+from app.translator.config import MAX_MEMBERS, ModelConfig
+from app.translator.decoding.decoded import Decoded
+from app.translator.decoding.search import State
 from app.translator.errors import ModelBuildError
-from app.translator.featurizer import Featurizer
-from app.translator.models.edge_pointer import EdgePointerModel, search_edges
-from app.translator.store.files import MAX_MEMBERS, is_model_folder
-from app.translator.store.folder import load_model
-from app.translator.training.averaging import RECORD as AVERAGED_RECORD
-from app.translator.training.averaging import load_averaged_run
-from app.translator.training.train import load_run
+from app.translator.models.edge_pointer import EdgePointerModel, plan_edges
 
-__all__ = ["MAX_MEMBERS", "EnsembleModel", "Member", "ensemble_card", "ensemble_of",
-           "load_member"]
+__all__ = ["MAX_MEMBERS", "EnsembleModel"]
 
 
 def _split(state: State, members: int) -> list[State]:
@@ -54,7 +45,12 @@ def _merge(states: Sequence[State]) -> State:
 
 
 class EnsembleModel(nn.Module):
-    """Edge-pointer members that decode as one (built by :func:`ensemble_of` or the store)."""
+    """Edge-pointer members that decode as one (built by :func:`ensemble_of` or the store).
+
+    It offers the edge pointer's three decoding stages (:class:`DecodingStages`), each
+    running every member, so that every engine decodes an ensemble as it decodes one
+    model (:func:`plan_edges`).
+    """
 
     def __init__(self, members: Sequence[nn.Module]):
         super().__init__()
@@ -69,6 +65,19 @@ class EnsembleModel(nn.Module):
         self.config: ModelConfig = next(iter(configs))
         self.members = nn.ModuleList(members)
 
+    def check_shared_memory(self) -> None:
+        """The members must hold the same memories (they learned them from the same data):
+        decoding reads them once for all."""
+        first = self.each[0]
+        for member in self.each[1:]:
+            for name, mine in member.named_buffers():
+                theirs = first.get_buffer(name)
+                same = (set(mine.tolist()) == set(theirs.tolist()) if name == "seen_maps"
+                        else torch.equal(mine, theirs))
+                if not same:
+                    raise ModelBuildError(f"the members' {name} differ: the members of an "
+                                          "ensemble must be trained on the same data")
+
     @property
     def each(self) -> list[EdgePointerModel]:
         return [cast(EdgePointerModel, m) for m in self.members]
@@ -78,16 +87,43 @@ class EnsembleModel(nn.Module):
                                   "(navplan train or navplan table3), then join them "
                                   "with navplan ensemble")
 
-    def encode_graph(self, batch: Batch) -> torch.Tensor:
-        """The members' edge encodings side by side ``(B, L, n * H)``."""
-        return torch.cat([m.encode_graph(batch) for m in self.each], -1)
+    def keep_memory(self, batch: Batch) -> torch.Tensor:
+        """The members learned their memories from the same data: the first one decides."""
+        return self.each[0].keep_memory(batch)
 
-    def step(self, state: State, prev: torch.Tensor
+    def edge_inputs(self, batch: Batch, keep: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        return self.each[0].edge_inputs(batch, keep)
+
+    def edge_states(self, *inputs: torch.Tensor) -> torch.Tensor:
+        """The members' edge states side by side ``(B, L, n * D)``."""
+        return torch.cat([m.edge_states(*inputs) for m in self.each], -1)
+
+    def word_states(self, words: torch.Tensor, lengths: torch.Tensor
+                    ) -> tuple[torch.Tensor, ...]:
+        """Every member's word states, member after member."""
+        return tuple(t for m in self.each for t in m.word_states(words, lengths))
+
+    def decoding_state(self, batch: Batch, words: Sequence[torch.Tensor],
+                       encoded: torch.Tensor, keep: torch.Tensor | None) -> State:
+        """Every member's decoding state; the members learned their route memory from the
+        same data, so its look-up is made once."""
+        n = len(self.members)
+        per = len(words) // n
+        states: list[State] = []
+        for i, (m, enc) in enumerate(zip(self.each, encoded.chunk(n, dim=-1), strict=True)):
+            states.append(m.decoding_state(batch, words[i * per:(i + 1) * per], enc, keep,
+                                           states[0].get("known") if states else None))
+        return _merge(states)
+
+    def encode_graph(self, batch: Batch) -> torch.Tensor:
+        return self.edge_states(*self.edge_inputs(batch, self.keep_memory(batch)))
+
+    def step(self, state: State, prev: torch.Tensor, allowed: torch.Tensor | None = None
              ) -> tuple[torch.Tensor, torch.Tensor, State]:
         """The mean of the members' log-probabilities, and of their graph attention."""
         logps, attentions, states = [], [], []
         for member, own in zip(self.each, _split(state, len(self.members)), strict=True):
-            logits, attention, new = member.step(own, prev)
+            logits, attention, new = member.step(own, prev, allowed)
             logps.append(torch.log_softmax(logits, -1))
             attentions.append(attention)
             states.append(new)
@@ -96,71 +132,4 @@ class EnsembleModel(nn.Module):
     @torch.no_grad()
     def decode(self, batch: Batch, *, beam_size: int = 1,
                graph_encoding: torch.Tensor | None = None) -> list[Decoded]:
-        parts: Sequence[torch.Tensor | None] = (
-            [None] * len(self.members) if graph_encoding is None
-            else graph_encoding.chunk(len(self.members), dim=-1))
-        state = _merge([m._start(batch, enc) for m, enc in zip(self.each, parts, strict=True)])
-        return search_edges(self.step, state, batch, runs=self.config.cf_runs,
-                            beam_size=beam_size, max_steps=self.config.max_decode_steps)
-
-
-@dataclass(frozen=True)
-class Member:
-    """A trained member and where it came from."""
-
-    model: nn.Module
-    featurizer: Featurizer
-    model_config: ModelConfig
-    train_config: TrainConfig
-    source: str  # the folder, as given
-    weights: str  # "averaged", "best epoch" or "stored"
-
-
-def load_member(folder: str | Path) -> Member:
-    """A member from a model folder (``model_store/<name>``) or a finished run folder.
-
-    A run folder gives its averaged weights where averaging kept them
-    (:mod:`app.translator.training.averaging`), else its best epoch's.
-    """
-    path = Path(folder)
-    if is_model_folder(path):
-        model, featurizer, stored = load_model(path)
-        if stored.members > 1:
-            raise ModelBuildError(f"{path} is an ensemble already; give its members' folders")
-        return Member(model, featurizer, stored.model_config, stored.train_config, str(folder),
-                      "stored")
-    averaged = (path / AVERAGED_RECORD).exists()
-    run = load_averaged_run(path) if averaged else load_run(path)
-    kept = averaged and json.loads((path / AVERAGED_RECORD).read_text("utf-8"))["kept"]
-    return Member(run.model, run.featurizer, run.model_config, run.train_config, str(folder),
-                  "averaged" if kept else "best epoch")
-
-
-def ensemble_card(name: str, members: Sequence[Member], metrics: Mapping[str, Any],
-                  command: str) -> str:
-    """The model card of an ensemble folder; ``command`` is the one that built it."""
-    lines = [f"# {name}", "",
-             f"An ensemble of {len(members)} edge pointers: at "
-             "each decoding step the plan takes the mean of the members' log-probabilities, "
-             "under the same mask.", "", f"Built by `{command}`.", "", "Members:", ""]
-    lines += [f"- `{m.source}`: seed {m.train_config.seed}, {m.weights} weights"
-              for m in members]
-    for split, scores in metrics.get("scores", {}).items():
-        lines += ["", f"On {split}: " + ", ".join(f"{k} {v:.2f}" for k, v in scores.items())]
-    lines += ["", "- Weights are stored in float16.", ""]
-    return "\n".join(lines)
-
-
-def ensemble_of(members: Sequence[Member]) -> EnsembleModel:
-    """One ensemble of trained members that read their input alike."""
-    if not members:
-        raise ModelBuildError("an ensemble needs members")
-    reference = members[0].featurizer.to_dict()
-    for m in members[1:]:
-        if m.featurizer.to_dict() != reference:
-            raise ModelBuildError(f"{m.source} reads its input with another vocabulary or "
-                                  f"preprocessing than {members[0].source}; ensemble members "
-                                  "must be trained on the same data")
-    if len({m.source for m in members}) < len(members):
-        raise ModelBuildError("a member is named twice; each member must be its own run")
-    return EnsembleModel([m.model.eval() for m in members])
+        return plan_edges(self, self, batch, beam_size=beam_size, graph_encoding=graph_encoding)

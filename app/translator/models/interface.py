@@ -31,7 +31,7 @@ from app.translator.errors import ModelBuildError
 
 if TYPE_CHECKING:
     from app.translator.batch import Batch
-    from app.translator.decoding.search import Decoded
+    from app.translator.decoding.decoded import Decoded
     from app.translator.featurizer import Featurizer
 
 __all__ = ["PlanModel", "build_model"]

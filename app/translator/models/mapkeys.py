@@ -9,6 +9,7 @@ True
 
 from __future__ import annotations
 
+import weakref
 import zlib
 
 from app.graph.behavioral import BehavioralGraph
@@ -19,9 +20,16 @@ __all__ = ["MEMORY_BUCKETS", "map_key", "memory_slot"]
 MEMORY_BUCKETS = 8192  # hashed (map, node) slots; 0 is "no memory"
 
 
+_KEYS: weakref.WeakKeyDictionary[BehavioralGraph, int] = weakref.WeakKeyDictionary()
+
+
 def map_key(graph: BehavioralGraph) -> int:
-    """A stable 31-bit key of the map's structure: the same triplets, the same key."""
-    return zlib.crc32(format_triplets(graph.map).encode()) & 0x7FFFFFFF
+    """A stable 31-bit key of the map's structure: the same triplets, the same key.
+    Kept per graph object (a graph's map does not change)."""
+    key = _KEYS.get(graph)
+    if key is None:
+        key = _KEYS[graph] = zlib.crc32(format_triplets(graph.map).encode()) & 0x7FFFFFFF
+    return key
 
 
 def memory_slot(key: int, node: str) -> int:

@@ -34,17 +34,17 @@ from torch import nn
 
 from app.translator.batch import IGNORE, Batch
 from app.translator.config import ModelConfig
-from app.translator.decoding.constraints import NEG_INF, OUTPUT_VOCAB
-from app.translator.decoding.paths import behavior_decoded
-from app.translator.decoding.search import (
+from app.translator.decoding.constraints import (
+    NEG_INF,
+    OUTPUT_VOCAB,
     BehaviorConstraint,
     Constraint,
-    Decoded,
     NoConstraint,
-    State,
     apply_mask,
-    make_search,
 )
+from app.translator.decoding.decoded import Decoded
+from app.translator.decoding.paths import behavior_decoded
+from app.translator.decoding.search import State, make_search
 from app.translator.errors import ModelBuildError
 
 if TYPE_CHECKING:
@@ -204,8 +204,9 @@ class Decoder(nn.Module):
                 "ctx": context, "keys": self.w2(context),  # (B, L, C), (B, L, H)
                 "ctx_mask": context_mask}  # (B, L)
 
-    def step(self, state: State, prev: torch.Tensor
+    def step(self, state: State, prev: torch.Tensor, allowed: torch.Tensor | None = None
              ) -> tuple[torch.Tensor, torch.Tensor, State]:
+        del allowed  # twelve behaviors: every logit is computed
         x = F.one_hot(prev, V + 1).float()  # (R, V+1)
         h = self.cell(x, state["h"])  # (R, H)
         e = self.v(torch.tanh(self.w1(h)[:, None] + state["keys"])).squeeze(-1)  # (R, L)

@@ -18,7 +18,7 @@ from typing import Any
 
 from app.text.preprocess import PreprocessError, Preprocessor
 from app.text.vocab import Vocab, VocabError
-from app.translator.config import ConfigError, ModelConfig, TrainConfig
+from app.translator.config import MAX_MEMBERS, ConfigError, ModelConfig, TrainConfig
 from app.translator.errors import ModelStoreError
 from app.translator.featurizer import Featurizer
 
@@ -30,7 +30,6 @@ CONTENT_FILES = ("config.json", "weights.pt", "vocab.json", "preprocess.json", "
                  "MODEL_CARD.md")
 FILES = (*CONTENT_FILES, "SHA256SUMS")
 DEFAULT_POINTER = "default"
-MAX_MEMBERS = 8  # the most members an ensemble folder may hold
 
 
 @dataclass(frozen=True)

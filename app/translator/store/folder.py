@@ -33,6 +33,7 @@ import torch
 from app.translator.config import ModelConfig, TrainConfig
 from app.translator.errors import ModelBuildError, ModelStoreError
 from app.translator.featurizer import Featurizer
+from app.translator.models.ensemble import EnsembleModel
 from app.translator.models.interface import build_model
 from app.translator.store.files import (
     CONTENT_FILES,
@@ -93,13 +94,13 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, Featurizer, StoredMod
     try:
         model = build_model(stored.model_config, featurizer)
         if stored.members > 1:
-            from app.translator.models.ensemble import EnsembleModel
-
             model = EnsembleModel([model, *(build_model(stored.model_config, featurizer)
                                             for _ in range(stored.members - 1))])
         state = torch.load(io.BytesIO(folder.weights), weights_only=True)
         model.load_state_dict({k: v.float() if v.is_floating_point() else v
                                for k, v in state.items()})
+        if isinstance(model, EnsembleModel):
+            model.check_shared_memory()
     except ModelBuildError as err:
         raise ModelStoreError(f"{directory}: {err}") from err
     except (RuntimeError, AttributeError, EOFError, ValueError) as err:

@@ -87,4 +87,6 @@ def ensemble_of(members: Sequence[Member]) -> EnsembleModel:
                                   "must be trained on the same data")
     if len({m.source for m in members}) < len(members):
         raise ModelBuildError("a member is named twice; each member must be its own run")
-    return EnsembleModel([m.model.eval() for m in members])
+    ensemble = EnsembleModel([m.model.eval() for m in members])
+    ensemble.check_shared_memory()
+    return ensemble

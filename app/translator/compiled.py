@@ -1,0 +1,166 @@
+"""The edge pointer's decoding stages, exported from the torch module and run by ONNX Runtime.
+
+Eager torch spends most of a lone request's time dispatching small operations
+one by one from Python. :class:`CompiledStages` exports the three tensor stages
+of a loaded model (:class:`app.translator.models.edge_pointer.DecodingStages`:
+``edge_states``, ``word_states`` and ``step``; an ensemble's run every member in
+one graph) with ``torch.onnx.export``, and runs them in ONNX Runtime. The math
+is the torch module's, traced; nothing is written a second time. Everything else,
+node ids, the memories, the mask and the search, is the same Python that eager
+decoding runs (:func:`app.translator.models.edge_pointer.plan_edges`).
+
+Sessions take torch tensors in and give torch tensors back (``numpy()`` and
+``from_numpy`` share memory), so the search cannot tell the engines apart.
+``tests/test_compiled.py`` checks that both give the same plans.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from app.translator.decoding.constraints import EdgeConstraint, RunConstraint
+from app.translator.decoding.search import State
+from app.translator.models.edge_pointer import EDGE_INPUTS, DecodingStages
+
+__all__ = ["CompiledStages", "OPSET", "compile_stages"]
+
+OPSET = 17
+UPDATED = ("h", "ctx")  # the state a step changes; the rest is read only
+
+
+def _is_updated(key: str) -> bool:
+    return key.rpartition(":")[2] in UPDATED
+
+
+class _Step(nn.Module):
+    """``model.step`` over a flat, named state, for export."""
+
+    def __init__(self, model: Any, keys: Sequence[str]):
+        super().__init__()
+        self.model = model
+        self.keys = list(keys)
+
+    def forward(self, prev: torch.Tensor, allowed: torch.Tensor, *values: torch.Tensor
+                ) -> tuple[torch.Tensor, ...]:
+        logits, attention, new = self.model.step(dict(zip(self.keys, values, strict=True)),
+                                                 prev, allowed)
+        return (logits, attention, *(new[k] for k in self.keys if _is_updated(k)))
+
+
+class _Call(nn.Module):
+    """One method of the model as a module's forward, for export."""
+
+    def __init__(self, model: nn.Module, method: str):
+        super().__init__()
+        self.model = model
+        self.method = method
+
+    def forward(self, *inputs: torch.Tensor) -> Any:
+        return getattr(self.model, self.method)(*inputs)
+
+
+def _export(module: nn.Module, inputs: Sequence[torch.Tensor], names: Sequence[str],
+            outputs: Sequence[str]) -> bytes:
+    """ONNX bytes of ``module(*inputs)``; every input axis is dynamic but the feature axis
+    (the last one of a float tensor), which the weights fix."""
+    axes = {n: {d: f"{n}_{d}" for d in range(t.dim() - t.is_floating_point())}
+            for n, t in zip(names, inputs, strict=True)}
+    module.eval()  # the exporter puts the module back in the mode it found it in
+    buf = io.BytesIO()
+    with warnings.catch_warnings():  # the TorchScript-based exporter warns it is old
+        warnings.simplefilter("ignore")
+        torch.onnx.export(module, tuple(inputs), buf,  # type: ignore[arg-type]
+                          input_names=list(names),
+                          output_names=list(outputs), dynamic_axes=axes, opset_version=OPSET,
+                          dynamo=False)
+    return buf.getvalue()
+
+
+def _session(onnx: bytes, threads: int) -> Any:
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.log_severity_level = 3
+    return ort.InferenceSession(onnx, options, providers=["CPUExecutionProvider"])
+
+
+def _onnx_name(key: str) -> str:
+    return "s_" + key.replace(":", "_")
+
+
+class CompiledStages:
+    """:class:`DecodingStages` backed by ONNX Runtime sessions exported from ``model``."""
+
+    def __init__(self, sessions: dict[str, Any], state_keys: Sequence[str], seconds: float):
+        self.sessions = sessions
+        self.state_keys = list(state_keys)
+        self.updated = [k for k in self.state_keys if _is_updated(k)]
+        self.export_seconds = seconds
+
+    @staticmethod
+    def _run(session: Any, names: Sequence[str], values: Sequence[torch.Tensor]
+             ) -> list[torch.Tensor]:
+        feeds = {n: v.numpy() for n, v in zip(names, values, strict=True)}
+        return [torch.from_numpy(np.ascontiguousarray(a)) for a in session.run(None, feeds)]
+
+    def edge_states(self, *inputs: torch.Tensor) -> torch.Tensor:
+        return self._run(self.sessions["edge_states"], EDGE_INPUTS, inputs)[0]
+
+    def word_states(self, words: torch.Tensor, lengths: torch.Tensor
+                    ) -> tuple[torch.Tensor, ...]:
+        return tuple(self._run(self.sessions["word_states"], ("words", "lengths"),
+                               (words, lengths)))
+
+    def step(self, state: State, prev: torch.Tensor, allowed: torch.Tensor
+             ) -> tuple[torch.Tensor, torch.Tensor, State]:
+        names = ["prev", "allowed", *(_onnx_name(k) for k in self.state_keys)]
+        out = self._run(self.sessions["step"], names,
+                        [prev, allowed, *(state[k] for k in self.state_keys)])
+        return out[0], out[1], dict(state, **dict(zip(self.updated, out[2:], strict=True)))
+
+
+def compile_stages(model: Any, batch: Any, *, threads: int = 1) -> CompiledStages:
+    """Export ``model``'s stages (traced on ``batch``, an inference batch of two rows or
+    more) and open them in ONNX Runtime."""
+    t0 = time.perf_counter()
+    model.eval()
+    with torch.no_grad():
+        edge_in = model.edge_inputs(batch, model.keep_memory(batch))
+        encoded = model.edge_states(*edge_in)
+        words = model.word_states(batch.words, batch.word_lengths)
+        state = model.decoding_state(batch, words, encoded, None)
+        keys = sorted(state)
+        prev = torch.zeros(batch.size, dtype=torch.long)
+        allowed = (RunConstraint if model.config.cf_runs else EdgeConstraint).start(
+            batch.gt, batch.starts).allowed()
+        word_names = [f"w{i}" for i in range(len(words))]
+        onnx = {
+            "edge_states": _export(_Call(model, "edge_states"), edge_in, EDGE_INPUTS,
+                                   ["encoded"]),
+            "word_states": _export(_Call(model, "word_states"),
+                                   (batch.words, batch.word_lengths), ("words", "lengths"),
+                                   word_names),
+            "step": _export(_Step(model, keys), (prev, allowed, *(state[k] for k in keys)),
+                            ["prev", "allowed", *(_onnx_name(k) for k in keys)],
+                            ["logits", "attention", *(f"new_{_onnx_name(k)}" for k in keys
+                                                      if _is_updated(k))]),
+        }
+    sessions = {name: _session(data, threads) for name, data in onnx.items()}
+    return CompiledStages(sessions, keys, time.perf_counter() - t0)
+
+
+def _check(stages: DecodingStages) -> DecodingStages:  # the protocol, checked by mypy
+    return stages
+
+
+_check(CompiledStages({}, [], 0.0))
