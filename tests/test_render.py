@@ -207,3 +207,18 @@ def test_route_badges_do_not_cover_node_labels(name: str, start: str, plan: str)
         for b in badges:
             assert not (abs(b.x + b.w / 2 - box.x) < (b.w + box.w) / 2 and
                         abs(b.y + b.h / 2 - box.y) < (b.h + box.h) / 2)
+
+
+def test_a_badge_moves_off_a_label_when_a_nearby_spot_is_free() -> None:
+    from app.drawing.geometry import Rect
+    from app.drawing.overlay import _Badges
+    from app.drawing.shapes import Box
+
+    label = Rect(0.0, 0.0, 40.0, 12.0)  # a landmark label right where the badge would go
+    badges = _Badges([], [label])
+    badges.add((0.0, 0.0), "1", "cf", (0.0, -1.0))
+    (placed,) = badges.placed
+    assert not (abs(placed.x - label.x) < (placed.w + label.w) / 2
+                and abs(placed.y - label.y) < (placed.h + label.h) / 2)
+    assert abs(placed.x) + abs(placed.y) <= 42.0  # still by its edge
+    assert isinstance(badges.shapes[0], Box)

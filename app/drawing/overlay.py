@@ -84,12 +84,37 @@ def draw_route_lines(scene: Scene, layout: Layout, route: Route) -> None:
     scene.add("route", Line(tuple(pts), ROUTE_INK, 5.0, opacity=0.9), **{"data-route": "line"})
 
 
+def label_rects(scene: Scene) -> list[Rect]:
+    """Where the labels drawn so far lie (behaviors, landmarks, names), as boxes."""
+    rects: list[Rect] = []
+    for group in scene.groups:
+        for shape in group.shapes:
+            if isinstance(shape, Label) and shape.text.strip():
+                w = text_width(shape.text, shape.size, bold=shape.bold)
+                shift = {"start": w / 2, "end": -w / 2}.get(shape.anchor, 0.0)
+                rects.append(Rect(shape.x + shift, shape.y, w + 2, shape.size + 2))
+    return rects
+
+
+def _overlaps(rect: Rect, others: list[Rect]) -> bool:
+    return any(abs(r.x - rect.x) < (r.w + rect.w) / 2 and abs(r.y - rect.y) < (r.h + rect.h) / 2
+               for r in others)
+
+
+def _covered(rect: Rect, others: list[Rect]) -> float:
+    """How much of ``others`` (in area) ``rect`` covers."""
+    return sum(max(0.0, (r.w + rect.w) / 2 - abs(r.x - rect.x)) *
+               max(0.0, (r.h + rect.h) / 2 - abs(r.y - rect.y)) for r in others)
+
+
 class _Badges:
     """Step pills such as ``3 lt`` or ``4–6 cf×3``, nudged apart when they would overlap
-    (a route that comes back along the same line puts two on one spot)."""
+    (a route that comes back along the same line puts two on one spot), and off the map's
+    labels where a nearby spot is free."""
 
-    def __init__(self, obstacles: list[Rect]) -> None:
+    def __init__(self, obstacles: list[Rect], labels: list[Rect]) -> None:
         self.obstacles = obstacles  # node boxes: a badge on one would hide its label
+        self.labels = labels  # behavior and landmark labels: kept clear when there is room
         self.placed: list[Rect] = []
         self.shapes: list[Shape] = []
 
@@ -97,17 +122,19 @@ class _Badges:
         text = f"{number} {behavior}" if behavior else number
         w = max(18.0, text_width(text, 10.0, bold=True) + 10)
         along = (-nudge[1], nudge[0])
-        offsets = [(nudge, 0.0)] + [(d, k * sign) for k in (1.0, 2.0, 3.0)
+        # Whole badge heights first (as before labels counted), then the gaps between them.
+        steps = (1.0, 2.0, 3.0, 0.5, 1.5)
+        offsets = [(nudge, 0.0)] + [(d, k * sign) for k in steps
                                     for d in (nudge, along) for sign in (21.0, -21.0)]
-        for direction, dist in offsets:
-            spot = add(at, direction, dist)
-            rect = Rect(spot[0], spot[1], w + 4, 22.0)
-            if not any(abs(r.x - rect.x) < (r.w + rect.w) / 2 and
-                       abs(r.y - rect.y) < (r.h + rect.h) / 2
-                       for r in (*self.placed, *self.obstacles)):
-                break
-        else:
-            spot, rect = at, Rect(at[0], at[1], w + 4, 22.0)
+        spots = [add(at, direction, dist) for direction, dist in offsets]
+        rects = [Rect(spot[0], spot[1], w + 4, 22.0) for spot in spots]
+        hard = [*self.placed, *self.obstacles]
+        free = [i for i, r in enumerate(rects) if not _overlaps(r, hard)]
+        near = [i for i in free if abs(offsets[i][1]) <= 42.0]  # still plainly its edge's
+        pick = min(near, key=lambda i: _covered(rects[i], self.labels)) if near else \
+            free[0] if free else None
+        spot, rect = (spots[pick], rects[pick]) if pick is not None else \
+            (at, Rect(at[0], at[1], w + 4, 22.0))
         self.placed.append(rect)
         self.shapes += [Box(spot[0] - w / 2, spot[1] - 9, w, 18, ROUTE_INK, "#ffffff", 1.5, 9.0),
                         Label(spot[0], spot[1], text, 10.0, "#ffffff", bold=True)]
@@ -124,7 +151,7 @@ def draw_route_marks(scene: Scene, m: NavMap, layout: Layout, route: Route) -> N
     step_of_move = [i for i, (a, b) in enumerate(zip(route.path, route.path[1:],
                                                        strict=False)) if a != b]
     shapes: list[Shape] = []
-    badges = _Badges(list(layout.boxes.values()))
+    badges = _Badges(list(layout.boxes.values()), label_rects(scene))
     for k, (here, there) in enumerate(zip(runs, runs[1:], strict=False)):
         p, q = clip_between(layout, here.node, there.node, here.exit, there.entry)
         if length(p, q) > 1.0:

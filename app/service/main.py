@@ -13,7 +13,7 @@ from app.service.inference import TranslatorFactory, load_translator
 from app.service.logging import configure_logging
 from app.service.metrics import ServiceMetrics
 from app.service.middleware import BodyLimitMiddleware, ObserveMiddleware, QuietStartupFailure
-from app.service.routers import maps, ops, plan, web
+from app.service.routers import docs, maps, ops, plan, web
 from app.service.settings import Settings
 from app.service.state import ServiceState
 
@@ -37,14 +37,15 @@ def create_app(settings: Settings | None = None, *,
             await state.stop()
 
     app = FastAPI(title="navplan", version="0.1.0", lifespan=lifespan,
-                  separate_input_output_schemas=False,
+                  separate_input_output_schemas=False, docs_url=None, redoc_url=None,
                   description="Translate navigation instructions into behavioral robot plans.")
     app.state.navplan = state
     install_error_handlers(app)
-    routers = (plan.router, maps.router, ops.router, web.router)
+    routers = (plan.router, maps.router, ops.router, web.router, docs.router)
     for router in routers:
         app.include_router(router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
+    app.mount(docs.ASSETS_URL, StaticFiles(directory=docs.ASSETS_DIR), name="docs-assets")
     # Every route, flat: the app's own (docs, the mount) and each router's, prefixed.
     routes = [r for r in app.router.routes if isinstance(getattr(r, "path", None), str)]
     routes += [r for router in routers for r in router.routes]

@@ -92,9 +92,9 @@ def route_template(routes: Sequence[BaseRoute], scope: Scope) -> str:
     for route in routes:
         match, _ = route.matches(scope)
         if match == Match.FULL:
-            return str(route.path)
+            return str(getattr(route, "path", UNMATCHED))
         if match == Match.PARTIAL and partial == UNMATCHED:
-            partial = str(route.path)
+            partial = str(getattr(route, "path", UNMATCHED))
     return partial
 
 

@@ -144,5 +144,5 @@ def test_installed_package_ships_the_web_page(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr[-2000:]
     (wheel,) = (tmp_path / "dist").glob("navplan-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for f in ("index.html", "app.js", "style.css"):
+    for f in ("index.html", "app.js", "heatmap.js", "style.css", "favicon.svg"):
         assert f"app/service/static/{f}" in names

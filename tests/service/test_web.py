@@ -4,27 +4,33 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fastapi import FastAPI
 
+from service.doubles import FirstValidPlannerDouble
 from service.helpers import live_server
 
 CHROMIUM = Path("/usr/bin/chromium")
+# Offline but for loopback: a page that needed another host would show it here.
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]
+        "--disable-component-update", "--disable-sync", "--no-first-run",
+        "--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1"]
+BUNDLED = Path(__file__).resolve().parents[2] / "maps"
 
 pytestmark = pytest.mark.skipif(
     not CHROMIUM.exists() and shutil.which("chromium") is None,
     reason="chromium is not installed (.ci/run installs it with apt-get install chromium)")
 
 
-@pytest.fixture
-def page(make_app: Callable[..., FastAPI]) -> Iterator[object]:
+@contextmanager
+def browse(app: FastAPI) -> Iterator[Any]:
     from playwright.sync_api import sync_playwright
 
-    with live_server(make_app()) as url, sync_playwright() as p:
+    with live_server(app) as url, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS, headless=True)
         try:
             pg = browser.new_page(viewport={"width": 1400, "height": 900})
@@ -33,6 +39,30 @@ def page(make_app: Callable[..., FastAPI]) -> Iterator[object]:
             yield pg
         finally:
             browser.close()
+
+
+@pytest.fixture
+def page(make_app: Callable[..., FastAPI]) -> Iterator[object]:
+    with browse(make_app()) as pg:
+        yield pg
+
+
+@pytest.fixture
+def long_plans(make_app: Callable[..., FastAPI]) -> Iterator[Any]:
+    """The bundled floor plans, and plans of up to 10 steps."""
+    with browse(make_app(FirstValidPlannerDouble(steps=10), maps_dir=BUNDLED)) as pg:
+        yield pg
+
+
+def plan_on(page: Any, map_id: str, start: str) -> None:
+    page.wait_for_selector(f'#map-list button[data-map-id="{map_id}"]')
+    page.click(f'#map-list button[data-map-id="{map_id}"]')
+    page.wait_for_selector(f'#drawing g.node[data-node-id="{start}"]')
+    page.click(f'#drawing g.node[data-node-id="{start}"]')
+    page.fill("#instruction", "go out, follow the corridor and cross the hall")
+    page.click("#plan-button")
+    page.wait_for_selector("#results:not([hidden])")
+    page.wait_for_selector("#drawing g.route[data-route=steps]")
 
 
 def test_pick_map_and_start_then_plan_shows_the_route(page) -> None:  # type: ignore[no-untyped-def]
@@ -117,3 +147,81 @@ def test_bundled_maps_show_their_routes_read_only(page) -> None:  # type: ignore
     page.wait_for_selector("#driven:not([hidden])")
     assert "read-only" in page.inner_text("#driven-hint")
     assert page.is_hidden("#driven-form") and page.locator("#driven-list .remove").count() == 0
+
+
+def test_the_page_and_the_docs_have_a_favicon(page) -> None:  # type: ignore[no-untyped-def]
+    base = page.url.rstrip("/")
+    icon = page.get_attribute("link[rel=icon]", "href")
+    r = page.request.get(f"{base}{icon}")
+    assert r.status == 200 and r.headers["content-type"].startswith("image/svg+xml")
+    assert b"<svg" in r.body()
+    for doc in ("/docs", "/redoc"):
+        page.goto(f"{base}{doc}")
+        assert page.get_attribute("link[rel*=icon]", "href") == icon
+
+
+def test_the_heatmap_shows_every_step_inside_its_card(long_plans) -> None:  # type: ignore[no-untyped-def]
+    plan_on(long_plans, "lab-wing", "O-0")
+    steps = len(long_plans.locator("#route li").all_inner_texts()) - 1
+    assert steps == 10
+    names = long_plans.locator("#heatmap text.step-name").all_text_contents()
+    assert len(names) == steps + 1 and names[-1] == "stop"
+    fit = long_plans.evaluate("""() => {
+        const box = document.getElementById('heatmap'), b = box.getBoundingClientRect();
+        const cells = [...box.querySelectorAll('rect.cell')].map(c => c.getBoundingClientRect());
+        return { scrolls: box.scrollWidth > box.clientWidth,
+                 outside: cells.filter(c => c.right > b.right + 0.5 || c.left < b.left).length };
+    }""")
+    assert fit == {"scrolls": False, "outside": 0}
+
+
+BADGES_ON_LABELS = """() => {
+    const meet = (a, b) => a.left < b.right && b.left < a.right && a.top < b.bottom
+        && b.top < a.bottom;
+    const box = (t) => [t.textContent, t.getBoundingClientRect()];
+    const badges = [...document.querySelectorAll('#drawing g.route[data-route=steps] text')];
+    const labels = [...document.querySelectorAll('#drawing g.edge text, #drawing g.node text')];
+    return badges.map(box).flatMap(([b, r]) => labels.map(box).filter(([, q]) => meet(r, q))
+        .map(([l]) => `${b} covers ${l}`));
+}"""
+
+
+def test_step_badges_keep_off_the_maps_labels(long_plans) -> None:  # type: ignore[no-untyped-def]
+    for map_id, start in (("lab-wing", "O-0"), ("lab-wing", "O-1"), ("office-floor", "K-0")):
+        plan_on(long_plans, map_id, start)
+        assert long_plans.locator("#drawing g.route[data-route=steps] text").count() >= 4
+        assert long_plans.evaluate(BADGES_ON_LABELS) == [], (map_id, start)
+
+
+def test_an_error_clears_the_previous_route(page) -> None:  # type: ignore[no-untyped-def]
+    plan_on(page, "test-floor", "O-1")
+    assert page.locator("#drawing g.route[data-route=line]").count() == 1
+    page.evaluate("document.getElementById('instruction').value = 'x'.repeat(2001)")
+    page.click("#plan-button")  # the service answers 422: too long
+    page.wait_for_selector("#message:not([hidden])")
+    assert "instruction" in page.inner_text("#message")
+    page.wait_for_function("!document.querySelector('#drawing g.route[data-route=steps]')")
+    assert page.locator("#drawing g.route[data-route=line]").count() == 0
+    assert page.is_hidden("#results") and page.is_hidden("#keep-route")
+    assert "O-1" in page.inner_text("#start-label")  # the start stays chosen
+    assert page.locator('#drawing g.route[data-route=start][data-node-id="O-1"]').count() == 1
+
+
+def test_docs_and_redoc_render_with_nothing_from_the_internet(page) -> None:  # type: ignore[no-untyped-def]
+    base = page.url.rstrip("/")
+    answered: list[str] = []
+    failed: list[tuple[str, str]] = []
+    page.on("response", lambda r: answered.append(r.url))
+    page.on("requestfailed", lambda r: failed.append((r.url, r.failure or "")))
+    page.goto(f"{base}/docs")
+    page.wait_for_selector(".swagger-ui .info .title")
+    assert "navplan" in page.inner_text(".swagger-ui .info .title")
+    assert page.locator(".opblock-summary-path").count() >= 10
+    page.goto(f"{base}/redoc")
+    page.wait_for_selector("h1")
+    assert "navplan" in page.inner_text("h1")
+    page.wait_for_load_state("networkidle")
+    assert answered and all(u.startswith((base, "blob:", "data:")) for u in answered), answered
+    # ReDoc's footer asks its vendor for a logo: the page's CSP stops it in the browser.
+    foreign = [(u, why) for u, why in failed if not u.startswith(base)]
+    assert all(why == "csp" or "BLOCKED_BY_CSP" in why for _, why in foreign), foreign

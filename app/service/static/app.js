@@ -8,8 +8,6 @@ const BEHAVIOR_WORDS = {
   chl: "cross the hall and turn left", chr: "cross the hall and turn right",
   chs: "cross the hall and go straight", "<stop>": "stop",
 };
-const HEAT = ["#fbfaf7", "#f8cfdd", "#ec7fa5", "#d6336c", "#8f1d46", "#4a0d24"];
-const TOP_TRIPLETS = 14;
 
 const state = { maps: [], mapId: null, doc: null, etag: null, start: null, result: null,
                 choices: [], shown: null };
@@ -221,15 +219,20 @@ async function draw(behaviors, path) {
   }
 }
 
-async function chooseStart(nodeId) {
-  state.start = nodeId;
+// No plan on screen: the results hidden and the map drawn without a route.
+async function clearRoute() {
   state.result = null;
   state.shown = null;
   showRoutes();
-  updateStart();
   $("results").hidden = true;
   document.querySelector(".layout").classList.add("no-results");
   await draw();
+}
+
+async function chooseStart(nodeId) {
+  state.start = nodeId;
+  updateStart();
+  await clearRoute();
   $("instruction").focus();
 }
 
@@ -237,7 +240,10 @@ async function plan(event) {
   event.preventDefault();
   const instruction = $("instruction").value;
   if (!state.start) return showMessage("Click a start node on the drawing first.");
-  if (!instruction.trim()) return showMessage("Type an instruction first.");
+  if (!instruction.trim()) {
+    await clearRoute();
+    return showMessage("Type an instruction first.");
+  }
   const button = $("plan-button");
   button.disabled = true;
   button.textContent = "Planning…";
@@ -254,6 +260,7 @@ async function plan(event) {
     showRoutes();
     await draw(result.behaviors, result.path);
   } catch (err) {
+    await clearRoute();  // the route on screen would read as the answer to this instruction
     showMessage(err.message, err.problems);
   } finally {
     button.disabled = !state.start;
@@ -300,19 +307,6 @@ async function showAlternative(i, button) {
   await draw(alt.behaviors, alt.path);
 }
 
-function heat(t) {
-  const x = Math.max(0, Math.min(1, t)) * (HEAT.length - 1);
-  const i = Math.min(Math.floor(x), HEAT.length - 2);
-  const mix = (a, b, f) => Math.round(a + (b - a) * f);
-  const [c0, c1] = [HEAT[i], HEAT[i + 1]].map((h) => [1, 3, 5].map((k) => parseInt(h.slice(k, k + 2), 16)));
-  return `rgb(${c0.map((v, k) => mix(v, c1[k], x - i)).join(",")})`;
-}
-
-const HEAT_HINTS = {
-  choices: "At each step, how likely the model was to take each edge leaving where the robot is: darker is more likely (a corridor run's share is on the edge that ends it, the rest of a step is stopping).",
-  weights: "Decoder attention over the map's triplets at each step: darker is more attention.",
-};
-
 function drawHeatmap() {
   const box = $("heatmap");
   const att = state.result && state.result.attention;
@@ -324,51 +318,12 @@ function drawHeatmap() {
     box.replaceChildren(el("p", { class: "hint" }, "No attention weights for this plan."));
     return;
   }
-  const weights = att[kind];
-  const steps = weights.length;
-  const labels = [...state.result.behaviors, "stop"].slice(0, steps);
-  while (labels.length < steps) labels.push(`step ${labels.length + 1}`);
-  const peak = att.triplets.map((_, j) => Math.max(...weights.map((row) => row[j] || 0)));
-  let order = att.triplets.map((_, j) => j);
-  if (!$("all-triplets").checked) order = order.sort((a, b) => peak[b] - peak[a]).slice(0, TOP_TRIPLETS);
-  const max = Math.max(1e-9, ...peak);
-  const longest = Math.max(...order.map((j) => Math.min(att.triplets[j].length, 24)));
-  const cw = 27, ch = 19, left = Math.ceil(longest * 6.4) + 14, top = 46;
-  const width = left + steps * cw + 8, height = top + order.length * ch + 6;
-  const ns = "http://www.w3.org/2000/svg";
-  const svg = document.createElementNS(ns, "svg");
-  svg.setAttribute("width", width);
-  svg.setAttribute("height", height);
-  svg.setAttribute("viewBox", `0 0 ${width} ${height}`);
-  svg.setAttribute("class", "attention");
-  const add = (tag, attrs, text) => {
-    const n = document.createElementNS(ns, tag);
-    for (const [k, v] of Object.entries(attrs)) n.setAttribute(k, v);
-    if (text !== undefined) n.textContent = text;
-    svg.append(n);
-    return n;
-  };
-  labels.forEach((b, s) => {
-    const x = left + s * cw + cw / 2;
-    add("text", { x, y: top - 26, "text-anchor": "middle", "font-size": 9, fill: "#6b7686" }, String(s + 1));
-    add("text", { x, y: top - 12, "text-anchor": "middle", "font-size": 10, "font-weight": 700 }, b);
-  });
-  order.forEach((j, r) => {
-    const y = top + r * ch;
-    const label = att.triplets[j].length > 24 ? att.triplets[j].slice(0, 23) + "…" : att.triplets[j];
-    add("text", { x: left - 8, y: y + ch / 2 + 3.5, "text-anchor": "end", "font-size": 10.5 }, label);
-    for (let s = 0; s < steps; s++) {
-      const w = weights[s][j] || 0;
-      const cell = add("rect", { x: left + s * cw + 1, y: y + 1, width: cw - 2, height: ch - 2, rx: 3,
-                                 fill: heat(w / max), class: "cell" });
-      const title = document.createElementNS(ns, "title");
-      title.textContent = `step ${s + 1} (${labels[s]}) · ${att.triplets[j]} · ${w.toFixed(3)}`;
-      cell.append(title);
-    }
-  });
+  const all = $("all-triplets").checked;
+  const { svg, shown } = heatmapSvg(att, state.result.behaviors, kind, all,
+                                    Math.max(240, box.clientWidth - 2));
   box.replaceChildren(svg);
-  if (!$("all-triplets").checked && att.triplets.length > order.length) {
-    box.append(el("p", { class: "hint" }, `The ${order.length} ${kind === "choices" ? "likeliest" : "most attended"} of ${att.triplets.length} triplets.`));
+  if (!all && att.triplets.length > shown) {
+    box.append(el("p", { class: "hint" }, `The ${shown} ${kind === "choices" ? "likeliest" : "most attended"} of ${att.triplets.length} triplets.`));
   }
 }
 
@@ -392,6 +347,7 @@ window.addEventListener("DOMContentLoaded", () => {
   $("keep-route").addEventListener("click", keepRoute);
   $("all-triplets").addEventListener("change", drawHeatmap);
   $("heat-kind").addEventListener("change", drawHeatmap);
+  window.addEventListener("resize", () => { if (!$("results").hidden) drawHeatmap(); });
   $("instruction").addEventListener("keydown", (e) => {
     if (e.key === "Enter" && (e.ctrlKey || e.metaKey)) $("plan-form").requestSubmit();
   });
