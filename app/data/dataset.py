@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.errors import InputError
 from app.graph.behavioral import BehavioralGraph, PlanError, Step
 from app.maps.notation import format_triplets, map_from_triplets
 from app.maps.schema import NavMap
@@ -23,7 +24,7 @@ DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared/data/beh
 SUFFIXES = ("instruction", "answer", "map")
 
 
-class DatasetError(ValueError):
+class DatasetError(InputError):
     """A dataset file is missing or a line in it cannot be read."""
 
 

@@ -28,6 +28,7 @@ from app.drawing.drawing import draw_edges, draw_nodes
 from app.drawing.layout import LayoutConfig, layout_map
 from app.drawing.overlay import PANEL_WIDTH, Route, draw_panel, draw_route_lines, draw_route_marks
 from app.drawing.shapes import Box, Dot, Label, Line, Polygon, Scene
+from app.errors import MapError, UnknownStart
 from app.graph.behavioral import BehavioralGraph, PlanError
 from app.graph.trace import count_paths, trace_behaviors
 from app.maps.schema import NavMap
@@ -39,14 +40,8 @@ BACKGROUND = "#fbfaf7"
 FONT = "DejaVu Sans, Verdana, Arial, sans-serif"
 
 
-class RenderError(ValueError):
+class RenderError(MapError):
     """A drawing was asked for with a start or plan that does not fit the map."""
-
-
-class UnknownStart(RenderError):
-    def __init__(self, node: str, map_id: str):
-        self.node = node
-        super().__init__(f"start node {node!r} is not in map {map_id!r}")
 
 
 class ImpossiblePlan(PlanError, RenderError):
@@ -62,7 +57,7 @@ def plan_route(navmap: NavMap, start: str | None, behaviors: Sequence[str] | Non
         return None
     graph = BehavioralGraph(navmap)
     if start not in graph:
-        raise UnknownStart(start, navmap.id)
+        raise UnknownStart(start, navmap.id, location="query.start")
     steps = list(behaviors or [])
     try:
         trace_behaviors(graph, start, steps)

@@ -24,6 +24,7 @@ from collections.abc import Iterable, Sequence
 from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
+from app.errors import MapError
 from app.maps.schema import Edge, NavMap, Node
 
 if TYPE_CHECKING:
@@ -41,7 +42,7 @@ class Step(NamedTuple):
     target: str
 
 
-class PlanError(ValueError):
+class PlanError(MapError):
     """A plan cannot run on the map; ``index`` is the first impossible step."""
 
     def __init__(self, index: int, reason: str):
@@ -50,7 +51,7 @@ class PlanError(ValueError):
         super().__init__(f"step {index}: {reason}")
 
 
-class UnknownNode(KeyError):
+class UnknownNode(MapError, KeyError):
     def __init__(self, node: str):
         self.node = node
         super().__init__(f"unknown node {node!r}")

@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 from pydantic import ValidationError
 
+from app.errors import MapError
 from app.maps.runs import route_disagreements
 from app.maps.schema import (
     BEHAVIOR_RULES,
@@ -64,7 +65,7 @@ class ValidationReport:
         return not self.errors and self.map is not None
 
 
-class MapInvalid(ValueError):
+class MapInvalid(MapError):
     """A map failed validation; ``problems`` lists every reason."""
 
     def __init__(self, problems: list[Problem]):

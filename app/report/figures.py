@@ -13,10 +13,12 @@ from typing import Any
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from app.errors import InputError
+
 __all__ = ["ReportError", "attention_heatmap", "position_accuracy_plot", "top_columns"]
 
 
-class ReportError(ValueError):
+class ReportError(InputError):
     """Report inputs are inconsistent (shapes, empty series) or a file cannot be written."""
 
 

@@ -14,6 +14,8 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from app.errors import InputError
+
 __all__ = [
     "METRICS", "PAPER_TABLE3", "ResultRow", "TableError", "format_mean_std", "results_markdown",
 ]
@@ -46,7 +48,7 @@ RECONSTRUCTION_NOTE = (
 )
 
 
-class TableError(ValueError):
+class TableError(InputError):
     """Result rows are inconsistent: unknown paper row, missing metric, no runs."""
 
 

@@ -21,9 +21,10 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from app.drawing import render
+from app.errors import ModelStoreError, UnknownStart
 from app.graph.behavioral import PlanError, UnknownNode
 from app.maps.validate import MapInvalid
-from app.service.inference import ModelNotReady, StartNotInMap
+from app.service.inference import ModelNotReady
 from app.service.logging import get_logger
 from app.service.schemas import ErrorProblem, ErrorResponse
 from app.service.store import (
@@ -48,17 +49,15 @@ ERROR_STATUS: list[tuple[type[Exception], int, str]] = [
     (MapChanged, 412, "map_changed"),
     (MapStoreError, 409, "map_store_conflict"),
     (MapInvalid, 422, "invalid_map"),
-    (StartNotInMap, 422, "unknown_start"),
-    (render.UnknownStart, 422, "unknown_start"),
+    (UnknownStart, 422, "unknown_start"),
     (UnknownNode, 422, "unknown_node"),
     (PlanError, 422, "invalid_plan"),
     (render.RenderError, 422, "invalid_drawing"),
-    (translator_errors.UnknownStart, 422, "unknown_start"),
     (translator_errors.EmptyInstruction, 422, "empty_instruction"),
     (translator_errors.TranslatorInputError, 422, "invalid_plan_request"),
     (ModelNotReady, 503, "model_not_ready"),
     (MapStoreUnavailable, 503, "map_store_unavailable"),
-    (translator_errors.ModelStoreError, 503, "model_not_ready"),
+    (ModelStoreError, 503, "model_not_ready"),
 ]
 
 # Their messages name servers and files: the logs get them, clients a plain sentence.
@@ -74,10 +73,8 @@ def _problems(exc: BaseException) -> list[ErrorProblem]:
     if isinstance(exc, MapInvalid):
         return [ErrorProblem(location=p.location, message=p.message, severity=p.severity)
                 for p in exc.problems]
-    if isinstance(exc, StartNotInMap | translator_errors.UnknownStart):
-        return [ErrorProblem(location="body.start", message=str(exc))]
-    if isinstance(exc, render.UnknownStart):
-        return [ErrorProblem(location="query.start", message=str(exc))]
+    if isinstance(exc, UnknownStart):
+        return [ErrorProblem(location=exc.location, message=str(exc))]
     if isinstance(exc, PlanError) and isinstance(exc, render.RenderError):
         return [ErrorProblem(location="query.plan", message=str(exc))]
     return []

@@ -26,12 +26,12 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from app.errors import ModelStoreError, ServiceError, UnknownStart
 from app.maps.schema import NavMap
 from app.service.catalog import MapRecord
 from app.text.lexicon import lexicon
 from app.translator.api import PlanRequest as PlanJob
 from app.translator.api import PlanResult, Translator
-from app.translator.errors import ModelStoreError
 from app.translator.store.files import read_model_folder
 from app.translator.store.files import resolve_model_dir as stored_model_dir
 
@@ -40,7 +40,6 @@ __all__ = [
     "ModelNotFound",
     "ModelNotReady",
     "Planner",
-    "StartNotInMap",
     "TranslatorFactory",
     "load_translator",
     "resolve_model_dir",
@@ -51,19 +50,12 @@ ENGINES = ("onnx", "torch")
 WARMUP_INSTRUCTION = "go out of the room and turn left"  # any short sentence will do
 
 
-class ModelNotFound(FileNotFoundError):
+class ModelNotFound(ModelStoreError, FileNotFoundError):
     """No model folder where the settings point."""
 
 
-class ModelNotReady(RuntimeError):
+class ModelNotReady(ServiceError):
     """The translator is still loading, or failed to load."""
-
-
-class StartNotInMap(ValueError):
-    def __init__(self, start: str, map_id: str):
-        self.start = start
-        self.map_id = map_id
-        super().__init__(f"start node {start!r} is not in map {map_id!r}")
 
 
 def resolve_model_dir(model_dir: Path | None, model_store: Path) -> Path:
@@ -159,7 +151,7 @@ class Planner:
     @staticmethod
     def check_start(record: MapRecord, start: str) -> None:
         if start not in record.node_ids:
-            raise StartNotInMap(start, record.id)
+            raise UnknownStart(start, record.id)
 
     async def plan(self, record: MapRecord, start: str, instruction: str, *,
                    beam_size: int = 1) -> PlanResult:

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.errors import ServiceError
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid
 from app.service.catalog import MapCatalog, load_bundled
@@ -41,7 +42,7 @@ _WARMUP_MAP = NavMap.model_validate({
               {"source": "C-1", "behavior": "cf", "target": "C-1"}]})
 
 
-class StartupFailed(RuntimeError):
+class StartupFailed(ServiceError):
     """The service cannot start; the message is one line naming what to fix."""
 
 

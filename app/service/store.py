@@ -30,6 +30,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from app.errors import ServiceError
+
 if TYPE_CHECKING:
     from app.service.settings import Settings
 
@@ -47,7 +49,7 @@ __all__ = [
 ]
 
 
-class MapStoreError(Exception):
+class MapStoreError(ServiceError):
     """Base of the store's errors about one map; each names the map."""
 
     def __init__(self, map_id: str, message: str):
@@ -81,7 +83,7 @@ class MapChanged(MapStoreError):
                          f"{expected!r} the request was made for; read it again")
 
 
-class MapStoreUnavailable(Exception):
+class MapStoreUnavailable(ServiceError):
     """The database cannot be opened or reached; the message names the setting to fix."""
 
 

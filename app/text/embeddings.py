@@ -32,6 +32,7 @@ from pathlib import Path
 
 import torch
 
+from app.errors import InputError
 from app.text.vocab import PAD_ID, UNK_ID, Vocab
 
 __all__ = ["EmbeddingError", "fill_missing", "load_glove", "load_wordpiece_vectors"]
@@ -39,7 +40,7 @@ __all__ = ["EmbeddingError", "fill_missing", "load_glove", "load_wordpiece_vecto
 SPECIAL_IDS = (PAD_ID, UNK_ID)
 
 
-class EmbeddingError(ValueError):
+class EmbeddingError(InputError):
     """A vector file cannot be read, or its vectors do not fit the model."""
 
 

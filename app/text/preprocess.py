@@ -20,6 +20,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from app.errors import InputError
 from app.maps.schema import LANDMARK_TYPES, NODE_TYPES
 from app.text.spelling import SpellingCorrector, lemmatize
 
@@ -63,7 +64,7 @@ SENTENCE_PUNCT = frozenset({".", ","})
 _PUNCT_MAP = {".": ".", "!": ".", "?": ".", ",": ",", ";": ",", ":": ",", "&": "and"}
 
 
-class PreprocessError(ValueError):
+class PreprocessError(InputError):
     """An instruction or a saved preprocessor cannot be used."""
 
 

@@ -13,13 +13,15 @@ from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from app.errors import InputError
+
 __all__ = ["PAD", "PAD_ID", "UNK", "UNK_ID", "Vocab", "VocabError"]
 
 PAD, UNK = "<pad>", "<unk>"
 PAD_ID, UNK_ID = 0, 1
 
 
-class VocabError(ValueError):
+class VocabError(InputError):
     """A vocabulary cannot be built or read, or an id is out of range."""
 
 

@@ -27,12 +27,14 @@ from dataclasses import asdict, dataclass, fields
 from types import MappingProxyType
 from typing import Any, Literal, TypeVar
 
+from app.errors import InputError
+
 __all__ = ["MAX_MEMBERS", "RETIRED_FIELDS", "ConfigError", "ModelConfig", "TrainConfig"]
 
 MAX_MEMBERS = 8  # the most members an ensemble (and an ensemble folder) may hold
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A configuration value or a saved configuration cannot be used."""
 
 

@@ -28,6 +28,7 @@ from collections.abc import Collection, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from app.errors import InputError
 from app.graph.behavioral import BehavioralGraph
 
 __all__ = [
@@ -47,7 +48,7 @@ __all__ = [
 ]
 
 
-class MetricsError(ValueError):
+class MetricsError(InputError):
     """A corpus cannot be scored (for example, it is empty)."""
 
 

@@ -9,13 +9,13 @@ from typing import Any
 
 import pytest
 
+from app.errors import UnknownStart
 from app.maps.schema import NavMap
 from app.service.catalog import MapRecord
 from app.service.inference import (
     ModelInfo,
     ModelNotFound,
     Planner,
-    StartNotInMap,
     resolve_model_dir,
 )
 from service.doubles import FirstValidPlannerDouble
@@ -89,7 +89,7 @@ def test_unknown_start_never_reaches_the_translator() -> None:
     p = planner(double, "batch")
     (err,) = asyncio.run(_many(p, ["X-9"]))
     p.close()
-    assert isinstance(err, StartNotInMap) and double.calls == 0
+    assert isinstance(err, UnknownStart) and double.calls == 0
     assert str(err) == "start node 'X-9' is not in map 'test-floor'"
 
 
