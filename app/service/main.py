@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from functools import partial
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
@@ -21,9 +22,12 @@ __all__ = ["create_app"]
 
 
 def create_app(settings: Settings | None = None, *,
-               translator_factory: TranslatorFactory = load_translator) -> FastAPI:
-    """A new app; ``translator_factory(model_dir)`` loads the translator (tests inject one)."""
+               translator_factory: TranslatorFactory | None = None) -> FastAPI:
+    """A new app; ``translator_factory(model_dir)`` loads the translator (tests inject one;
+    by default :func:`load_translator` with ``Settings.engine``)."""
     settings = settings if settings is not None else Settings()
+    if translator_factory is None:
+        translator_factory = partial(load_translator, engine=settings.engine)
     configure_logging(settings.log_level)
     metrics = ServiceMetrics()
     state = ServiceState(settings, metrics, translator_factory)
