@@ -76,8 +76,8 @@ async function refreshStatus() {
       $("status-text").textContent = `${model.name} ${model.version}`;
     } else {
       box.className = "status";
-      $("status-text").textContent = ready.status === "failed" ? "model failed to load" : "model loading…";
-      if (ready.status === "loading") setTimeout(refreshStatus, 1000);
+      $("status-text").textContent = ready.status === "failed" ? "map store unavailable" : "starting…";
+      setTimeout(refreshStatus, ready.status === "loading" ? 1000 : 5000);
     }
   } catch (err) {
     box.className = "status down";
