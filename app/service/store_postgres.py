@@ -48,6 +48,7 @@ POSTGRES_MIGRATIONS = (
 # Replicas that start together migrate one after the other under this advisory lock.
 _MIGRATION_LOCK = 0x6E617670  # "navp"
 _COLUMNS = "id, doc, etag, updated_at"
+APPLICATION_NAME = "navplan"  # how the service's connections show in pg_stat_activity
 
 
 def safe_url(url: str) -> str:
@@ -84,7 +85,7 @@ class PostgresMapStore(MapStore):
 
     def __init__(self, url: str, *, pool_size: int = 8, timeout_s: float = 5.0):
         self.where = f"NAVPLAN_DATABASE_URL={safe_url(url)}"
-        connect: dict[str, Any] = {"autocommit": True,
+        connect: dict[str, Any] = {"autocommit": True, "application_name": APPLICATION_NAME,
                                    "connect_timeout": max(1, round(timeout_s))}
         try:  # one plain connection first: its error says why, where a pool only times out
             with psycopg.connect(url, **connect) as conn:

@@ -19,7 +19,7 @@ from app.service.store import (
     StoredMap,
     open_store,
 )
-from app.service.store_postgres import PostgresMapStore
+from app.service.store_postgres import APPLICATION_NAME, PostgresMapStore
 from service.parallel import in_threads
 
 MakeStore = Callable[[], MapStore]
@@ -231,3 +231,23 @@ def test_the_database_url_setting_selects_postgres(pg_url: str) -> None:
     with pytest.raises(ValueError, match="must start with postgresql://, not 'mysql'"):
         Settings(database_url="mysql://u:p@h/db")
     assert Settings(database_url=" ").database_url is None
+
+
+def test_connections_the_server_dropped_are_replaced_without_an_error(
+        pg_url: str, postgres_url: str) -> None:
+    import psycopg
+
+    store = PostgresMapStore(pg_url, pool_size=2)
+    try:
+        store.insert("a", "doc", "e")
+        with psycopg.connect(postgres_url, autocommit=True) as admin:
+            row = admin.execute(
+                "SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity "
+                "WHERE application_name = %s AND pid <> pg_backend_pid()",
+                (APPLICATION_NAME,)).fetchone()
+        assert row is not None and row[0] >= 1  # as a database restart would
+        assert store.etag("a") == "e"
+        store.upsert("a", "doc 2", "e2")
+        assert store.etag("a") == "e2"
+    finally:
+        store.close()
