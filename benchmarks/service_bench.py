@@ -261,6 +261,8 @@ def _arguments() -> argparse.Namespace:
     ap.add_argument("--concurrency", default="1,8,32")
     ap.add_argument("--requests", type=int, default=400, help="most requests per level")
     ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="rounds over every setup, in turn; prints the median plans/s")
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
     ap.add_argument("--model-dir", type=Path, help="default: the one model_store/default names")
     args = ap.parse_args()
@@ -318,13 +320,24 @@ def main() -> None:
     token = os.environ.get("NAVPLAN_API_TOKEN")
     targets: list[tuple[str, Setup | None]] = (
         [(args.url, None)] if args.url else [(s.label, s) for s in setups(args)])
-    for label, setup in targets:
-        ctx = service(setup, directory) if setup is not None else _given(label)
-        with ctx as live:
-            upload(live, token, args.data)
-            results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
-                       for c in levels]
-        report(f"HTTP /plan, {label}", results, base)
+    rates: dict[str, list[float]] = {}
+    for round_ in range(args.repeat):  # rounds take turns, so that load drifts hit every setup
+        for label, setup in targets:
+            ctx = service(setup, directory) if setup is not None else _given(label)
+            with ctx as live:
+                upload(live, token, args.data)
+                results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
+                           for c in levels]
+            report(f"HTTP /plan, {label}" + (f" (round {round_ + 1})" if args.repeat > 1
+                                              else ""), results, base)
+            for lv in results:
+                rates.setdefault(f"concurrency {lv.concurrency:>2}, {label}", []).append(
+                    lv.throughput)
+    if args.repeat > 1:
+        print(f"\nplans/s over {args.repeat} rounds (median first)")
+        for key, values in rates.items():
+            print(f"{statistics.median(values):8.1f}  "
+                  f"[{' '.join(f'{v:.1f}' for v in values)}]  {key}")
 
 
 @contextmanager
