@@ -21,9 +21,7 @@ MAX_FUNCTION_LINES = 60
 # Known offenders, which other work is removing at present: the full checks below are
 # expected to fail while one is listed (xfail, not strict), and the "but" checks keep any
 # new offender out. Empty the sets as they go.
-KNOWN_CYCLES: frozenset[tuple[str, ...]] = frozenset({
-    ("app.service.store", "app.service.store_postgres", "app.service.store"),
-})
+KNOWN_CYCLES: frozenset[tuple[str, ...]] = frozenset()
 LONG_MODULES: frozenset[str] = frozenset()
 LONG_FUNCTIONS: frozenset[str] = frozenset({"app.translator.metrics.score_corpus"})
 

@@ -24,7 +24,7 @@ import psycopg
 from psycopg.conninfo import conninfo_to_dict
 from psycopg_pool import ConnectionPool, PoolTimeout
 
-from app.service.store import (
+from app.service.store_base import (
     Change,
     MapExists,
     MapNotFound,
