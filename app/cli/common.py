@@ -7,8 +7,7 @@ from typing import NoReturn
 
 import typer
 
-from app.data.dataset import DatasetError
-from app.maps.validate import MapInvalid
+from app.errors import NavplanError
 
 __all__ = ["ROOT", "errors", "fail"]
 
@@ -21,7 +20,5 @@ def fail(message: str, code: int = 1) -> NoReturn:
 
 
 def errors() -> tuple[type[Exception], ...]:
-    from app.text.embeddings import EmbeddingError
-    from app.translator.config import ConfigError
-    from app.translator.errors import TranslatorError
-    return (TranslatorError, DatasetError, MapInvalid, ConfigError, EmbeddingError, OSError)
+    """What a command reports as one line: every error of the tree, and files."""
+    return (NavplanError, OSError)

@@ -13,7 +13,7 @@ True
 >>> render_svg(m, start="O-1", behaviors=["oor", "lt"])
 Traceback (most recent call last):
 ...
-app.maps.render.ImpossiblePlan: step 1: 'lt' is not possible at C-1 (valid: cf, ior)
+app.drawing.render.ImpossiblePlan: step 1: 'lt' is not possible at C-1 (valid: cf, ior)
 >>> render_png(m)[:8] == b"\\x89PNG\\r\\n\\x1a\\n"
 True
 """

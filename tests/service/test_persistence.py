@@ -47,8 +47,9 @@ def serve(tmp_path: Path, bundled_dir: Path) -> Iterator[tuple[subprocess.Popen[
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
+        deadline = time.monotonic() + 120  # the model loads (and compiles) before it listens
+        while True:
+            assert time.monotonic() < deadline, "the service did not start in 120 s"
             try:
                 if httpx.get(f"{url}/healthz", timeout=1).status_code == 200:
                     break
