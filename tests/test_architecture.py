@@ -23,7 +23,7 @@ MAX_FUNCTION_LINES = 60
 # new offender out. Empty the sets as they go.
 KNOWN_CYCLES: frozenset[tuple[str, ...]] = frozenset()
 LONG_MODULES: frozenset[str] = frozenset()
-LONG_FUNCTIONS: frozenset[str] = frozenset({"app.translator.metrics.score_corpus"})
+LONG_FUNCTIONS: frozenset[str] = frozenset()
 
 
 def module_name(path: Path, root: Path = APP) -> str:

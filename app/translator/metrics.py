@@ -262,6 +262,18 @@ class CorpusScores:
         return {"EM": self.em, "F1": self.f1, "ED": self.ed, "GM": self.gm}
 
 
+def _tally_alignment(it: CorpusItem, subs: Counter[tuple[str, str]], missed: Counter[str],
+                     extra: Counter[str]) -> None:
+    """Count the substitutions, missed and extra behaviors of one example's alignment."""
+    for g_b, p_b in alignment(it.pred, it.gold):
+        if g_b is None and p_b is not None:
+            extra[p_b] += 1
+        elif p_b is None and g_b is not None:
+            missed[g_b] += 1
+        elif g_b != p_b and g_b is not None and p_b is not None:
+            subs[(g_b, p_b)] += 1
+
+
 def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> CorpusScores:
     """EM, F1, ED, GM and the error analysis over a corpus of scored examples.
 
@@ -301,13 +313,7 @@ def score_corpus(items: Iterable[CorpusItem], *, top_confusions: int = 10) -> Co
         for i, g in enumerate(it.gold):
             pos_n[i] += 1
             pos_ok[i] += int(i < len(it.pred) and it.pred[i] == g)
-        for g_b, p_b in alignment(it.pred, it.gold):
-            if g_b is None and p_b is not None:
-                extra[p_b] += 1
-            elif p_b is None and g_b is not None:
-                missed[g_b] += 1
-            elif g_b != p_b and g_b is not None and p_b is not None:
-                subs[(g_b, p_b)] += 1
+        _tally_alignment(it, subs, missed, extra)
     n = len(rows)
     return CorpusScores(
         n=n, em=100 * em / n, f1=100 * f1_sum / n, ed=ed / n, gm=100 * gm / n,
