@@ -38,7 +38,8 @@ def test_rows_are_one_model_with_switches() -> None:
                           "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer",
                           "edge-pointer-nomemory", "edge-pointer-routes",
                           "edge-pointer-wordpiece", "edge-pointer-averaged",
-                          "edge-pointer-routes-averaged", "edge-pointer-ensemble"]
+                          "edge-pointer-routes-averaged", "edge-pointer-fine",
+                          "edge-pointer-ensemble"]
     paper = [r.model for r in ROWS.values() if r.paper]
     assert {c.decoder for c in paper} == {"behavior"} and len(paper) == 7
     assert all(not r.paper for name, r in ROWS.items() if name.startswith("edge-pointer"))

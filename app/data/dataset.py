@@ -69,7 +69,8 @@ def _read_lines(path: Path) -> list[str]:
 
 def load_maps(maps_dir: Path, ids: Sequence[str], graph_lines: Sequence[str] | None = None
               ) -> dict[str, NavMap]:
-    """Load each map once, from JSON, falling back to its first ``.graph`` line."""
+    """Load each map once, from JSON, falling back to its first ``.graph`` line when
+    ``graph_lines`` are given."""
     maps: dict[str, NavMap] = {}
     for i, map_id in enumerate(ids):
         if map_id in maps:
@@ -102,20 +103,24 @@ def load_split(data_dir: str | Path, split: str, *, maps_dir: str | Path | None 
         sizes = ", ".join(f"{s}={len(c)}" for s, c in columns.items())
         raise DatasetError(f"split {split!r} files differ in length: {sizes}")
     graph_path = root / f"{split}.graph"
-    graph_lines = _read_lines(graph_path) if graph_path.exists() else None
+    # A maps folder named on purpose must hold every map; the .graph lines are place-level.
+    graph_lines = (_read_lines(graph_path) if graph_path.exists() and maps_dir is None
+                   else None)
     map_ids = [m.strip() for m in columns["map"]]
     maps = load_maps(maps_root, map_ids, graph_lines)
     graphs = {k: BehavioralGraph(v) for k, v in maps.items()}
     examples = []
     for i in range(n):
         start, plan = parse_answer(columns["answer"][i])
-        ex = Example(split, i, map_ids[i], start, columns["instruction"][i].strip(), plan)
-        if verify:
+        graph = graphs[map_ids[i]]
+        if verify or graph.fine:  # on a fine map the places are lifted to its nodes
             try:
-                graphs[ex.map_id].execute(ex.start, ex.plan)
+                plan = tuple(graph.lift(start, plan))
             except PlanError as err:
-                raise DatasetError(f"{split}.answer line {i + 1}: {err}") from err
-        examples.append(ex)
+                raise DatasetError(f"{root / split}.answer line {i + 1} (map "
+                                   f"{map_ids[i]!r}): {err}") from err
+        examples.append(Example(split, i, map_ids[i], start,
+                                columns["instruction"][i].strip(), plan))
     return examples, maps
 
 
@@ -124,9 +129,11 @@ def write_split(data_dir: str | Path, split: str, examples: Sequence[Example],
     """Write examples in the dataset layout (used for held-out splits and fixtures)."""
     root = Path(data_dir)
     (root / "maps").mkdir(parents=True, exist_ok=True)
+    graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
     files = {
         "instruction": [ex.instruction for ex in examples],
-        "answer": [format_answer(ex.start, ex.plan) for ex in examples],
+        "answer": [format_answer(ex.start, [Step(s.behavior, graphs[ex.map_id].place(s.target))
+                                            for s in ex.plan]) for ex in examples],
         "map": [ex.map_id for ex in examples],
         "graph": [format_triplets(maps[ex.map_id]) for ex in examples],
     }

@@ -142,6 +142,10 @@ TABLE3: tuple[Row | RetiredRow, ...] = (
     _AVERAGED,
     _averaged(_ROUTES, "edge-pointer-routes-averaged", "navplan edge pointer with the route "
               "memory, best and last epochs averaged", seed_kinds=("heldout",), priority=3),
+    # On fine-grained maps (maps-fine/): no cf self-loops to run, every cf an edge of its
+    # own; the largest map has 314 triplets, so the limit is raised to keep them all.
+    Row("edge-pointer-fine", "navplan edge pointer on fine-grained maps (map memory)",
+        replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13),
     # One model of three seeds' runs (app.translator.models.ensemble), last: it needs them.
     replace(_AVERAGED, name="edge-pointer-ensemble",
             title="navplan ensemble of edge-pointer-averaged, seeds 0, 1 and 2 (the default "

@@ -95,6 +95,41 @@ class BehavioralGraph:
     def id(self) -> str:
         return self.map.id
 
+    @cached_property
+    def fine(self) -> bool:
+        """Whether this is a fine-grained map: its nodes name the places they lie in."""
+        return any(n.place is not None and n.place != n.id for n in self.map.nodes)
+
+    def place(self, node: str) -> str:
+        """The place ``node`` lies in: itself on a place-level map, else its ``place``."""
+        return self.require(node).place_id
+
+    def lift(self, start: str, plan: Iterable[Step | tuple[str, str]]) -> list[Step]:
+        """A plan in place notation (behaviors and the places they reach) as this map's
+        edges: on a fine-grained map each behavior has one target, which must lie in the
+        place the plan names; on a place-level map the plan is its own edges.
+
+        Raises :class:`PlanError` naming the first step that cannot run or ends elsewhere.
+        """
+        steps = [Step(b, t) for b, t in plan]
+        if not self.fine:
+            self.execute(start, steps)
+            return steps
+        if start not in self.nodes:
+            raise PlanError(0, f"start node {start!r} is not in map {self.id!r}")
+        here, out = start, []
+        for i, (behavior, place) in enumerate(steps):
+            reachable = self._step.get((here, behavior))
+            if not reachable:
+                valid = ", ".join(sorted(self.valid_behaviors(here))) or "none"
+                raise PlanError(i, f"'{behavior}' is not possible at {here} (valid: {valid})")
+            here = reachable[0]
+            if self.place(here) != place:
+                raise PlanError(i, f"'{behavior}' from {out[-1].target if out else start} "
+                                f"reaches {here} in {self.place(here)}, not {place!r}")
+            out.append(Step(behavior, here))
+        return out
+
     def __contains__(self, node: object) -> bool:
         return node in self.nodes
 

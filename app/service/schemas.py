@@ -134,6 +134,9 @@ class PlanResponse(_Out):
     behaviors: list[str]
     path: list[str] = Field(description="start first, then one node per behavior")
     goal: str
+    places: list[str] = Field(description="the path as places: on a fine-grained map each "
+                              "position's corridor, on a place-level map the path itself")
+    goal_place: str = Field(description="the place the plan ends in")
     score: float = Field(description="log-probability of the plan under the model")
     attention: Attention | None = Field(None, description="left out when attention is false")
     alternatives: list[Alternative] = Field(default_factory=list,

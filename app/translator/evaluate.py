@@ -45,8 +45,10 @@ def corpus_items(decoded: Sequence[Decoded], items: Sequence[Item]) -> list[Corp
     for d, it in zip(decoded, items, strict=True):
         if it.example is None:
             raise ValueError("scoring needs items built from examples with gold plans")
-        rows.append(CorpusItem(tuple(d.behaviors), tuple(it.example.behaviors), d.end_nodes,
-                               it.example.goal, d.valid))
+        place = it.graph.place  # GM compares places: on a fine map, through each node's place
+        rows.append(CorpusItem(tuple(d.behaviors), tuple(it.example.behaviors),
+                               frozenset(place(n) for n in d.end_nodes),
+                               place(it.example.goal), d.valid))
     return rows
 
 

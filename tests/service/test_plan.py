@@ -8,6 +8,7 @@ from typing import Any
 
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
+from map_factory import fine_grained_doc
 
 from service.doubles import FirstValidPlannerDouble
 from service.helpers import floor, wait_ready
@@ -200,3 +201,22 @@ def test_non_finite_coordinates_of_an_inline_map_are_422(client: TestClient) -> 
     assert r.status_code == 422, r.text
     assert set(locations(r)) == {"body.map.nodes[1].x", "body.map.nodes[3].y"}
     assert all("finite" in p["message"] for p in r.json()["problems"])
+
+
+def test_a_plan_on_a_fine_map_names_its_places_and_may_start_in_a_corridor(
+        client: TestClient) -> None:
+    doc = fine_grained_doc()
+    r = client.post("/plan", json={"map": doc, "start": "C-1:0:E", "instruction": "go on"})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["path"][0] == "C-1:0:E" and body["places"][0] == "C-1"
+    assert body["places"] == [n if ":" not in n else "C-1" for n in body["path"]]
+    assert body["goal_place"] == body["places"][-1]
+    r = client.post("/plan", json={"map": doc, "start": "O-1", "instruction": "go"})
+    body = r.json()
+    assert body["places"][0] == "O-1" and len(body["places"]) == len(body["path"])
+
+
+def test_a_place_level_plan_has_its_path_as_places(client: TestClient) -> None:
+    body = plan(client).json()
+    assert body["places"] == body["path"] and body["goal_place"] == body["goal"]

@@ -65,8 +65,10 @@ async def resolve_map(req: PlanRequest, catalog: MapCatalog) -> MapRecord:
 
 def to_response(result: PlanResult, record: MapRecord, model: str, *, attention: bool
                 ) -> PlanResponse:
+    places = [record.graph.place(n) for n in result.path]
     return PlanResponse(
-        behaviors=result.behaviors, path=result.path, goal=result.goal, score=result.score,
+        behaviors=result.behaviors, path=result.path, goal=result.goal, places=places,
+        goal_place=places[-1], score=result.score,
         attention=Attention(triplets=result.triplets, weights=result.attention,
                             choices=result.choices or None)
         if attention else None,
