@@ -117,7 +117,8 @@ class BehavioralGraph:
             return steps
         if start not in self.nodes:
             raise PlanError(0, f"start node {start!r} is not in map {self.id!r}")
-        here, out = start, []
+        here = start
+        out: list[Step] = []
         for i, (behavior, place) in enumerate(steps):
             reachable = self._step.get((here, behavior))
             if not reachable:
