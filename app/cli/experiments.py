@@ -12,7 +12,37 @@ from app.cli.common import ROOT, errors, fail
 from app.data.dataset import DEFAULT_DATA_DIR
 from app.experiments.rows import GROUPS, KINDS, ROWS
 
-__all__ = ["routes_curve", "table3"]
+__all__ = ["baselines", "routes_curve", "table3"]
+
+
+def baselines(
+    maps: Annotated[Path, typer.Option(help="fine-grained maps folder")] = (
+        DEFAULT_DATA_DIR / "maps-fine"),
+    data: Annotated[Path, typer.Option(help="dataset folder")] = DEFAULT_DATA_DIR,
+    heldout: Annotated[int, typer.Option(help="held-out maps, as navplan table3 draws them")
+                       ] = 10,
+) -> None:
+    """Print the scores of a goal + the shortest path, on dev and on the held-out maps."""
+    from app.data.dataset import load_split
+    from app.experiments.baselines import BASELINES, score_baseline
+    from app.experiments.table3 import heldout_maps
+
+    try:
+        train, train_maps = load_split(data, "train", maps_dir=maps)
+        dev, dev_maps = load_split(data, "dev", maps_dir=maps)
+    except errors() as err:
+        fail(str(err))
+    held = set(heldout_maps(train_maps, count=heldout))
+    sets = {"dev": (dev, dev_maps),
+            "held-out maps": ([e for e in train + dev if e.map_id in held],
+                              {**train_maps, **dev_maps})}
+    typer.echo("| baseline | examples | EM | F1 | ED | GM |")
+    typer.echo("| --- | --- | ---: | ---: | ---: | ---: |")
+    for name, goal_of in BASELINES.items():
+        for label, (examples, split_maps) in sets.items():
+            s = score_baseline(examples, split_maps, goal_of)
+            typer.echo(f"| {name} | {label} ({s.n}) | {s.em:.2f} | {s.f1:.2f} | {s.ed:.3f} "
+                       f"| {s.gm:.2f} |")
 
 
 def table3(

@@ -12,7 +12,7 @@ from typing import Annotated, Any
 import typer
 
 from app.cli.common import ROOT, errors, fail
-from app.cli.experiments import routes_curve, table3
+from app.cli.experiments import baselines, routes_curve, table3
 from app.data.dataset import DEFAULT_DATA_DIR
 from app.experiments.rows import ROWS
 
@@ -253,4 +253,5 @@ def register(app: typer.Typer) -> None:
     app.command("plan")(plan)
     app.command("table3")(table3)
     app.command("routes-curve")(routes_curve)
+    app.command("baselines")(baselines)
     app.command("ensemble")(ensemble)

@@ -21,7 +21,7 @@ import os
 import random
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -44,12 +44,17 @@ __all__ = ["Table3", "carve_heldout", "model_card", "run_table3"]
 Data = tuple[list[Example], dict[str, NavMap]]
 
 
+def heldout_maps(train_maps: Iterable[str], *, count: int = 10, seed: int = 0) -> list[str]:
+    """The training maps held out of the held-out-maps runs: ``count`` of them, by ``seed``."""
+    return sorted(random.Random(seed).sample(sorted(train_maps), count))
+
+
 def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int = 0
                   ) -> tuple[list[str], dict[str, Data]]:
     """Write ``train``/``dev``/``heldout`` splits without/with ``count`` held-out maps."""
     train, train_maps = load_split(data_dir, "train")
     dev, dev_maps = load_split(data_dir, "dev")
-    held = sorted(random.Random(seed).sample(sorted(train_maps), count))
+    held = heldout_maps(train_maps, count=count, seed=seed)
     keep = set(held)
     maps = {**dev_maps, **train_maps}
     splits = {
