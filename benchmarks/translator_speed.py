@@ -3,6 +3,8 @@
     .venv/bin/python benchmarks/translator_speed.py                    # model_store/default
     .venv/bin/python benchmarks/translator_speed.py --model model_store/table3/ours-mask
     .venv/bin/python benchmarks/translator_speed.py --engine both   # eager torch, then ONNX
+    .venv/bin/python benchmarks/translator_speed.py --model model_store/edge-pointer-fine \
+        --map ../shared/data/behavioral-navigation/maps-fine/map20.json   # a fine map
 
 It plans on the dataset's largest map (map20, 132 triplets) and on a generated
 place-level map of 300 triplets, at batch 1 (one ``translator.plan`` call per
@@ -110,12 +112,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=60, help="calls per setting")
     parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads")
     parser.add_argument("--engine", choices=("onnx", "torch", "both"), default="onnx")
+    parser.add_argument("--map", action="append", type=Path, default=None,
+                        help="plan on these map files instead (repeatable), e.g. "
+                             "../shared/data/behavioral-navigation/maps-fine/map20.json")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    maps = [generated_map(300)]
-    big = DEFAULT_DATA_DIR / "maps" / "map20.json"
-    if big.exists():
-        maps.insert(0, load_map(big))
+    if args.map:
+        maps = [load_map(p) for p in args.map]
+    else:
+        maps = [generated_map(300)]
+        big = DEFAULT_DATA_DIR / "maps" / "map20.json"
+        if big.exists():
+            maps.insert(0, load_map(big))
     engines = ("torch", "onnx") if args.engine == "both" else (args.engine,)
     for engine in engines:
         translator = Translator.load(args.model, compiled=engine == "onnx")

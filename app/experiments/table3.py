@@ -49,11 +49,12 @@ def heldout_maps(train_maps: Iterable[str], *, count: int = 10, seed: int = 0) -
     return sorted(random.Random(seed).sample(sorted(train_maps), count))
 
 
-def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int = 0
-                  ) -> tuple[list[str], dict[str, Data]]:
-    """Write ``train``/``dev``/``heldout`` splits without/with ``count`` held-out maps."""
-    train, train_maps = load_split(data_dir, "train")
-    dev, dev_maps = load_split(data_dir, "dev")
+def carve_heldout(data_dir: Path, out_dir: Path, *, count: int = 10, seed: int = 0,
+                  maps_dir: Path | None = None) -> tuple[list[str], dict[str, Data]]:
+    """Write ``train``/``dev``/``heldout`` splits without/with ``count`` held-out maps
+    (on the maps of ``maps_dir``, default the dataset's own)."""
+    train, train_maps = load_split(data_dir, "train", maps_dir=maps_dir)
+    dev, dev_maps = load_split(data_dir, "dev", maps_dir=maps_dir)
     held = heldout_maps(train_maps, count=count, seed=seed)
     keep = set(held)
     maps = {**dev_maps, **train_maps}
