@@ -98,7 +98,7 @@ class BehavioralGraph:
     @cached_property
     def fine(self) -> bool:
         """Whether this is a fine-grained map: its nodes name the places they lie in."""
-        return any(n.place is not None and n.place != n.id for n in self.map.nodes)
+        return self.map.declares_places
 
     def place(self, node: str) -> str:
         """The place ``node`` lies in: itself on a place-level map, else its ``place``."""

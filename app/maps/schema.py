@@ -151,3 +151,8 @@ class NavMap(_Strict):
 
     def node_index(self) -> dict[str, Node]:
         return {n.id: n for n in self.nodes}
+
+    @property
+    def declares_places(self) -> bool:
+        """Whether nodes name the places they lie in: the mark of a fine-grained map."""
+        return any(n.place is not None and n.place != n.id for n in self.nodes)

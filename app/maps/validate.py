@@ -189,7 +189,7 @@ def _granularity(m: NavMap) -> tuple[Granularity, list[Problem]]:
     for i, e in enumerate(m.edges):
         targets[(e.source, e.behavior)].append(i)
     branching = {k: v for k, v in targets.items() if len(v) > 1}
-    declares_places = any(n.place is not None and n.place != n.id for n in m.nodes)
+    declares_places = m.declares_places
     self_loops = any(e.source == e.target for e in m.edges)
     if declares_places:
         problems = [

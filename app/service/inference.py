@@ -32,6 +32,7 @@ from app.service.catalog import MapRecord
 from app.text.lexicon import lexicon
 from app.translator.api import PlanRequest as PlanJob
 from app.translator.api import PlanResult, Translator
+from app.translator.pair import TranslatorPair
 from app.translator.store.files import read_model_folder
 from app.translator.store.files import resolve_model_dir as stored_model_dir
 
@@ -45,7 +46,8 @@ __all__ = [
     "resolve_model_dir",
 ]
 
-TranslatorFactory = Callable[[Path], Translator]
+TranslatorFactory = Callable[[Path], Any]  # a Translator or a TranslatorPair
+FINE_POINTER = "default-fine"  # in the model store: the folder for fine-grained maps
 ENGINES = ("onnx", "torch")
 WARMUP_INSTRUCTION = "go out of the room and turn left"  # any short sentence will do
 
@@ -70,14 +72,33 @@ def resolve_model_dir(model_dir: Path | None, model_store: Path) -> Path:
         raise ModelNotFound(str(err)) from err
 
 
-def load_translator(directory: Path, engine: str = "onnx") -> Translator:
-    """The translator of ``directory``; ``engine`` onnx compiles an edge pointer's stages
-    (a behavior decoder runs eager torch either way)."""
+def resolve_fine_model_dir(fine_model_dir: Path | None, model_store: Path) -> Path | None:
+    """The folder of the model for fine-grained maps: ``fine_model_dir``, else the one
+    ``<model_store>/default-fine`` names if that file exists, else None (the default
+    model plans on every map)."""
+    pointer = model_store / FINE_POINTER
+    if fine_model_dir is None and not pointer.exists():
+        return None
+    try:
+        return stored_model_dir(fine_model_dir or pointer).resolve()
+    except ModelStoreError as err:
+        raise ModelNotFound(f"the model for fine-grained maps: {err}") from err
+
+
+def load_translator(directory: Path, engine: str = "onnx", fine_dir: Path | None = None
+                    ) -> Translator | TranslatorPair:
+    """The translator of ``directory`` (with the one of ``fine_dir`` for fine-grained
+    maps, when given); ``engine`` onnx compiles an edge pointer's stages (a behavior
+    decoder runs eager torch either way)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
-    stored = read_model_folder(directory).stored
-    edge = stored.model_config.decoder == "edge"
-    return Translator.load(directory, compiled=engine == "onnx" and edge)
+
+    def one(folder: Path) -> Translator:
+        edge = read_model_folder(folder).stored.model_config.decoder == "edge"
+        return Translator.load(folder, compiled=engine == "onnx" and edge)
+
+    place = one(directory)
+    return place if fine_dir is None else TranslatorPair(place, one(fine_dir))
 
 
 def _read_json(path: Path) -> Any:
@@ -100,9 +121,10 @@ class ModelInfo:
     load_seconds: float = 0.0
     warmup_seconds: float = 0.0
     engine: str = "torch"  # what runs the decoding stages: "onnx" or "torch"
+    fine_model: str = ""  # name@version of the model for fine-grained maps, if one
 
     @classmethod
-    def describe(cls, translator: Translator, directory: Path) -> ModelInfo:
+    def describe(cls, translator: Translator | TranslatorPair, directory: Path) -> ModelInfo:
         config = getattr(translator, "config", None)
         if not isinstance(config, dict):
             config = _read_json(directory / "config.json")
@@ -115,7 +137,9 @@ class ModelInfo:
         return cls(translator.name, translator.version, str(directory),
                    config if isinstance(config, dict) else {},
                    metrics if isinstance(metrics, dict) else {}, card,
-                   engine=str(getattr(translator, "engine", "torch")))
+                   engine=str(getattr(translator, "engine", "torch")),
+                   fine_model=(f"{translator.fine.name}@{translator.fine.version}"
+                               if isinstance(translator, TranslatorPair) else ""))
 
     @property
     def label(self) -> str:

@@ -16,6 +16,7 @@ from app.service.inference import (
     ModelInfo,
     ModelNotFound,
     Planner,
+    resolve_fine_model_dir,
     resolve_model_dir,
 )
 from service.doubles import FirstValidPlannerDouble
@@ -110,3 +111,15 @@ def test_model_dir_resolution(tmp_path: Path) -> None:
     assert resolve_model_dir(store / "default", store) == (store / "v1").resolve()
 
 
+
+
+def test_fine_model_dir_resolution(tmp_path: Path) -> None:
+    store = tmp_path / "store"
+    (store / "fine-v1").mkdir(parents=True)
+    assert resolve_fine_model_dir(None, store) is None  # no pointer: the default plans all
+    (store / "default-fine").write_text("fine-v1\n")
+    assert resolve_fine_model_dir(None, store) == (store / "fine-v1").resolve()
+    assert resolve_fine_model_dir(store / "fine-v1", store) == (store / "fine-v1").resolve()
+    (store / "default-fine").write_text("fine-v2\n")
+    with pytest.raises(ModelNotFound, match="fine-grained maps: .*fine-v2"):
+        resolve_fine_model_dir(None, store)
