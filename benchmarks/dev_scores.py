@@ -20,7 +20,7 @@ from app.data.dataset import DEFAULT_DATA_DIR, load_split  # noqa: E402
 from app.translator.api import Translator  # noqa: E402
 from app.translator.evaluate import evaluate_items  # noqa: E402
 from app.translator.metrics import CorpusItem, score_corpus  # noqa: E402
-from app.translator.plans import PlanRequest  # noqa: E402
+from app.translator.plans import PlanJob  # noqa: E402
 
 
 def folders() -> list[Path]:
@@ -33,7 +33,7 @@ def dev_em(translator: Translator, examples: list, maps: dict) -> float:
     rows = []
     for i in range(0, len(examples), 64):
         chunk = examples[i: i + 64]
-        results = translator.plan_batch([PlanRequest(maps[ex.map_id], ex.start, ex.instruction)
+        results = translator.plan_batch([PlanJob(maps[ex.map_id], ex.start, ex.instruction)
                                          for ex in chunk])
         rows += [CorpusItem(tuple(r.behaviors), tuple(ex.behaviors), frozenset([r.goal]),
                             ex.goal, not any("cannot run" in w for w in r.warnings))

@@ -203,7 +203,7 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32)."""
     import torch
 
-    from app.translator.api import PlanRequest, Translator
+    from app.translator.api import PlanJob, Translator
 
     torch.set_num_threads(threads)
     translator = Translator.load(directory)
@@ -216,7 +216,7 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
         t0 = time.perf_counter()
         translator.plan(navmap, start, text)
         lat.append((time.perf_counter() - t0) * 1000)
-    batch = [PlanRequest(navmap, s_, t_) for s_, t_ in (pairs * 32)[:32]]
+    batch = [PlanJob(navmap, s_, t_) for s_, t_ in (pairs * 32)[:32]]
     translator.plan_batch(batch)
     t0 = time.perf_counter()
     rounds = 5

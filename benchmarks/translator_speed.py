@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
 from app.maps.schema import NavMap  # noqa: E402
 from app.maps.validate import load_map  # noqa: E402
-from app.translator.api import PlanRequest, Translator  # noqa: E402
+from app.translator.api import PlanJob, Translator  # noqa: E402
 
 INSTRUCTIONS = [
     "go out of the office and turn left, follow the corridor and enter the second room "
@@ -85,7 +85,7 @@ def _percentile(values: list[float], q: float) -> float:
 def measure(translator: Translator, navmap: NavMap, batch: int, repeats: int,
             warm: bool) -> dict[str, float]:
     starts = sorted(n.id for n in navmap.nodes if n.type != "corridor")
-    requests = [PlanRequest(navmap, starts[i % len(starts)], INSTRUCTIONS[i % len(INSTRUCTIONS)])
+    requests = [PlanJob(navmap, starts[i % len(starts)], INSTRUCTIONS[i % len(INSTRUCTIONS)])
                 for i in range(batch * repeats)]
     if warm:  # every (map, start) encoding cached before timing
         translator.plan_batch(requests[: min(len(requests), 64)])

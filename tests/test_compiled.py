@@ -9,7 +9,7 @@ from translator_fixture import fixture_data, same_plans, save_tiny
 
 from app.translator.api import Translator
 from app.translator.errors import ModelStoreError
-from app.translator.plans import PlanRequest
+from app.translator.plans import PlanJob
 
 # cf runs with the route memory (the default's kind), cf runs alone, and plain edges.
 VARIANTS = [("edge-pointer-routes", {}), ("edge-pointer", {}),
@@ -34,7 +34,7 @@ def test_compiled_batches_plan_as_eager_torch(tmp_path: Path) -> None:
     eager, compiled = Translator.load(folder), Translator.load(folder, compiled=True)
     examples, maps = fixture_data()
     requests = [(maps[ex.map_id], ex.start, ex.instruction) for ex in examples]
-    jobs = [PlanRequest(m, s, i) for m, s, i in requests]
+    jobs = [PlanJob(m, s, i) for m, s, i in requests]
     for a, b in zip(compiled.plan_batch(jobs), eager.plan_batch(jobs), strict=True):
         same_plans(a, b)
     compiled.clear_cache()  # cold: the graph encodings come from the compiled stage too

@@ -9,7 +9,7 @@ from translator_fixture import fixture_map, same_plans, save_tiny
 
 from app.translator.api import Translator
 from app.translator.pair import TranslatorPair
-from app.translator.plans import PlanRequest
+from app.translator.plans import PlanJob
 
 
 def test_each_map_kind_goes_to_its_own_model(tmp_path: Path) -> None:
@@ -19,9 +19,9 @@ def test_each_map_kind_goes_to_its_own_model(tmp_path: Path) -> None:
     place_map, fine_map = fixture_map(), navmap(fine_grained_doc())
     assert pair.for_map(place_map) is place and pair.for_map(fine_map) is fine
     assert (pair.name, pair.version) == (place.name, place.version)
-    jobs = [PlanRequest(fine_map, "O-1", "go out and enter the room"),
-            PlanRequest(place_map, "O-1", "exit left"),
-            PlanRequest(fine_map, "C-1:1:E", "walk on")]
+    jobs = [PlanJob(fine_map, "O-1", "go out and enter the room"),
+            PlanJob(place_map, "O-1", "exit left"),
+            PlanJob(fine_map, "C-1:1:E", "walk on")]
     answers = pair.plan_batch(jobs)
     for job, answer in zip(jobs, answers, strict=True):
         alone = pair.for_map(job.map).plan(job.map, job.start, job.instruction)

@@ -11,7 +11,7 @@ from translator_fixture import featurized, fixture_map, small
 
 from app.translator.api import (
     EmptyInstruction,
-    PlanRequest,
+    PlanJob,
     Translator,
     TranslatorInputError,
     UnknownStart,
@@ -54,8 +54,8 @@ def test_plan_result_is_consistent(translator: Translator) -> None:
 
 def test_plan_batch_equals_single_plans_and_uses_the_cache(translator: Translator) -> None:
     navmap = fixture_map()
-    reqs = [PlanRequest(navmap, "O-1", TEXT), PlanRequest(navmap, "K-1", "leave, go right"),
-            PlanRequest(navmap, "O-1", TEXT, beam_size=2)]
+    reqs = [PlanJob(navmap, "O-1", TEXT), PlanJob(navmap, "K-1", "leave, go right"),
+            PlanJob(navmap, "O-1", TEXT, beam_size=2)]
     batch = translator.plan_batch(reqs)
     assert len(translator._graph_cache._data) == 2  # (map, start) pairs encoded once each
     singles = [translator.plan(r.map, r.start, r.instruction, beam_size=r.beam_size)
@@ -116,7 +116,7 @@ def test_concurrent_plans_equal_sequential(translator: Translator) -> None:
 def test_the_graph_cache_keeps_within_its_byte_budget(tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     navmap = fixture_map()
-    reqs = [PlanRequest(navmap, s, TEXT) for s in ("O-1", "K-1", "R-1")]
+    reqs = [PlanJob(navmap, s, TEXT) for s in ("O-1", "K-1", "R-1")]
     roomy = _translator(tmp_path, "edge-pointer-routes")
     expected = roomy.plan_batch(reqs)
     one = roomy._graph_cache.nbytes // 3  # three starts of one map weigh alike

@@ -30,8 +30,7 @@ from app.errors import ModelStoreError, ServiceError, UnknownStart
 from app.maps.schema import NavMap
 from app.service.catalog import MapRecord
 from app.text.lexicon import lexicon
-from app.translator.api import PlanRequest as PlanJob
-from app.translator.api import PlanResult, Translator
+from app.translator.api import PlanJob, PlanResult, Translator
 from app.translator.pair import TranslatorPair
 from app.translator.store.files import read_model_folder
 from app.translator.store.files import resolve_model_dir as stored_model_dir

@@ -42,7 +42,7 @@ from app.translator.featurizer import _LRU, Featurizer, graph_cache
 from app.translator.models.edge_pointer import DecodingStages, EdgePointerModel, plan_edges
 from app.translator.models.ensemble import EnsembleModel
 from app.translator.plans import (
-    PlanRequest,
+    PlanJob,
     PlanResult,
     check_requests,
     reads_driven_routes,
@@ -50,7 +50,7 @@ from app.translator.plans import (
 )
 from app.translator.store.folder import StoredModel, load_model
 
-__all__ = ["EmptyInstruction", "ModelStoreError", "PlanRequest", "PlanResult", "Translator",
+__all__ = ["EmptyInstruction", "ModelStoreError", "PlanJob", "PlanResult", "Translator",
            "TranslatorError", "TranslatorInputError", "UnknownStart"]
 
 
@@ -135,9 +135,9 @@ class Translator:
 
     def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
              ) -> PlanResult:
-        return self.plan_batch([PlanRequest(navmap, start, instruction, beam_size)])[0]
+        return self.plan_batch([PlanJob(navmap, start, instruction, beam_size)])[0]
 
-    def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
+    def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         """Plan every request; requests with the same beam size share one forward pass."""
         check_requests(requests)
         out: list[PlanResult | None] = [None] * len(requests)

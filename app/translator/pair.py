@@ -13,7 +13,7 @@ from typing import Any
 
 from app.maps.schema import NavMap
 from app.translator.api import Translator
-from app.translator.plans import PlanRequest, PlanResult
+from app.translator.plans import PlanJob, PlanResult
 
 __all__ = ["TranslatorPair"]
 
@@ -35,7 +35,7 @@ class TranslatorPair:
              ) -> PlanResult:
         return self.for_map(navmap).plan(navmap, start, instruction, beam_size=beam_size)
 
-    def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
+    def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         """Each kind's requests in one call of its model, answered in the given order."""
         out: list[PlanResult | None] = [None] * len(requests)
         for model in (self.place, self.fine):

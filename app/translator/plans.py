@@ -9,21 +9,21 @@ from app.maps.schema import Edge, NavMap
 from app.translator.config import ModelConfig
 from app.translator.errors import EmptyInstruction, TranslatorInputError, UnknownStart
 
-__all__ = ["MAX_BEAM", "PlanRequest", "PlanResult", "check_requests", "edge_plan",
+__all__ = ["MAX_BEAM", "PlanJob", "PlanResult", "check_requests", "edge_plan",
            "reads_driven_routes", "route_warnings"]
 
 MAX_BEAM = 16
 
 
 @dataclass(frozen=True)
-class PlanRequest:
+class PlanJob:
     map: NavMap
     start: str
     instruction: str
     beam_size: int = 1
 
 
-def check_requests(requests: Sequence[PlanRequest]) -> None:
+def check_requests(requests: Sequence[PlanJob]) -> None:
     """Raise the input error of the first bad request, naming it when there are several."""
     for i, r in enumerate(requests):
         which = f"request {i}: " if len(requests) > 1 else ""

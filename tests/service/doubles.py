@@ -17,7 +17,7 @@ from pathlib import Path
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import encode_triplets
 from app.maps.schema import NavMap
-from app.translator.api import PlanRequest, PlanResult
+from app.translator.api import PlanJob, PlanResult
 
 MAX_WORDS = 150
 
@@ -86,7 +86,7 @@ class FirstValidPlannerDouble:
                                  *alternatives]
         return best
 
-    def plan_batch(self, requests: Sequence[PlanRequest]) -> list[PlanResult]:
+    def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         with self._lock:
             self.batch_sizes.append(len(requests))
         return [self.plan(r.map, r.start, r.instruction, beam_size=r.beam_size)
