@@ -1,0 +1,86 @@
+"""The detour set (tests/detours/detours.jsonl): routes people describe that are not the
+shortest path to their goal. Checks the set itself; no trained model is needed."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from app.data.dataset import parse_answer
+from app.experiments.baselines import shortest_plan
+from app.graph.behavioral import BehavioralGraph
+from app.maps import load_map
+
+ROOT = Path(__file__).resolve().parent.parent
+SET = ROOT / "tests" / "detours" / "detours.jsonl"
+MAPS = ROOT / "maps"
+FIELDS = {"map", "start", "instruction", "plan"}
+
+
+def _items() -> list[dict[str, str]]:
+    lines = SET.read_text(encoding="utf-8").splitlines()
+    return [json.loads(line) for line in lines if line.strip()]
+
+
+ITEMS = _items()
+GRAPHS: dict[str, BehavioralGraph] = {}
+
+
+def _graph(map_id: str) -> BehavioralGraph:
+    if map_id not in GRAPHS:
+        GRAPHS[map_id] = BehavioralGraph(load_map(MAPS / f"{map_id}.json"))
+    return GRAPHS[map_id]
+
+
+def _ids() -> list[str]:
+    return [f"{i}-{item['map']}-{item['start']}" for i, item in enumerate(ITEMS)]
+
+
+def test_set_size_and_spread() -> None:
+    assert len(ITEMS) >= 40
+    maps = Counter(item["map"] for item in ITEMS)
+    for place_level in ("lab-wing", "office-floor", "two-corridors"):
+        assert maps[place_level] >= 10, maps
+    starts = {(item["map"], item["start"]) for item in ITEMS}
+    assert len(starts) >= 30
+
+
+def test_no_duplicate_instructions() -> None:
+    seen = Counter(" ".join(item["instruction"].lower().split()) for item in ITEMS)
+    assert [text for text, n in seen.items() if n > 1] == []
+
+
+@pytest.mark.parametrize("item", ITEMS, ids=_ids())
+def test_item_fields(item: dict[str, str]) -> None:
+    assert set(item) == FIELDS
+    assert all(isinstance(item[k], str) and item[k].strip() for k in FIELDS)
+    assert (MAPS / f"{item['map']}.json").is_file(), item["map"]
+    assert item["start"] in _graph(item["map"]), item["start"]
+
+
+@pytest.mark.parametrize("item", ITEMS, ids=_ids())
+def test_plan_executes(item: dict[str, str]) -> None:
+    graph = _graph(item["map"])
+    start, steps = parse_answer(item["plan"])
+    assert start == item["start"]
+    assert steps, "empty plan"
+    path = graph.execute(start, steps)
+    assert path[-1] != start
+    assert graph.require(path[-1]).type not in ("corridor", "hall"), "a detour ends in a room"
+
+
+@pytest.mark.parametrize("item", ITEMS, ids=_ids())
+def test_plan_is_not_the_shortest(item: dict[str, str]) -> None:
+    graph = _graph(item["map"])
+    start, steps = parse_answer(item["plan"])
+    gold = [s.behavior for s in steps]
+    shortest = shortest_plan(graph, start, graph.place(steps[-1].target))
+    assert shortest is not None
+    best = [s.behavior for s in shortest]
+    assert gold != best
+    # More than corridor-following: the route differs even with every cf step left out.
+    assert [b for b in gold if b != "cf"] != [b for b in best if b != "cf"]
+    assert len(gold) > len(best)
