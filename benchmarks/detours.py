@@ -1,0 +1,134 @@
+"""How many of the detour set's routes (tests/detours/detours.jsonl) a model follows exactly.
+
+    .venv/bin/python benchmarks/detours.py                       # model_store/default
+    .venv/bin/python benchmarks/detours.py --model model_store/edge-pointer-fine
+
+Each item is planned from its start on its bundled map (maps/<id>.json). An item is
+followed exactly when the predicted behaviors equal the gold ones and, on a place-level
+map, where behaviors alone may fit several node paths, the node path is the gold one too.
+The report also counts the plans that are right once every ``cf`` step is left out (the
+turns, exits and entries of the detour, whatever the corridor counts) and the plans that
+reach the gold goal, then lists every failure with its gold and predicted plans.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from app.data.dataset import format_answer, parse_answer  # noqa: E402
+from app.graph.behavioral import BehavioralGraph, Step  # noqa: E402
+from app.maps import NavMap, load_map  # noqa: E402
+from app.translator.api import Translator  # noqa: E402
+from app.translator.plans import PlanJob  # noqa: E402
+
+DEFAULT_SET = ROOT / "tests" / "detours" / "detours.jsonl"
+DEFAULT_MODEL = ROOT / "model_store" / "default"
+
+
+@dataclass
+class Outcome:
+    map_id: str
+    instruction: str
+    gold: str
+    predicted: str
+    exact: bool
+    turns_right: bool
+    goal_right: bool
+
+
+def load_set(path: Path) -> list[dict[str, str]]:
+    items = []
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        if line.strip():
+            try:
+                items.append(json.loads(line))
+            except json.JSONDecodeError as err:
+                raise SystemExit(f"{path}:{n}: not JSON: {err}") from err
+    return items
+
+
+def _without_cf(behaviors: list[str]) -> list[str]:
+    return [b for b in behaviors if b != "cf"]
+
+
+def judge(item: dict[str, str], graph: BehavioralGraph, behaviors: list[str],
+          path: list[str]) -> Outcome:
+    start, steps = parse_answer(item["plan"])
+    gold = [s.behavior for s in steps]
+    gold_path = graph.execute(start, steps)
+    exact = behaviors == gold and (graph.fine or path == gold_path)
+    shown = format_answer(start, [Step(b, graph.place(t))
+                                  for b, t in zip(behaviors, path[1:], strict=False)])
+    return Outcome(item["map"], item["instruction"], item["plan"], shown, exact,
+                   _without_cf(behaviors) == _without_cf(gold),
+                   bool(path) and graph.place(path[-1]) == graph.place(gold_path[-1]))
+
+
+def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16
+        ) -> list[Outcome]:
+    translator = Translator.load(model)
+    maps: dict[str, NavMap] = {}
+    graphs: dict[str, BehavioralGraph] = {}
+    for item in items:
+        if item["map"] not in maps:
+            maps[item["map"]] = load_map(maps_dir / f"{item['map']}.json")
+            graphs[item["map"]] = BehavioralGraph(maps[item["map"]])
+    outcomes = []
+    for i in range(0, len(items), batch):
+        chunk = items[i: i + batch]
+        results = translator.plan_batch([PlanJob(maps[it["map"]], it["start"], it["instruction"])
+                                         for it in chunk])
+        outcomes += [judge(it, graphs[it["map"]], list(r.behaviors), list(r.path))
+                     for it, r in zip(chunk, results, strict=True)]
+    return outcomes
+
+
+def report(model: Path, outcomes: list[Outcome], seconds: float) -> str:
+    n = len(outcomes)
+    exact = sum(o.exact for o in outcomes)
+    turns = sum(o.turns_right for o in outcomes)
+    goals = sum(o.goal_right for o in outcomes)
+    pct = 100.0 * exact / n if n else 0.0
+    lines = [f"model: {model}",
+             f"followed exactly: {exact} of {n} ({pct:.1f}%)",
+             f"right but for cf counts or better: {turns} of {n}",
+             f"reached the gold goal: {goals} of {n}"]
+    for map_id in sorted({o.map_id for o in outcomes}):
+        mine = [o for o in outcomes if o.map_id == map_id]
+        lines.append(f"  {map_id}: {sum(o.exact for o in mine)} of {len(mine)} exactly")
+    lines.append(f"planned in {seconds:.1f} s")
+    failures = [o for o in outcomes if not o.exact]
+    if failures:
+        lines.append(f"\n{len(failures)} failure(s):")
+    for o in failures:
+        lines += [f"- [{o.map_id}] {o.instruction}", f"    gold:      {o.gold}",
+                  f"    predicted: {o.predicted}"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL,
+                        help="model folder or pointer file (default: model_store/default)")
+    parser.add_argument("--set", type=Path, default=DEFAULT_SET, dest="set_path",
+                        help="detour set, one JSON object a line")
+    parser.add_argument("--maps", type=Path, default=ROOT / "maps",
+                        help="folder of the maps the set names")
+    args = parser.parse_args(argv)
+    items = load_set(args.set_path)
+    began = time.perf_counter()
+    outcomes = run(args.model, items, args.maps)
+    print(report(args.model, outcomes, time.perf_counter() - began))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
