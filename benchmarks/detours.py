@@ -99,7 +99,7 @@ def report(model: Path, outcomes: list[Outcome], seconds: float) -> str:
     pct = 100.0 * exact / n if n else 0.0
     lines = [f"model: {model}",
              f"followed exactly: {exact} of {n} ({pct:.1f}%)",
-             f"right but for cf counts or better: {turns} of {n}",
+             f"right once every cf step is left out: {turns} of {n}",
              f"reached the gold goal: {goals} of {n}"]
     for map_id in sorted({o.map_id for o in outcomes}):
         mine = [o for o in outcomes if o.map_id == map_id]
