@@ -1,4 +1,4 @@
-"""``navplan maps validate|show|render``.
+"""``navplan maps validate|show|render|refine``.
 
 Errors in the input (a missing file, bad JSON, an invalid map, an unknown
 start, an impossible plan) are one line each on stderr and exit status 1.
@@ -17,7 +17,8 @@ from app.graph.trace import count_paths, parse_behaviors, trace_behaviors
 from app.graph.triplets import encode_triplets
 from app.maps.notation import format_edge
 from app.maps.schema import NavMap
-from app.maps.validate import Problem, ValidationReport, validate_map
+from app.maps.validate import MapInvalid, Problem, ValidationReport, validate_map
+from app.refine import refine_map
 
 app = typer.Typer(help="Validate, inspect and draw map files.", no_args_is_help=True)
 
@@ -157,3 +158,24 @@ def render(
     except OSError as err:
         raise _fail(f"cannot write {output}: {err}") from None
     typer.echo(f"wrote {output} ({len(data) / 1024:.1f} KiB)")
+
+
+@app.command()
+def refine(
+    file: Annotated[Path, typer.Argument(help="place-level map JSON file with driven routes")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="the fine-grained map to "
+                                         "write (JSON)")],
+) -> None:
+    """Solve a place-level map's corridors from its driven routes and write the
+    fine-grained map: position nodes, door sides, junctions and an x/y layout."""
+    m, _ = _load(file)
+    try:
+        refined = refine_map(m)
+    except MapInvalid as err:
+        raise _fail(f"{file}: {err}") from None
+    text = json.dumps(refined.map.model_dump(exclude_none=True), indent=1) + "\n"
+    try:
+        output.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise _fail(f"cannot write {output}: {err}") from None
+    typer.echo(f"wrote {output}: {refined.summary()}")
