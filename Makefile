@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup test lint serve table3 table3-seeds ensemble bench clean
+.PHONY: setup test lint serve table3 table3-seeds table3-fine ensemble bench clean
 
 setup: $(STAMP)
 
@@ -44,6 +44,14 @@ table3-seeds: $(PRETRAINED)
 	$(BIN)/navplan table3 --seeds 1 --seeds 2 --group seeds-full --kinds full \
 		--out runs/seeds-full.md
 	$(BIN)/navplan table3 --report-only
+
+# The same table on the fine-grained maps (maps-fine/): runs, models and report of their own;
+# every row's triplet limit raised to 320 so that no map (up to 314) is cut. Resumable.
+FINE := --maps ../shared/data/behavioral-navigation/maps-fine --max-triplets 320 \
+	--runs runs/fine --store model_store/table3-fine --out docs/results-fine.md
+table3-fine: $(PRETRAINED)
+	$(BIN)/navplan table3 $(FINE)
+	$(BIN)/navplan baselines
 
 # The default model: the full runs the ensemble row joins (seeds 0-2, from make table3 and
 # make table3-seeds) as one ensemble; and the same of their held-out-maps runs, scored on the

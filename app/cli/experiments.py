@@ -66,6 +66,12 @@ def table3(
     list_runs: Annotated[bool, typer.Option(
         help="print the run folders the chosen rows, seeds and kinds read (an ensemble "
              "row's: its members'), one a line, and stop")] = False,
+    maps: Annotated[Path | None, typer.Option(
+        help="train and score on these maps (e.g. DATA/maps-fine; give --runs, --store and "
+             "--out of their own)")] = None,
+    max_triplets: Annotated[int | None, typer.Option(
+        help="every row's triplet limit (fine maps have up to 314; a longer map is cut to "
+             "the limit with a warning)")] = None,
 ) -> None:
     """Train and evaluate every Table 3 row (cached runs are skipped) and write the report."""
     from app.experiments.plan import Table3, shown_path
@@ -83,9 +89,10 @@ def table3(
     kinds_ = tuple(kinds) if kinds else KINDS
     if bad := [k for k in kinds_ if k not in KINDS]:
         fail(f"--kinds takes full or heldout, not {', '.join(bad)}", 2)
-    plan_ = Table3(data_dir=data, runs_dir=runs, results=out, store_dir=store,
+    plan_ = Table3(data_dir=data, maps_dir=maps, runs_dir=runs, results=out, store_dir=store,
                    rows=chosen, seeds=tuple(seeds) if seeds else (0,), max_epochs=epochs,
-                   kinds=kinds_)
+                   kinds=kinds_, model_changes=(("max_triplets", max_triplets),)
+                   if max_triplets else ())
     if list_rows or list_runs:
         for line in chosen if list_rows else [shown_path(d) for d in _run_dirs(plan_)]:
             typer.echo(line)

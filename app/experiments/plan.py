@@ -19,6 +19,7 @@ __all__ = ["Table3", "shown_path"]
 @dataclass(frozen=True)
 class Table3:
     data_dir: Path
+    maps_dir: Path | None = None  # the maps to train and score on; None: DATA/maps
     runs_dir: Path = Path("runs")
     results: Path = Path("docs/results.md")
     store_dir: Path = Path("model_store/table3")
@@ -49,8 +50,11 @@ class Table3:
 
     def model_dir(self, name: str) -> Path:
         """Where a row's final model goes: the paper's rows under ``store_dir``; navplan's
-        own model (over the 3 MB of a paper row, for its map memory) beside that folder."""
-        return self.store_dir / name if row(name).paper else self.store_dir.parent / name
+        own model (over the 3 MB of a paper row, for its map memory) beside that folder,
+        unless the table is on maps of its own (it then keeps every row under it)."""
+        if row(name).paper or self.maps_dir is not None:
+            return self.store_dir / name
+        return self.store_dir.parent / name
 
 
 def shown_path(path: Path) -> str:

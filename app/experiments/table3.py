@@ -226,8 +226,10 @@ def run_table3(plan: Table3, *, train: bool = True, log: Callable[[str], None] =
     for name in plan.rows:
         row(name)
     held, carved = carve_heldout(plan.data_dir, plan.runs_dir / "data" / "heldout",
-                                 count=plan.heldout_maps, seed=plan.heldout_seed)
-    full = {"train": load_split(plan.data_dir, "train"), "dev": load_split(plan.data_dir, "dev")}
+                                 count=plan.heldout_maps, seed=plan.heldout_seed,
+                                 maps_dir=plan.maps_dir)
+    full = {split: load_split(plan.data_dir, split, maps_dir=plan.maps_dir)
+            for split in ("train", "dev")}
     order = [name for name in ROW_ORDER if name in plan.rows]
     docs: list[dict[str, Any]] = _cached(plan)
     if train:  # every row's final model first, then the held-out-map runs
