@@ -24,6 +24,7 @@ from app.maps.validate import load_map
 
 SVG = "{http://www.w3.org/2000/svg}"
 BUNDLED = sorted((Path(__file__).resolve().parents[1] / "maps").glob("*.json"))
+PLACE_BUNDLED = [p for p in BUNDLED if not p.stem.endswith("-fine")]
 DATA_MAPS = sorted((DEFAULT_DATA_DIR / "maps").glob("*.json"))
 
 
@@ -176,7 +177,7 @@ def test_a_large_map_renders() -> None:
     assert len([g for g in parse(render_svg(m)).iter(f"{SVG}g") if "node" in classes(g)]) == 300
 
 
-@pytest.mark.parametrize("path", BUNDLED, ids=[p.stem for p in BUNDLED])
+@pytest.mark.parametrize("path", PLACE_BUNDLED, ids=[p.stem for p in PLACE_BUNDLED])
 def test_bundled_maps_draw_as_floor_plans(path: Path) -> None:
     m = load_map(path)
     lay = layout_map(m)
@@ -211,11 +212,11 @@ def test_route_badges_do_not_cover_node_labels(name: str, start: str, plan: str)
 
 def test_a_badge_moves_off_a_label_when_a_nearby_spot_is_free() -> None:
     from app.drawing.geometry import Rect
-    from app.drawing.overlay import _Badges
+    from app.drawing.overlay import Badges
     from app.drawing.shapes import Box
 
     label = Rect(0.0, 0.0, 40.0, 12.0)  # a landmark label right where the badge would go
-    badges = _Badges([], [label])
+    badges = Badges([], [label])
     badges.add((0.0, 0.0), "1", "cf", (0.0, -1.0))
     (placed,) = badges.placed
     assert not (abs(placed.x - label.x) < (placed.w + label.w) / 2

@@ -8,6 +8,7 @@ carry ``data-node-id``), so a page can style or hide it.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from app.drawing.drawing import (
@@ -24,9 +25,10 @@ from app.drawing.drawing import (
 from app.drawing.geometry import Point, Rect, add, arrowhead, length, lerp, normal, text_width
 from app.drawing.layout import TYPE_ORDER, Layout, node_label
 from app.drawing.shapes import Box, Dot, Label, Line, Polygon, Scene, Shape
-from app.maps.schema import OPEN_TYPES, NavMap
+from app.maps.schema import OPEN_TYPES, NavMap, Node
 
-__all__ = ["ROUTE_INK", "Route", "draw_panel", "draw_route_lines", "draw_route_marks"]
+__all__ = ["GOAL_INK", "PLACE_LEGEND", "ROUTE_INK", "START_INK", "Badges", "Route", "draw_panel",
+           "draw_route_lines", "draw_route_marks", "label_rects", "tag_shapes"]
 
 ROUTE_INK = "#d6336c"
 START_INK = "#2b8a3e"
@@ -107,7 +109,7 @@ def _covered(rect: Rect, others: list[Rect]) -> float:
                max(0.0, (r.h + rect.h) / 2 - abs(r.y - rect.y)) for r in others)
 
 
-class _Badges:
+class Badges:
     """Step pills such as ``3 lt`` or ``4–6 cf×3``, nudged apart when they would overlap
     (a route that comes back along the same line puts two on one spot), and off the map's
     labels where a nearby spot is free."""
@@ -151,7 +153,7 @@ def draw_route_marks(scene: Scene, m: NavMap, layout: Layout, route: Route) -> N
     step_of_move = [i for i, (a, b) in enumerate(zip(route.path, route.path[1:],
                                                        strict=False)) if a != b]
     shapes: list[Shape] = []
-    badges = _Badges(list(layout.boxes.values()), label_rects(scene))
+    badges = Badges(list(layout.boxes.values()), label_rects(scene))
     for k, (here, there) in enumerate(zip(runs, runs[1:], strict=False)):
         p, q = clip_between(layout, here.node, there.node, here.exit, there.entry)
         if length(p, q) > 1.0:
@@ -167,14 +169,14 @@ def draw_route_marks(scene: Scene, m: NavMap, layout: Layout, route: Route) -> N
     same = route.start == route.path[-1] and bool(route.behaviors)
     leave = runs[1].entry if len(runs) > 1 else (start.x, start.y + 1.0)
     arrive = runs[-2].exit if len(runs) > 1 else (goal.x, goal.y - 1.0)
-    scene.add("route", *_tag(start, "START", START_INK, leave, -30.0 if same else 0.0),
+    scene.add("route", *tag_shapes(start, "START", START_INK, leave, -30.0 if same else 0.0),
               **{"data-route": "start", "data-node-id": route.start})
     if route.behaviors:
-        scene.add("route", *_tag(goal, "GOAL", GOAL_INK, arrive, 30.0 if same else 0.0),
+        scene.add("route", *tag_shapes(goal, "GOAL", GOAL_INK, arrive, 30.0 if same else 0.0),
                   **{"data-route": "goal", "data-node-id": route.path[-1]})
 
 
-def _loop_badges(layout: Layout, run: _Run, route: Route, badges: _Badges) -> list[Shape]:
+def _loop_badges(layout: Layout, run: _Run, route: Route, badges: Badges) -> list[Shape]:
     """Badges for the self-loop steps of one visit; returns the loop drawn for them."""
     names = [route.behaviors[i] for i in run.steps]
     span = length(run.entry, run.exit)
@@ -205,7 +207,7 @@ def _loop_badges(layout: Layout, run: _Run, route: Route, badges: _Badges) -> li
     return out
 
 
-def _tag(box: Rect, text: str, color: str, towards: Point, shift: float) -> list[Shape]:
+def tag_shapes(box: Rect, text: str, color: str, towards: Point, shift: float) -> list[Shape]:
     """A ring round ``box`` and a tag above or below it, on the side away from ``towards``."""
     w = text_width(text, 9.0, bold=True) + 10
     x = box.x + shift - w / 2
@@ -215,9 +217,38 @@ def _tag(box: Rect, text: str, color: str, towards: Point, shift: float) -> list
             Label(x + w / 2, y + 8, text, 9.0, "#ffffff", bold=True)]
 
 
-def draw_panel(scene: Scene, m: NavMap, layout: Layout, route: Route | None) -> float:
-    """Legend and step list to the right of the map; returns the panel's height."""
-    x0, y = layout.width + 10.0, 30.0
+PLACE_LEGEND: tuple[tuple[str, str], ...] = (
+    ("door", "door: exits and entries"), ("turn", "turn or straight (lt rt sp)"),
+    ("hall", "across a hall (chl chr chs)"), ("landmark", "landmark (side L/R)"))
+
+
+def _legend_mark(kind: str, x0: float, y: float) -> list[Shape]:
+    if kind == "landmark":
+        return [Polygon(((x0 + 11, y - 4.5), (x0 + 15.5, y), (x0 + 11, y + 4.5), (x0 + 6.5, y)),
+                        LANDMARK_INK)]
+    if kind == "position":
+        return [Dot(x0 + 11, y - 3, 3.4, HUB_STROKE["corridor"], "#ffffff", 1.0),
+                Dot(x0 + 11, y + 3, 3.4, HUB_STROKE["corridor"], "#ffffff", 1.0)]
+    if kind == "hall point":
+        return [Dot(x0 + 11, y, 7.0, TYPE_COLORS["hall"], HUB_STROKE["hall"], 1.2)]
+    if kind == "band":
+        return [Line(((x0, y), (x0 + 22, y)), "#c3ccd8", 14.0),
+                Line(((x0, y), (x0 + 22, y)), "#e7ebf0", 12.0)]
+    return [Line(((x0, y), (x0 + 22, y)), DOOR_INK if kind == "door" else EDGE_INK,
+                 1.6 if kind == "door" else 1.8,
+                 dash=(5.0, 3.5) if kind == "hall" else (2.0, 3.0) if kind == "oio" else None)]
+
+
+def draw_panel(scene: Scene, m: NavMap, left: float, route: Route | None, *,
+               name: Callable[[Node], str] = node_label,
+               legend: tuple[tuple[str, str], ...] = PLACE_LEGEND) -> float:
+    """Legend and step list right of ``left`` (the map's width); returns the panel's height.
+
+    ``name`` says how a step's node is written; ``legend`` lists (kind, words) with kind
+    one of ``door``, ``turn``, ``hall``, ``hall point``, ``landmark``, ``oio``,
+    ``position`` or ``band``.
+    """
+    x0, y = left + 10.0, 30.0
     shapes: list[Shape] = []
 
     def text(s: str, size: float = 11.0, color: str = INK, dx: float = 0.0, bold: bool = False
@@ -236,18 +267,8 @@ def draw_panel(scene: Scene, m: NavMap, layout: Layout, route: Route | None) -> 
         text(f"{t} ({counts[t]})", 11.0, dx=30)
         y += 19
     y += 4
-    legend: list[tuple[str, str]] = [("door", "door: exits and entries"),
-                                     ("turn", "turn or straight (lt rt sp)"),
-                                     ("hall", "across a hall (chl chr chs)"),
-                                     ("landmark", "landmark (side L/R)")]
     for kind, what in legend:
-        if kind == "landmark":
-            shapes.append(Polygon(((x0 + 11, y - 4.5), (x0 + 15.5, y), (x0 + 11, y + 4.5),
-                                   (x0 + 6.5, y)), LANDMARK_INK))
-        else:
-            shapes.append(Line(((x0, y), (x0 + 22, y)), DOOR_INK if kind == "door" else EDGE_INK,
-                               1.6 if kind == "door" else 1.8,
-                               dash=(5.0, 3.5) if kind == "hall" else None))
+        shapes += _legend_mark(kind, x0, y)
         text(what, 10.0, EDGE_INK, dx=30)
         y += 18
     if route is not None:
@@ -255,9 +276,9 @@ def draw_panel(scene: Scene, m: NavMap, layout: Layout, route: Route | None) -> 
         text("Route", 13.0, bold=True)
         y += 20
         start, goal = m.node_index()[route.start], m.node_index()[route.path[-1]]
-        text(f"start  {node_label(start)}", 10.5, START_INK, bold=True)
+        text(f"start  {name(start)}", 10.5, START_INK, bold=True)
         y += 16
-        text(f"goal   {node_label(goal)}", 10.5, GOAL_INK, bold=True)
+        text(f"goal   {name(goal)}", 10.5, GOAL_INK, bold=True)
         y += 16
         if route.count > 1:
             text(f"{route.count} paths fit these behaviors;", 10.0, ROUTE_INK)
@@ -269,7 +290,7 @@ def draw_panel(scene: Scene, m: NavMap, layout: Layout, route: Route | None) -> 
             shapes += [Dot(x0 + 9, y, 8.5, ROUTE_INK),
                        Label(x0 + 9, y, str(i + 1), 9.0, "#ffffff", bold=True)]
             text(b, 10.5, ROUTE_INK, dx=24, bold=True)
-            text(f"\u2192 {node_label(m.node_index()[t])}", 10.5, INK, dx=58)
+            text(f"\u2192 {name(m.node_index()[t])}", 10.5, INK, dx=58)
             y += 17
     scene.add("panel", *shapes)
     return y + 20

@@ -25,15 +25,30 @@ from collections.abc import Sequence
 from html import escape
 
 from app.drawing.drawing import draw_edges, draw_nodes
+from app.drawing.floorplan import draw_floor_nodes, draw_floor_plan
+from app.drawing.floorplan_layout import (
+    FloorPlanConfig,
+    floor_plan,
+    is_floor_plan,
+    position_name,
+)
+from app.drawing.floorplan_route import draw_floor_route_line, draw_floor_route_marks
 from app.drawing.layout import LayoutConfig, layout_map
-from app.drawing.overlay import PANEL_WIDTH, Route, draw_panel, draw_route_lines, draw_route_marks
+from app.drawing.overlay import (
+    PANEL_WIDTH,
+    Route,
+    draw_panel,
+    draw_route_lines,
+    draw_route_marks,
+)
 from app.drawing.shapes import Box, Dot, Label, Line, Polygon, Scene
 from app.errors import MapError, UnknownStart
 from app.graph.behavioral import BehavioralGraph, PlanError
 from app.graph.trace import count_paths, trace_behaviors
 from app.maps.schema import NavMap
 
-__all__ = ["ImpossiblePlan", "RenderError", "UnknownStart", "build_scene", "plan_route",
+__all__ = ["ImpossiblePlan", "RenderError", "UnknownStart", "build_floor_scene", "build_scene",
+           "plan_route",
            "render_png", "render_svg"]
 
 BACKGROUND = "#fbfaf7"
@@ -67,8 +82,39 @@ def plan_route(navmap: NavMap, start: str | None, behaviors: Sequence[str] | Non
     return Route(start, tuple(steps), tuple(path), count_paths(graph, start, steps))
 
 
+FLOOR_LEGEND: tuple[tuple[str, str], ...] = (
+    ("band", "corridor, named once"), ("position", "a position: one dot per heading"),
+    ("door", "door: exits and entries"), ("oio", "door to door straight across (oio)"),
+    ("hall point", "a hall, crossed (chl chr chs)"),
+    ("landmark", "landmark, on its side of the corridor"))
+
+
+def build_floor_scene(navmap: NavMap, route: Route | None = None,
+                      config: FloorPlanConfig | None = None) -> Scene:
+    """A fine-grained map with coordinates, drawn as a floor plan."""
+    cfg = config or FloorPlanConfig()
+    plan = floor_plan(navmap, cfg)
+    scene = Scene(0.0, 0.0, BACKGROUND, attrs={"data-map-id": navmap.id,
+                                                "data-granularity": "fine-grained"})
+    labels = draw_floor_plan(scene, navmap, plan, cfg.band)
+    if route is not None:
+        draw_floor_route_line(scene, plan, route)
+        scene.attrs.update({"data-start": route.start, "data-goal": route.path[-1]})
+    draw_floor_nodes(scene, navmap, plan)
+    if route is not None:
+        draw_floor_route_marks(scene, plan, route, labels)
+    panel_height = draw_panel(scene, navmap, plan.width, route, name=position_name,
+                              legend=FLOOR_LEGEND)
+    scene.width = plan.width + PANEL_WIDTH
+    scene.height = max(plan.height, panel_height)
+    return scene
+
+
 def build_scene(navmap: NavMap, route: Route | None = None,
                 config: LayoutConfig | None = None) -> Scene:
+    """The whole picture; a fine-grained map with coordinates is drawn as a floor plan."""
+    if is_floor_plan(navmap):
+        return build_floor_scene(navmap, route)
     layout = layout_map(navmap, config)
     scene = Scene(0.0, 0.0, BACKGROUND, attrs={"data-map-id": navmap.id})
     draw_edges(scene, navmap, layout)
@@ -78,7 +124,7 @@ def build_scene(navmap: NavMap, route: Route | None = None,
     draw_nodes(scene, navmap, layout)
     if route is not None:
         draw_route_marks(scene, navmap, layout, route)
-    panel_height = draw_panel(scene, navmap, layout, route)
+    panel_height = draw_panel(scene, navmap, layout.width, route)
     scene.width = layout.width + PANEL_WIDTH
     scene.height = max(layout.height, panel_height)
     return scene
@@ -137,6 +183,7 @@ def scene_to_svg(scene: Scene) -> str:
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" class="navmap" viewBox="0 0 {w} {h}" '
            f'width="{w}" height="{h}" font-family="{FONT}"{attrs}>',
            "<style>.node{cursor:pointer}.node:hover rect{stroke:#212529;stroke-width:2.5}"
+           ".node:hover circle{stroke:#212529;stroke-width:2}"
            "</style>",
            f'<rect class="background" width="{w}" height="{h}" fill="{scene.background}"/>']
     for group in scene.groups:
