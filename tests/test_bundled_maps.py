@@ -152,3 +152,81 @@ def test_no_bundled_map_is_a_copy_of_a_dataset_map() -> None:
         for name, mine in ours.items():
             plain = {re.sub(r"\[[^\]]*\]", "", t) for t in mine}
             assert len(plain & theirs) < 0.6 * len(plain), (name, path.stem)
+
+
+# The fine-grained versions: corridor positions (maps-fine conventions), x/y and landmarks.
+FINE = {"office-floor-fine": "office-floor", "two-corridors-fine": "two-corridors"}
+POSITION = re.compile(r"(C-\d+)@(\d+):([NESW])")
+# (fine map, start, behaviors, the place-level plan they make once projected onto places)
+FINE_PLANS = [
+    ("office-floor-fine", "O-0", "ool cf cf cf iol", "O-0 ool C-0 cf C-0 cf C-0 cf C-0 iol O-3"),
+    ("office-floor-fine", "K-0", "oor cf cf cf cf cf lt cf cf cf cf ior",
+     "K-0 oor C-0" + " cf C-0" * 5 + " lt C-1" + " cf C-1" * 4 + " ior R-1"),
+    ("office-floor-fine", "O-9", "ool cf cf rt cf cf cf iol",
+     "O-9 ool C-1 cf C-1 cf C-1 rt C-0 cf C-0 cf C-0 cf C-0 iol B-0"),
+    ("two-corridors-fine", "O-1", "ool cf cf cf sp cf cf cf ior",
+     "O-1 ool C-0 cf C-0 cf C-0 cf C-0 sp C-1 cf C-1 cf C-1 cf C-1 ior R-1"),
+    ("two-corridors-fine", "B-1", "ool cf rt cf cf cf cf cf cf rt cf cf cf ior",
+     "B-1 ool C-1 cf C-1 rt C-2" + " cf C-2" * 6 + " rt C-3 cf C-3 cf C-3 cf C-3 ior B-3"),
+]
+
+
+@pytest.mark.parametrize("name", FINE)
+def test_fine_map_is_valid_fine_grained_and_never_branches(name: str) -> None:
+    report = validate_map(json.loads((MAPS_DIR / f"{name}.json").read_text()))
+    assert report.ok and report.problems == [] and report.granularity == "fine-grained"
+    m = report.map
+    assert m is not None and m.id == name and m.routes is None
+    targets = Counter((e.source, e.behavior) for e in m.edges)
+    assert max(targets.values()) == 1  # a behavior sequence defines the node path
+
+
+@pytest.mark.parametrize(("name", "coarse"), FINE.items())
+def test_fine_map_follows_the_fine_conventions(name: str, coarse: str) -> None:
+    m, place = bundled(name), bundled(coarse)
+    nodes = m.node_index()
+    for node in m.nodes:
+        assert node.x is not None and node.y is not None, node.id
+        if node.type == "corridor":
+            hit = POSITION.fullmatch(node.id)
+            assert hit is not None and node.place == hit[1], node.id
+    rooms = {(n.id, n.type, n.name) for n in m.nodes if n.type != "corridor"}
+    assert rooms == {(n.id, n.type, n.name) for n in place.nodes if n.type != "corridor"}
+    assert {n.place for n in m.nodes if n.type == "corridor"} == \
+        {n.id for n in place.nodes if n.type == "corridor"}
+    for e in m.edges:
+        if e.behavior == "cf":  # one step along the heading, both nodes in one corridor
+            a, b = POSITION.fullmatch(e.source), POSITION.fullmatch(e.target)
+            assert a and b and a[1] == b[1] and a[3] == b[3]
+            assert abs(int(a[2]) - int(b[2])) == 1
+        if e.behavior in ("ool", "oor"):  # a room's door is half a step from its position
+            room, spot = nodes[e.source], nodes[e.target]
+            assert room.x is not None and spot.x is not None
+            assert room.y is not None and spot.y is not None
+            off = abs(room.x - spot.x) + abs(room.y - spot.y)  # half a step, +- the lane
+            assert round(off, 2) in (0.38, 0.62), (room.id, spot.id)
+
+
+@pytest.mark.parametrize("name", FINE)
+def test_fine_map_carries_landmarks_on_its_edges(name: str) -> None:
+    m = bundled(name)
+    marked = [e for e in m.edges if e.landmarks]
+    assert len(marked) >= 8
+    assert {e.behavior for e in marked} >= {"cf", "ior"} or {e.behavior for e in marked} >= \
+        {"cf", "iol"}
+    kinds = {lm.type for e in marked for lm in e.landmarks}
+    assert len(kinds) >= 5
+
+
+@pytest.mark.parametrize(("name", "start", "plan", "places"), FINE_PLANS)
+def test_fine_plans_execute_and_project_onto_the_place_level_map(
+        name: str, start: str, plan: str, places: str) -> None:
+    m = bundled(name)
+    g = BehavioralGraph(m)
+    (path,) = g.paths(start, plan.split())  # exactly one node path
+    place_of = {n.id: n.place_id for n in m.nodes}
+    steps = " ".join(f"{b} {place_of[t]}" for b, t in zip(plan.split(), path[1:], strict=True))
+    assert f"{start} {steps}" == places
+    coarse = BehavioralGraph(bundled(FINE[name]))
+    gold_start, gold = parse_answer(places)
+    coarse.execute(gold_start, gold)  # the same route runs on the place-level map

@@ -39,7 +39,9 @@ def test_validate_ok_prints_granularity_and_counts(good: Path) -> None:
     result = run("validate", str(good), *map(str, BUNDLED))
     assert result.exit_code == 0, result.output
     assert f"{good}: OK (place-level, 7 nodes, 15 edges)" in result.stdout
-    assert result.stdout.count(": OK (place-level") == 1 + len(BUNDLED)
+    fine = [p for p in BUNDLED if p.stem.endswith("-fine")]
+    assert result.stdout.count(": OK (place-level") == 1 + len(BUNDLED) - len(fine)
+    assert result.stdout.count(": OK (fine-grained") == len(fine) >= 2
 
 
 def test_validate_counts_driven_routes_and_names_one_that_cannot_run(tmp_path: Path) -> None:
