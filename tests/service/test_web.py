@@ -225,3 +225,24 @@ def test_docs_and_redoc_render_with_nothing_from_the_internet(page) -> None:  # 
     # ReDoc's footer asks its vendor for a logo: the page's CSP stops it in the browser.
     foreign = [(u, why) for u, why in failed if not u.startswith(base)]
     assert all(why == "csp" or "BLOCKED_BY_CSP" in why for _, why in foreign), foreign
+
+
+BADGES_ON_NAMES = BADGES_ON_LABELS.replace(  # rooms and corridors: a landmark may be covered
+    "#drawing g.edge text, #drawing g.node text",
+    "#drawing g.node text, #drawing g.place-labels text")
+ROOM_LABEL_HEIGHTS = """() => [...document.querySelectorAll(
+    '#drawing g.node:not(.node-position) text')].map(t => t.getBoundingClientRect().height)"""
+
+
+def test_a_fine_map_is_drawn_at_full_size_with_the_route_over_its_positions(long_plans) -> None:  # type: ignore[no-untyped-def]
+    plan_on(long_plans, "office-floor-fine", "K-0")
+    svg = "#drawing svg[data-granularity=fine-grained]"
+    assert long_plans.locator(svg).count() == 1
+    assert long_plans.locator("#drawing g.route[data-route=line]").count() == 1
+    assert long_plans.locator("#drawing g.node.node-position").count() >= 20
+    heights = long_plans.evaluate(ROOM_LABEL_HEIGHTS)
+    assert heights and min(heights) >= 11.0  # the plan is not shrunk to fit the box
+    assert long_plans.evaluate(BADGES_ON_NAMES) == []
+    long_plans.click('#drawing g.node[data-node-id="C-0@2:E"]')  # a position is a start too
+    long_plans.wait_for_selector("#start-chip:not([hidden])")
+    assert "C-0 \u00b7 2 E" in long_plans.inner_text("#start-label")  # its place, read

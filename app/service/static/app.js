@@ -63,6 +63,9 @@ function clearMessage() { $("message").hidden = true; }
 
 function nodeName(id) {
   const node = state.doc && state.doc.nodes.find((n) => n.id === id);
+  // A corridor position of a fine map reads as its place: C-2@3:E is "C-2 · 3 E".
+  const at = node && node.place && node.place !== id && /@(-?\d+):([NESW])$/.exec(id);
+  if (at) return `${node.place} · ${at[1]} ${at[2]}`;
   return node && node.name ? `${id} · ${node.name}` : id;
 }
 
