@@ -81,7 +81,8 @@ def table3(
     if rows and group:
         fail("give --rows or --group, not both", 2)
     try:
-        chosen = group_rows(group) if group else tuple(rows) if rows else tuple(ROWS)
+        every = group_rows("fine" if maps else "all")  # fine-only rows: on fine maps
+        chosen = group_rows(group) if group else tuple(rows) if rows else every
         for name in chosen:
             table_row(name)
     except errors() as err:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from app.experiments.rows import RETIRED, ROWS, TABLE3, row
+from app.experiments.rows import GROUPS, RETIRED, ROWS, TABLE3, row
 from app.translator.config import TrainConfig
 
 __all__ = ["Table3", "shown_path"]
@@ -35,7 +35,7 @@ class Table3:
     @property
     def whole(self) -> bool:
         """Whether the plan covers every row (the report then shows the retired ones too)."""
-        return set(ROWS) <= set(self.rows)
+        return set(GROUPS["all"]) <= set(self.rows)
 
     @property
     def report_rows(self) -> tuple[str, ...]:

@@ -49,6 +49,7 @@ class Row:
     seed_kinds: tuple[str, ...] = ()  # the runs make table3-seeds repeats with seeds 1, 2
     priority: int = 0  # order of work, lowest first: a partial table answers the main
     # comparisons first
+    fine_only: bool = False  # a row for fine-grained maps: left out of the place-level table
 
     @property
     def runs(self) -> str:
@@ -145,7 +146,8 @@ TABLE3: tuple[Row | RetiredRow, ...] = (
     # On fine-grained maps (maps-fine/): no cf self-loops to run, every cf an edge of its
     # own; the largest map has 314 triplets, so the limit is raised to keep them all.
     Row("edge-pointer-fine", "navplan edge pointer on fine-grained maps (map memory)",
-        replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13),
+        replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13,
+        fine_only=True),
     # One model of three seeds' runs (app.translator.models.ensemble), last: it needs them.
     replace(_AVERAGED, name="edge-pointer-ensemble",
             title="navplan ensemble of edge-pointer-averaged, seeds 0, 1 and 2 (the default "
@@ -162,9 +164,10 @@ ROW_ORDER: tuple[str, ...] = tuple(sorted(ROWS, key=lambda n: ROWS[n].priority))
 """The order ``navplan table3`` works through its rows in."""
 
 GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType({
-    "all": tuple(ROWS),
+    "all": tuple(n for n, r in ROWS.items() if not r.fine_only),
+    "fine": tuple(ROWS),
     "paper": tuple(n for n, r in ROWS.items() if r.paper),
-    "navplan": tuple(n for n, r in ROWS.items() if not r.paper),
+    "navplan": tuple(n for n, r in ROWS.items() if not r.paper and not r.fine_only),
     **{f"seeds-{kind}": tuple(n for n, r in ROWS.items() if kind in r.seed_kinds)
        for kind in KINDS},
 })
