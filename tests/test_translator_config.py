@@ -79,7 +79,7 @@ def test_the_table_defines_each_row_once_and_the_rest_derives_from_it() -> None:
     assert ROW_ORDER.index("ours-mask-ordered") < ROW_ORDER.index("baseline")
     assert group("fine") == tuple(ROWS) and group("paper") == GROUPS["paper"]
     assert group("all") == tuple(n for n in ROWS if n != "edge-pointer-fine")  # place-level
-    assert set(group("paper")) | set(group("navplan")) == set(ROWS)
+    assert set(group("paper")) | set(group("navplan")) == set(group("all"))
     assert group("seeds-heldout") == (
         "baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",
         "ours-nomask-ordered", "ours-mask-ordered", "edge-pointer", "edge-pointer-routes",
