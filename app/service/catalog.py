@@ -36,6 +36,7 @@ from typing import Any
 from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid, Problem, load_map, validate_map
+from app.refine import refine_map
 from app.service.store import (
     MapChanged,
     MapExists,
@@ -254,6 +255,14 @@ class MapCatalog:
             return canonical(navmap)
 
         return self._parsed(self.store.update(map_id, change))
+
+    def refine(self, map_id: str, new_id: str | None = None) -> MapRecord:
+        """Store the fine-grained map that ``map_id``'s driven routes describe, as
+        ``new_id`` (``<map_id>-fine`` without it); raise MapInvalid (no routes, routes that
+        contradict) or MapExists, changing nothing."""
+        fine = refine_map(self.get(map_id).map).map
+        return self.create({**fine.model_dump(exclude_none=True),
+                            "id": new_id or f"{map_id}-fine"})
 
     def delete(self, map_id: str) -> None:
         if map_id in self.bundled:

@@ -1,4 +1,4 @@
-"""``/maps``: list, read, draw, upload, replace and delete maps."""
+"""``/maps``: list, read, draw, upload, replace, refine and delete maps."""
 
 from __future__ import annotations
 
@@ -171,6 +171,22 @@ async def remove_routes(map_id: MapIdPath, catalog: CatalogDep, _writer: WriterD
                         if_match: IfMatch = None) -> MapSummary:
     return summary(await asyncio.to_thread(catalog.remove_routes, map_id, index,
                                            if_match=_version(if_match)))
+
+
+@router.post("/{map_id}/refine", status_code=status.HTTP_201_CREATED, response_model=MapSummary,
+             summary="Store the fine-grained map that a map's driven routes describe",
+             responses={**NOT_FOUND, 401: WRITE_ERRORS[401], 409: _err("the new id is taken"),
+                        422: _err("the map has no routes, or routes that contradict: "
+                                  "a problem for each route, naming what it says")})
+async def refine(map_id: MapIdPath, response: Response, catalog: CatalogDep,
+                 _writer: WriterDep,
+                 new_id: Annotated[str | None, Query(
+                     alias="id", pattern=ID_PATTERN,
+                     description="id of the fine map; <map id>-fine without it")] = None
+                 ) -> MapSummary:
+    rec = await asyncio.to_thread(catalog.refine, map_id, new_id)
+    response.headers["Location"] = f"/maps/{rec.id}"
+    return summary(rec)
 
 
 @router.delete("/{map_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response,

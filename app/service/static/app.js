@@ -143,6 +143,7 @@ function showRoutes() {
     ...(readOnly ? [] : [el("button", { type: "button", class: "remove", title: "remove this route",
                                         "aria-label": `remove route ${i + 1}`, onclick: () => removeRoute(i) }, "×")]))));
   $("driven-form").hidden = readOnly;
+  $("refine").hidden = readOnly || !routes.length || summary.granularity !== "place-level";
   $("keep-route").hidden = readOnly || !state.shown;
 }
 
@@ -190,6 +191,18 @@ async function removeRoute(i) {
   const headers = state.etag ? { "if-match": state.etag } : {};
   await writeRoutes(`${mapPath(state.mapId)}/routes?index=${i}`, { method: "DELETE", headers },
     (s) => `Removed route ${i + 1}; ${s.id} has ${s.routes}.`);
+}
+
+// Refining: the routes' corridor counts solved into a fine-grained map, stored under a new id.
+async function refineMap() {
+  const source = state.mapId;
+  try {
+    const s = await api(`${mapPath(source)}/refine`, { method: "POST", headers: writeHeaders() });
+    await loadMaps(s.id);
+    showMessage(`Made ${s.id} from the routes of ${source}: ${s.nodes} nodes, ${s.edges} edges.`, [], true);
+  } catch (err) {
+    showMessage(`Not refined: ${err.message}`, err.problems);
+  }
 }
 
 function updateStart() {
@@ -348,6 +361,7 @@ window.addEventListener("DOMContentLoaded", () => {
   $("upload-form").addEventListener("submit", upload);
   $("driven-form").addEventListener("submit", addTypedRoutes);
   $("keep-route").addEventListener("click", keepRoute);
+  $("refine").addEventListener("click", refineMap);
   $("all-triplets").addEventListener("change", drawHeatmap);
   $("heat-kind").addEventListener("change", drawHeatmap);
   window.addEventListener("resize", () => { if (!$("results").hidden) drawHeatmap(); });
