@@ -259,6 +259,26 @@ def test_each_kind_of_contradiction_names_its_routes(routes: list[str], what: st
     assert what in err.value.what and err.value.routes == named
 
 
+@pytest.mark.parametrize(("routes", "text"), [
+    (["O-1 oor C-1 lt C-1"], "step 2: 'lt' from C-1 into itself"),
+    (["O-1 oor C-1 cf C-2 iol R-1"], "step 2: 'cf' from C-1 to C-2"),
+])
+def test_a_step_no_geometry_holds_is_named(routes: list[str], text: str) -> None:
+    with pytest.raises(RouteConflict, match=r"^routes\[0\] cannot be refined") as err:
+        refine_map(place_map(routes))
+    assert err.value.problems[0].message.startswith(text)
+
+
+def test_a_room_reached_only_by_oio_gets_the_door_opposite() -> None:
+    routes = ["O-1 oor C-1 cf C-1 iol R-1", "R-1 oio O-3"]
+    fine = refine_map(place_map(routes)).map
+    where = attachments(fine.model_dump())
+    assert where[("door", "O-3")] == where[("door", "R-1")] == ("C-1", 1)
+    out = {(e.source, e.behavior): e.target for e in fine.edges}
+    assert out[("O-3", "ool")] == out[("R-1", "oor")]  # the other side of the corridor
+    assert out[("O-3", "oio")] == "R-1" and out[("R-1", "oio")] == "O-3"
+
+
 def test_doors_no_route_links_keep_a_group_of_their_own() -> None:
     routes = ["O-1 oor C-1 cf C-1 iol O-2", "R-1 oor C-1 cf C-1 cf C-1 iol R-2"]
     refined = refine_map(place_map(routes))

@@ -50,11 +50,12 @@ class RouteConflict(MapInvalid):
     """Routes that no one corridor geometry satisfies. ``what`` is the constraint they
     break together; each problem names a route and what it says."""
 
-    def __init__(self, what: str, reasons: Sequence[Reason]):
+    def __init__(self, what: str, reasons: Sequence[Reason], *,
+                 headline: str = "routes contradict"):
         self.what = what
         self.reasons = _unique(reasons)
         self.routes = sorted({r.route for r in self.reasons})
         super().__init__([Problem(f"routes[{r.route}]", r.text) for r in self.reasons])
         shown = "; ".join(str(p) for p in self.problems[:20])
         more = f" (and {len(self.problems) - 20} more)" if len(self.problems) > 20 else ""
-        self.args = (f"routes contradict ({what}): {shown}{more}",)
+        self.args = (f"{headline} ({what}): {shown}{more}",)

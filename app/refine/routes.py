@@ -146,8 +146,9 @@ class _Walk:
 
 
 def _bad(route: int, step: int, text: str) -> RouteConflict:
-    return RouteConflict(f"routes[{route}] cannot be refined",
-                         [Reason(route, f"step {step}: {text}")])
+    return RouteConflict("a step that no corridor geometry holds",
+                         [Reason(route, f"step {step}: {text}")],
+                         headline=f"routes[{route}] cannot be refined")
 
 
 def _step(walk: _Walk, step: int, here: str, behavior: str, there: str,
