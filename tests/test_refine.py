@@ -18,7 +18,7 @@ from app.cli import app
 from app.data.dataset import DEFAULT_DATA_DIR, format_answer, load_split
 from app.maps.schema import NavMap
 from app.maps.validate import validate_map
-from app.refine import NoRoutes, NotPlaceLevel, RouteConflict, refine_map
+from app.refine import NoRoutes, NotPlaceLevel, RouteConflict, refine_map, signs
 
 FINE_DIR = DEFAULT_DATA_DIR / "maps-fine"
 needs_data = pytest.mark.skipif(not FINE_DIR.is_dir() or not (DEFAULT_DATA_DIR / "maps").is_dir(),
@@ -292,8 +292,11 @@ def test_doors_no_route_links_keep_a_group_of_their_own() -> None:
     assert validate_map(refined.map.model_dump(exclude_none=True)).ok
 
 
-def test_an_order_the_routes_leave_open_is_the_most_compact() -> None:
+@pytest.mark.parametrize("work", [signs.MAX_WORK, 0])  # searched whole, or one at a time
+def test_an_order_the_routes_leave_open_is_the_most_compact(
+        work: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """Nothing says on which side of the junction O-3 lies; the shorter corridor wins."""
+    monkeypatch.setattr(signs, "MAX_WORK", work)
     routes = ["O-1 oor C-1 cf C-1 cf C-1 lt C-2 iol R-1",
               "R-2 ool C-2 cf C-2 rt C-1 cf C-1 iol O-3"]
     fine = refine_map(place_map(routes)).map

@@ -5,7 +5,8 @@ each could be flipped as a whole (every run in it driven the other way, every do
 the other side) without breaking a door or a turn. Where runs of several components
 meet in one corridor, their cf counts decide: the flips tried are those of the
 components that share corridors, and of the sets under which every count adds up the
-one with the shortest corridors is kept (the first such, all unflipped first).
+one with the shortest corridors is kept (the first such, all unflipped first). A cluster
+too large to search whole is settled one component at a time, in the same way.
 
 >>> from app.refine.constraints import Reason
 >>> edges = [SignChoice(("door", "A", "C"), ("door", "B", "C"), 2, "k1", Reason(0, "A-B")),
@@ -25,10 +26,12 @@ from app.refine.constraints import Contradiction, Potentials, Reason
 from app.refine.errors import RouteConflict
 from app.refine.routes import Attachment
 
-__all__ = ["MAX_SEARCHED", "SignChoice", "choose_signs"]
+__all__ = ["MAX_SEARCHED", "MAX_WORK", "SignChoice", "choose_signs"]
 
-# Components searched together at most (2**11 sets of flips); beyond, none is flipped.
+# Components searched together at most (2**11 sets of flips), and edges placed in all over
+# the sets tried; a larger cluster is settled one component at a time.
 MAX_SEARCHED = 12
+MAX_WORK = 400_000
 
 
 @dataclass(frozen=True)
@@ -110,12 +113,39 @@ def _span(edges: Sequence[SignChoice], flips: dict[Hashable, int]) -> int | None
     return sum(high - low for low, high in ends.values())
 
 
+def _distinct(edges: Sequence[SignChoice]) -> list[SignChoice]:
+    """One edge per (entry, exit, diff, component): routes driven again add nothing."""
+    seen: dict[tuple[Attachment, Attachment, int, Hashable | None], SignChoice] = {}
+    for e in edges:
+        seen.setdefault((e.entry, e.exit, e.diff, e.component), e)
+    return list(seen.values())
+
+
+def _greedy(members: list[Hashable], edges: Sequence[SignChoice]) -> dict[Hashable, int]:
+    """Each component in turn given the flip that keeps the counts so far consistent and
+    the corridors shortest: for clusters too large to search whole."""
+    flips: dict[Hashable, int] = {}
+    for member in members:
+        best: tuple[int, int] | None = None
+        for flip in (0, 1):
+            trial = {**flips, member: flip}
+            known = [e for e in edges if e.component is None or e.component in trial]
+            span = _span(known, trial)
+            if span is not None and (best is None or span < best[0]):
+                best = (span, flip)
+        flips[member] = best[1] if best else 0
+    return flips
+
+
 def _search(members: list[Hashable], edges: Sequence[SignChoice]) -> dict[Hashable, int]:
     """The flips under which every count adds up, the most compact first (the shortest
     corridors: doors the routes leave unordered are taken to be near each other)."""
     none = dict.fromkeys(members, 0)
-    if len(members) == 1 or len(members) > MAX_SEARCHED:
+    if len(members) == 1:
         return none
+    edges = _distinct(edges)
+    if len(members) > MAX_SEARCHED or 2 ** (len(members) - 1) * len(edges) > MAX_WORK:
+        return _greedy(members, edges)
     best, best_span = none, None
     for bits in product((0, 1), repeat=len(members) - 1):
         flips = dict(zip(members, (0, *bits), strict=True))
