@@ -199,15 +199,17 @@ def model_folder(given: Path | None) -> Path:
 
 
 def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, threads: int,
-               data_dir: Path) -> tuple[list[float], float, str]:
-    """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32)."""
+               maps_dir: Path) -> tuple[list[float], float, str]:
+    """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32),
+    loaded as the service loads it (``Settings.engine``)."""
     import torch
 
-    from app.translator.api import PlanJob, Translator
+    from app.service.inference import load_translator
+    from app.translator.api import PlanJob
 
     torch.set_num_threads(threads)
-    translator = Translator.load(directory)
-    navmap = load_map(data_dir / "maps" / f"{MAP_ID}.json")
+    translator = load_translator(directory, Settings().engine)
+    navmap = load_map(maps_dir / f"{MAP_ID}.json")
     for start, text in pairs:  # the same warm pass as the service gets
         translator.plan(navmap, start, text)
     lat = []
@@ -226,8 +228,8 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     return lat, per_s, f"{translator.name}@{translator.version} from {directory.name}"
 
 
-def upload(url: str, token: str | None, data_dir: Path) -> None:
-    doc = json.loads((data_dir / "maps" / f"{MAP_ID}.json").read_text(encoding="utf-8"))
+def upload(url: str, token: str | None, maps_dir: Path) -> None:
+    doc = json.loads((maps_dir / f"{MAP_ID}.json").read_text(encoding="utf-8"))
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     r = httpx.put(f"{url}/maps/{MAP_ID}", json=doc, headers=headers, timeout=30)
     if r.status_code not in (200, 201):
@@ -264,6 +266,8 @@ def _arguments() -> argparse.Namespace:
     ap.add_argument("--repeat", type=int, default=1,
                     help="rounds over every setup, in turn; prints the median plans/s")
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
+    ap.add_argument("--maps", type=Path, help="the maps folder (default DATA/maps; "
+                    "DATA/maps-fine plans on map20's fine version, 314 triplets)")
     ap.add_argument("--model-dir", type=Path, help="default: the one model_store/default names")
     args = ap.parse_args()
     if "postgres" in args.stores.split(",") and not args.database_url:
@@ -298,7 +302,7 @@ def setups(args: argparse.Namespace) -> list[Setup]:
 
 def _defaults(skip: set[str]) -> str:
     """The service's defaults that shape throughput, as the report prints them."""
-    shown = ("inference", "engine", "single_engine", "worker_threads", "torch_threads",
+    shown = ("inference", "engine", "worker_threads", "torch_threads",
              "max_batch_size")
     return "defaults: " + ", ".join(f"{n}={f.default}" for n, f in Settings.model_fields.items()
                                     if n in shown and n not in skip)
@@ -307,11 +311,12 @@ def _defaults(skip: set[str]) -> str:
 def main() -> None:
     args = _arguments()
     pairs = workload(args.data, 2000)
+    maps_dir = args.maps or args.data / "maps"
     levels = [int(c) for c in args.concurrency.split(",")]
 
     directory = model_folder(args.model_dir)
     lat, batch_rate, model = in_process(pairs, min(args.requests, 300), directory,
-                                        Settings().torch_threads, args.data)
+                                        Settings().torch_threads, maps_dir)
     base = statistics.median(lat)
     print(f"model {model}; {len(pairs)} (start, instruction) pairs on {MAP_ID}")
     print(f"in-process translator.plan: p50 {base:.2f} ms, p99 {pct(lat, 99):.2f} ms "
@@ -325,7 +330,7 @@ def main() -> None:
         for label, setup in targets:
             ctx = service(setup, directory) if setup is not None else _given(label)
             with ctx as live:
-                upload(live, token, args.data)
+                upload(live, token, maps_dir)
                 results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
                            for c in levels]
             report(f"HTTP /plan, {label}" + (f" (round {round_ + 1})" if args.repeat > 1
