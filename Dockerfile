@@ -21,9 +21,11 @@ COPY app ./app
 RUN pip install --no-cache-dir . && rm -rf build ./*.egg-info
 
 COPY maps ./maps
-# Only the default model: model_store/default names its folder (tests check the two agree).
-COPY model_store/default ./model_store/default
+# Only the default models: model_store/default and default-fine name their folders (tests
+# check they agree).
+COPY model_store/default model_store/default-fine ./model_store/
 COPY model_store/edge-pointer-ensemble ./model_store/edge-pointer-ensemble
+COPY model_store/edge-pointer-fine ./model_store/edge-pointer-fine
 
 RUN groupadd --system --gid 10001 navplan \
     && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent navplan \

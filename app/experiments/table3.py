@@ -91,8 +91,9 @@ def _word_vectors(embeddings: str | None) -> str:
 
 
 def model_card(name: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_on: str,
-               embeddings: str | None = None) -> str:
-    """The model card; ``embeddings`` is what training started the word vectors from."""
+               embeddings: str | None = None, fine: bool = False) -> str:
+    """The model card; ``embeddings`` is what training started the word vectors from;
+    ``fine``: it was trained on fine-grained maps."""
     origin = ("A row of the paper's Table 3 (Zang et al. 2018), reproduced and trained by "
               "navplan." if mc.decoder == "behavior" else
               "navplan's own translator (a decoder over the current node's outgoing edges), "
@@ -116,9 +117,12 @@ def model_card(name: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_o
     for split, vals in metrics.items():
         if isinstance(vals, dict) and split != "averaging":
             lines.append(f"  - {split}: " + ", ".join(f"{k} {v:.2f}" for k, v in vals.items()))
-    lines += ["- Limits: maps are the dataset's reconstruction (place-level, no landmark "
-              "attributes); instructions over 150 words and maps over 300 triplets are "
-              "truncated; on place-level maps a behavior plan can fit several node paths.",
+    lines += ["- Limits: maps are the dataset's reconstruction ("
+              + ("fine-grained, `maps-fine/`" if fine else "place-level")
+              + f", no landmark attributes); instructions over {mc.max_words} words and maps "
+              f"over {mc.max_triplets} triplets are truncated"
+              + ("." if fine else "; on place-level maps a behavior plan can fit several "
+                 "node paths."),
               *(["- The map and route memories hold only the training maps, keyed by their "
                  "structure: a new or edited map is planned without them"
                  + (", except for the cf counts of the routes driven on it (`routes` in the "

@@ -58,13 +58,16 @@ def test_base_image_torch_pin_and_non_root_user() -> None:
     assert len(health) == 1 and "/readyz" in health[0] and "/healthz" not in health[0]
 
 
-def test_only_the_default_models_folder_is_copied() -> None:
-    pointer = ROOT / "model_store" / "default"  # a file naming a folder beside it
-    default = pointer.read_text(encoding="utf-8").strip()
-    assert (pointer.parent / default).is_dir(), default
+def test_only_the_default_models_folders_are_copied() -> None:
+    named = set()
+    for name in ("default", "default-fine"):  # files naming a folder beside them
+        pointer = ROOT / "model_store" / name
+        folder = pointer.read_text(encoding="utf-8").strip()
+        assert (pointer.parent / folder).is_dir(), folder
+        named |= {f"model_store/{name}", f"model_store/{folder}"}
     copied = {src for word, rest in instructions() if word == "COPY"
               for src in rest.split()[:-1] if src.startswith("model_store")}
-    assert copied == {"model_store/default", f"model_store/{default}"}
+    assert copied == named
 
 
 def test_hadolint_finds_nothing() -> None:
