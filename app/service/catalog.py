@@ -88,6 +88,12 @@ class MapRecord:
     def graph(self) -> BehavioralGraph:
         return BehavioralGraph(self.map)
 
+    @cached_property
+    def place_of(self) -> dict[str, str]:
+        """Each node's place (itself on a place-level map): what ``/plan`` answers as
+        ``places``, without building the graph for an inline map."""
+        return {n.id: n.place_id for n in self.map.nodes}
+
 
 def _record(navmap: NavMap, *, read_only: bool, updated_at: str | None = None) -> MapRecord:
     report = validate_map(navmap.model_dump(exclude_none=True))

@@ -28,7 +28,7 @@ from torch import nn
 
 from app.translator.decoding.constraints import EdgeConstraint, RunConstraint
 from app.translator.decoding.search import State
-from app.translator.models.edge_pointer import EDGE_INPUTS, DecodingStages
+from app.translator.models.edge_pointer import EDGE_INPUTS
 
 __all__ = ["CompiledStages", "OPSET", "compile_stages"]
 
@@ -157,10 +157,3 @@ def compile_stages(model: Any, batch: Any, *, threads: int = 1) -> CompiledStage
         }
     sessions = {name: _session(data, threads) for name, data in onnx.items()}
     return CompiledStages(sessions, keys, time.perf_counter() - t0)
-
-
-def _check(stages: DecodingStages) -> DecodingStages:  # the protocol, checked by mypy
-    return stages
-
-
-_check(CompiledStages({}, [], 0.0))

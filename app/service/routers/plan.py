@@ -65,7 +65,7 @@ async def resolve_map(req: PlanRequest, catalog: MapCatalog) -> MapRecord:
 
 def to_response(result: PlanResult, record: MapRecord, model: str, *, attention: bool
                 ) -> PlanResponse:
-    places = [record.graph.place(n) for n in result.path]
+    places = [record.place_of[n] for n in result.path]
     return PlanResponse(
         behaviors=result.behaviors, path=result.path, goal=result.goal, places=places,
         goal_place=places[-1], score=result.score,
