@@ -39,6 +39,7 @@ def test_rows_are_one_model_with_switches() -> None:
                           "edge-pointer-nomemory", "edge-pointer-routes",
                           "edge-pointer-wordpiece", "edge-pointer-averaged",
                           "edge-pointer-routes-averaged", "edge-pointer-fine",
+                          "edge-pointer-fine-chained", "edge-pointer-fine-averaged",
                           "edge-pointer-ensemble"]
     paper = [r.model for r in ROWS.values() if r.paper]
     assert {c.decoder for c in paper} == {"behavior"} and len(paper) == 7
@@ -78,7 +79,7 @@ def test_the_table_defines_each_row_once_and_the_rest_derives_from_it() -> None:
     assert ROW_ORDER[-1] == "edge-pointer-ensemble"  # it joins the runs of another row
     assert ROW_ORDER.index("ours-mask-ordered") < ROW_ORDER.index("baseline")
     assert group("fine") == tuple(ROWS) and group("paper") == GROUPS["paper"]
-    assert group("all") == tuple(n for n in ROWS if n != "edge-pointer-fine")  # place-level
+    assert group("all") == tuple(n for n in ROWS if not n.startswith("edge-pointer-fine"))
     assert set(group("paper")) | set(group("navplan")) == set(group("all"))
     assert group("seeds-heldout") == (
         "baseline", "ablation", "ablation-mask", "ours-nomask", "ours-mask",

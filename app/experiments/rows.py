@@ -117,6 +117,19 @@ _AVERAGED = _averaged(_WORDPIECE, "edge-pointer-averaged",
                       "navplan edge pointer with the route memory, word-piece vectors, best "
                       "and last epochs averaged", seed_kinds=KINDS, priority=1)
 
+# On fine-grained maps (maps-fine/): no cf self-loops to run, every cf an edge of its own;
+# the largest map has 314 triplets, so the limit is raised to keep them all.
+_FINE = Row("edge-pointer-fine", "navplan edge pointer on fine-grained maps (map memory)",
+            replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13,
+            fine_only=True)
+# Its word vectors started from the packaged table, and trained also on chained examples
+# (app.data.chaining): routes that enter a room and leave it again, which the dataset's
+# routes never do, for directions that make a detour.
+_FINE_CHAINED = replace(_FINE, name="edge-pointer-fine-chained",
+                        title="navplan edge pointer on fine-grained maps, word-piece vectors, "
+                              "3,000 chained examples", embeddings="wordpiece",
+                        train={**_EDGE_TRAIN, "chained": 3000}, priority=14)
+
 TABLE3: tuple[Row | RetiredRow, ...] = (
     _paper("baseline", "Baseline (seq2seq + DFS path verification)", 12, use_graph=False,
            mask=False, verify_dfs=True, scheduled_sampling=False),
@@ -143,16 +156,16 @@ TABLE3: tuple[Row | RetiredRow, ...] = (
     _AVERAGED,
     _averaged(_ROUTES, "edge-pointer-routes-averaged", "navplan edge pointer with the route "
               "memory, best and last epochs averaged", seed_kinds=("heldout",), priority=3),
-    # On fine-grained maps (maps-fine/): no cf self-loops to run, every cf an edge of its
-    # own; the largest map has 314 triplets, so the limit is raised to keep them all.
-    Row("edge-pointer-fine", "navplan edge pointer on fine-grained maps (map memory)",
-        replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13,
-        fine_only=True),
+    _FINE,
+    _FINE_CHAINED,
+    _averaged(_FINE_CHAINED, "edge-pointer-fine-averaged", "navplan edge pointer on "
+              "fine-grained maps, word-piece vectors, 3,000 chained examples, best and last "
+              "epochs averaged", seed_kinds=(), priority=15),
     # One model of three seeds' runs (app.translator.models.ensemble), last: it needs them.
     replace(_AVERAGED, name="edge-pointer-ensemble",
             title="navplan ensemble of edge-pointer-averaged, seeds 0, 1 and 2 (the default "
                   "model)", runs_of=None, members=_AVERAGED.name, member_seeds=(0, 1, 2),
-            seed_kinds=(), priority=13),
+            seed_kinds=(), priority=16),
 )
 
 ROWS: Mapping[str, Row] = MappingProxyType({r.name: r for r in TABLE3 if isinstance(r, Row)})

@@ -149,6 +149,7 @@ class TrainConfig:
     bucket: int = 8  # sort chunks of this many batches by length: less padding, same epoch
     eval_batch_size: int = 512  # dev decoding batch (no gradients, so larger is fine)
     min_word_count: int = 1  # words seen fewer times in train map to <unk>
+    chained: int = 0  # this many chained examples (app.data.chaining) join the training set
 
     def __post_init__(self) -> None:
         for name in ("batch_size", "max_epochs", "min_epochs", "num_threads",
@@ -156,6 +157,8 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ConfigError(f"TrainConfig.{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.chained, int) or self.chained < 0:
+            raise ConfigError(f"TrainConfig.chained must be >= 0, got {self.chained!r}")
         if not isinstance(self.patience, int) or self.patience < 0:
             raise ConfigError(f"TrainConfig.patience must be >= 0, got {self.patience!r}")
         if self.lr <= 0:

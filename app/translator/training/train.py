@@ -33,6 +33,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from app.data.chaining import chain_examples
 from app.data.dataset import Example
 from app.maps.schema import NavMap
 from app.translator.batch import Item, collate
@@ -178,7 +179,8 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
     done_path = run_dir / "done.json"
     if done_path.exists():
         return _load_finished(run_dir, model, featurizer, mc, tc, cached=True)
-    train_items = featurizer.items(train[0], train[1])
+    chained = chain_examples(train[0], tc.chained, seed=tc.seed, max_words=mc.max_words)
+    train_items = featurizer.items([*train[0], *chained], train[1])
     dev_items = featurizer.items(dev[0], dev[1])
     optim = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=tc.lr,
                              weight_decay=tc.weight_decay)
