@@ -1,7 +1,10 @@
 """How many of the detour set's routes (tests/detours/detours.jsonl) a model follows exactly.
 
     .venv/bin/python benchmarks/detours.py                       # model_store/default
-    .venv/bin/python benchmarks/detours.py --model model_store/edge-pointer-fine
+    .venv/bin/python benchmarks/detours.py --fine                # model_store/default-fine
+
+With ``--fine`` the items with a ``fine_plan`` are planned on the maps' fine-grained twins
+(maps/<id>-fine.json) and judged against that plan.
 
 Each item is planned from its start on its bundled map (maps/<id>.json). An item is
 followed exactly when the predicted behaviors equal the gold ones and, on a place-level
@@ -31,6 +34,8 @@ from app.translator.plans import PlanJob  # noqa: E402
 
 DEFAULT_SET = ROOT / "tests" / "detours" / "detours.jsonl"
 DEFAULT_MODEL = ROOT / "model_store" / "default"
+DEFAULT_FINE_MODEL = ROOT / "model_store" / "default-fine"
+PLAN_KEY = {False: "plan", True: "fine_plan"}  # the gold plan's field, by the map's kind
 
 
 @dataclass
@@ -61,25 +66,26 @@ def _without_cf(behaviors: list[str]) -> list[str]:
 
 def judge(item: dict[str, str], graph: BehavioralGraph, behaviors: list[str],
           path: list[str]) -> Outcome:
-    start, steps = parse_answer(item["plan"])
+    start, steps = parse_answer(item[PLAN_KEY[graph.fine]])
     gold = [s.behavior for s in steps]
     gold_path = graph.execute(start, steps)
     exact = behaviors == gold and (graph.fine or path == gold_path)
     shown = format_answer(start, [Step(b, graph.place(t))
                                   for b, t in zip(behaviors, path[1:], strict=False)])
-    return Outcome(item["map"], item["instruction"], item["plan"], shown, exact,
+    return Outcome(item["map"], item["instruction"], item[PLAN_KEY[graph.fine]], shown, exact,
                    _without_cf(behaviors) == _without_cf(gold),
                    bool(path) and graph.place(path[-1]) == graph.place(gold_path[-1]))
 
 
-def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16
-        ) -> list[Outcome]:
+def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16, *,
+        fine: bool = False) -> list[Outcome]:
     translator = Translator.load(model)
     maps: dict[str, NavMap] = {}
     graphs: dict[str, BehavioralGraph] = {}
+    suffix = "-fine" if fine else ""
     for item in items:
         if item["map"] not in maps:
-            maps[item["map"]] = load_map(maps_dir / f"{item['map']}.json")
+            maps[item["map"]] = load_map(maps_dir / f"{item['map']}{suffix}.json")
             graphs[item["map"]] = BehavioralGraph(maps[item["map"]])
     outcomes = []
     for i in range(0, len(items), batch):
@@ -116,17 +122,23 @@ def report(model: Path, outcomes: list[Outcome], seconds: float) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL,
-                        help="model folder or pointer file (default: model_store/default)")
+    parser.add_argument("--model", type=Path, default=None,
+                        help="model folder or pointer file (default: model_store/default, "
+                             "with --fine model_store/default-fine)")
     parser.add_argument("--set", type=Path, default=DEFAULT_SET, dest="set_path",
                         help="detour set, one JSON object a line")
     parser.add_argument("--maps", type=Path, default=ROOT / "maps",
                         help="folder of the maps the set names")
+    parser.add_argument("--fine", action="store_true",
+                        help="plan the items that have a fine_plan on the fine-grained twins")
     args = parser.parse_args(argv)
     items = load_set(args.set_path)
+    if args.fine:
+        items = [it for it in items if PLAN_KEY[True] in it]
+    model = args.model or (DEFAULT_FINE_MODEL if args.fine else DEFAULT_MODEL)
     began = time.perf_counter()
-    outcomes = run(args.model, items, args.maps)
-    print(report(args.model, outcomes, time.perf_counter() - began))
+    outcomes = run(model, items, args.maps, fine=args.fine)
+    print(report(model, outcomes, time.perf_counter() - began))
     return 0
 
 

@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SET = ROOT / "tests" / "detours" / "detours.jsonl"
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan"}
+FINE_PLAN = "fine_plan"  # the same route on the map's fine-grained twin, maps/<map>-fine.json
 
 
 def _items() -> list[dict[str, str]]:
@@ -33,6 +34,13 @@ def _graph(map_id: str) -> BehavioralGraph:
     if map_id not in GRAPHS:
         GRAPHS[map_id] = BehavioralGraph(load_map(MAPS / f"{map_id}.json"))
     return GRAPHS[map_id]
+
+
+def _fine_graph(map_id: str) -> BehavioralGraph:
+    return _graph(f"{map_id}-fine")
+
+
+FINE_ITEMS = [item for item in ITEMS if FINE_PLAN in item]
 
 
 def _ids() -> list[str]:
@@ -55,8 +63,8 @@ def test_no_duplicate_instructions() -> None:
 
 @pytest.mark.parametrize("item", ITEMS, ids=_ids())
 def test_item_fields(item: dict[str, str]) -> None:
-    assert set(item) == FIELDS
-    assert all(isinstance(item[k], str) and item[k].strip() for k in FIELDS)
+    assert FIELDS <= set(item) <= FIELDS | {FINE_PLAN}
+    assert all(isinstance(item[k], str) and item[k].strip() for k in set(item))
     assert (MAPS / f"{item['map']}.json").is_file(), item["map"]
     assert item["start"] in _graph(item["map"]), item["start"]
 
@@ -84,3 +92,25 @@ def test_plan_is_not_the_shortest(item: dict[str, str]) -> None:
     # More than corridor-following: the route differs even with every cf step left out.
     assert [b for b in gold if b != "cf"] != [b for b in best if b != "cf"]
     assert len(gold) > len(best)
+
+
+def test_every_item_on_a_map_with_a_fine_twin_but_one_has_a_fine_plan() -> None:
+    twins = [item for item in ITEMS if (MAPS / f"{item['map']}-fine.json").is_file()]
+    assert len(FINE_ITEMS) >= 28 and len(twins) - len(FINE_ITEMS) <= 1
+    assert all((MAPS / f"{item['map']}-fine.json").is_file() for item in FINE_ITEMS)
+
+
+@pytest.mark.parametrize("item", FINE_ITEMS, ids=[f"{i['map']}-{i['start']}" for i in FINE_ITEMS])
+def test_fine_plan_is_the_same_route_on_the_fine_map(item: dict[str, str]) -> None:
+    fine = _fine_graph(item["map"])
+    start, steps = parse_answer(item[FINE_PLAN])
+    assert start == item["start"]
+    path = fine.execute(start, steps)
+    _, place_steps = parse_answer(item["plan"])
+    # The same exits, turns and entries, reaching the same places; only cf counts may differ
+    # (they follow the fine map's door positions).
+    turns = [(s.behavior, fine.place(t)) for s, t in zip(steps, path[1:], strict=True)
+             if s.behavior != "cf"]
+    assert turns == [(s.behavior, s.target) for s in place_steps if s.behavior != "cf"]
+    shortest = shortest_plan(fine, start, fine.place(path[-1]))
+    assert shortest is not None and len(steps) > len(shortest)
