@@ -117,10 +117,12 @@ class BatchRequest(_In):
 
 class Attention(_Out):
     triplets: list[str] = Field(description="the triplets the model saw, in its input order")
-    weights: list[list[float]] = Field(description="one row per decoding step over triplets")
+    weights: list[list[float]] = Field(description="one row per decoding step over triplets, "
+                                       "rounded to 5 decimal places")
     choices: list[list[float]] | None = Field(None, description=(
         "edge-pointer models: per step, the probability that the step takes each triplet "
-        "(a cf run's on the edge that ends it; the rest of a row is stop's); null otherwise"))
+        "(a cf run's on the edge that ends it; the rest of a row is stop's), rounded to 5 "
+        "decimal places; null otherwise"))
 
 
 class Alternative(_Out):

@@ -6,6 +6,7 @@ import asyncio
 import time
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Response
 
 from app.maps.validate import MapInvalid, Problem
@@ -35,6 +36,19 @@ ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 router = APIRouter(prefix="/plan", tags=["plan"], responses=ERRORS)
+
+ATTENTION_DECIMALS = 5  # attention rows go out rounded: on a fine map with 314 triplets a
+# plan's full-precision rows were 173 kB of JSON, twice what they are rounded
+
+
+def _rounded(rows: list[list[float]]) -> list[list[float]]:
+    """``rows`` rounded to :data:`ATTENTION_DECIMALS` places (each row's sum moves by at
+    most ``len(row) * 5e-6``).
+
+    >>> _rounded([[0.123456789, 0.876543211]])
+    [[0.12346, 0.87654]]
+    """
+    return np.round(np.asarray(rows, dtype=np.float64), ATTENTION_DECIMALS).tolist()
 
 
 def _json(body: PlanResponse | BatchResponse) -> Response:
@@ -69,8 +83,8 @@ def to_response(result: PlanResult, record: MapRecord, model: str, *, attention:
     return PlanResponse(
         behaviors=result.behaviors, path=result.path, goal=result.goal, places=places,
         goal_place=places[-1], score=result.score,
-        attention=Attention(triplets=result.triplets, weights=result.attention,
-                            choices=result.choices or None)
+        attention=Attention(triplets=result.triplets, weights=_rounded(result.attention),
+                            choices=_rounded(result.choices) if result.choices else None)
         if attention else None,
         alternatives=[Alternative(behaviors=a.behaviors, path=a.path, goal=a.goal, score=a.score)
                       for a in result.alternatives],
