@@ -119,3 +119,25 @@ def test_the_command_lists_a_group_and_the_runs_an_ensemble_joins(tmp_path: Path
     assert retired.exit_code == 2 and "was tried and taken out" in retired.output
     unknown = run(cli, ["table3", "--group", "best", "--list-rows"])
     assert unknown.exit_code == 2 and "unknown row group 'best'" in unknown.output
+
+
+def test_a_fine_map_report_names_its_maps_and_the_command_that_rebuilds_it(tmp_path: Path
+                                                                           ) -> None:
+    plan = Table3(data_dir=tmp_path, maps_dir=tmp_path / "maps-fine", runs_dir=tmp_path / "rf",
+                  results=tmp_path / "docs" / "fine.md", store_dir=tmp_path / "store",
+                  rows=("edge-pointer-fine",), model_changes=(("max_triplets", 320),))
+    empty: tuple[list[Any], dict[str, Any]] = ([], {})
+    text = write_results(plan, [_record("edge-pointer-fine")], ["map1"],
+                         {"train": empty, "dev": empty}, figures=False).read_text()
+    head = text.splitlines()[2]
+    for part in ("--rows edge-pointer-fine", "--max-triplets 320", "(Makefile: `make table3-fine`)",
+                 f"--maps {tmp_path / 'maps-fine'}", f"--out {tmp_path / 'docs' / 'fine.md'}"):
+        assert part in head, part
+    assert "ends in the gold goal's place" in text and "place-level maps scores 0" not in text
+    assert "run on the fine-grained maps of this dataset" in text
+    assert "reconstructed, attribute-free" not in text
+    place = replace(plan, maps_dir=None, model_changes=())
+    text = write_results(place, [_record("edge-pointer-fine")], ["map1"],
+                         {"train": empty, "dev": empty}, figures=False).read_text()
+    assert "(Makefile: `make table3`)" in text and "--maps" not in text.splitlines()[2]
+    assert "reconstructed, attribute-free" in text

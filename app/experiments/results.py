@@ -74,7 +74,7 @@ def _headlines(docs: Sequence[dict[str, Any]], row: str, kind: str, split: str
             if d["row"] == row and d["kind"] == kind and split in d["splits"]]
 
 
-def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
+def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str], *, fine: bool) -> str:
     out: list[ResultRow] = []
     for row in rows:
         for kind, split, label in SPLITS:
@@ -82,7 +82,7 @@ def _table(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> str:
             if runs:
                 out.append(ResultRow(_title(row), label, runs,
                                      paper=_paper_key(row), uses_map=_uses_map(row)))
-    return results_markdown(out) if out else "_No finished runs yet._\n"
+    return results_markdown(out, fine=fine) if out else "_No finished runs yet._\n"
 
 
 def _summary(docs: Sequence[dict[str, Any]], rows: Sequence[str]) -> list[str]:
@@ -224,7 +224,7 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
             "## Summary", "", *_summary(docs, rows), "",
             *_historical(docs, rows, findings=bool(kept)),
             "## Beside the paper", "",
-            _table(docs, rows), ]
+            _table(docs, rows, fine=plan.maps_dir is not None), ]
     if missing:
         text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
     running = _in_progress(plan)
@@ -263,7 +263,8 @@ def _header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
     """The report's title, the command that wrote it, and what its columns mean."""
     return [
         "# Table 3 reproduction", "",
-        f"Written by `{' '.join(_command(plan))}` (Makefile: `make table3`) on "
+        f"Written by `{' '.join(_command(plan))}` (Makefile: "
+        f"`make {'table3' if plan.maps_dir is None else 'table3-fine'}`) on "
         f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU"
         f"{_extra_commands(docs)}. Runs are cached under "
         f"`{shown_path(plan.runs_dir)}/table3/`; rerunning the command skips finished runs and "
@@ -279,9 +280,17 @@ def _header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
         f"- Seeds: {_seed_note(docs)} Cells over several seeds give mean ± sample std; "
         "a cell of one seed carries no ± (no spread measured).",
         *_ensemble_note(docs),
-        "- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
-        "end at (a behavior plan that fits several places on these place-level maps scores 0).",
-        ""]
+        _goal_match_note(fine=plan.maps_dir is not None), ""]
+
+
+def _goal_match_note(*, fine: bool) -> str:
+    if fine:
+        return ("- Maps: the fine-grained maps of `--maps`; gold plans stay in place notation "
+                "and each step must reach the place it names. Goal Match: 1 when the plan "
+                "runs and ends in the gold goal's place (a plan ends at one node there).")
+    return ("- Goal Match: 1 only when the plan runs and the gold goal is the only node it can "
+            "end at (a behavior plan that fits several places on these place-level maps "
+            "scores 0).")
 
 
 def _figures(plan: Table3, docs: Sequence[dict[str, Any]], full: dict[str, Data],
@@ -377,4 +386,13 @@ def _command(plan: Table3) -> list[str]:
             cmd += ["--rows", r]
     if plan.max_epochs is not None:
         cmd += ["--epochs", str(plan.max_epochs)]
+    if plan.maps_dir is not None:
+        cmd += ["--maps", shown_path(plan.maps_dir)]
+    if (limit := dict(plan.model_changes).get("max_triplets")) is not None:
+        cmd += ["--max-triplets", str(limit)]
+    for flag, value, default in (("--runs", plan.runs_dir, Path("runs")),
+                                 ("--store", plan.store_dir, Path("model_store/table3")),
+                                 ("--out", plan.results, Path("docs/results.md"))):
+        if shown_path(value) != shown_path(default):
+            cmd += [flag, shown_path(value)]
     return cmd

@@ -46,6 +46,11 @@ RECONSTRUCTION_NOTE = (
     "landmark attributes), where the paper used the original maps. Rows without † read "
     "no map and compare directly."
 )
+FINE_MAPS_NOTE = (
+    "† uses the map: run on the fine-grained maps of this dataset (`maps-fine/`: corridor "
+    "positions, door sides and junctions solved from the train and dev routes), where the "
+    "paper used the original place-level maps. Rows without † read no map."
+)
 
 
 class TableError(InputError):
@@ -80,7 +85,8 @@ def _paper_cell(values: tuple[float, ...]) -> str:
     return " / ".join(f"{v:.2f}" for v in values)
 
 
-def results_markdown(rows: Sequence[ResultRow], *, with_paper: bool = True) -> str:
+def results_markdown(rows: Sequence[ResultRow], *, with_paper: bool = True,
+                     fine: bool = False) -> str:
     """The markdown table, one row per model, ``EM F1 ED GM`` for each split, then the paper.
 
     EM, F1 and GM are percentages, ED a mean edit distance. "seeds" counts the runs
@@ -132,7 +138,7 @@ def results_markdown(rows: Sequence[ResultRow], *, with_paper: bool = True) -> s
     notes = [
         "",
         "EM, F1 and GM in %, ED as a mean count; mean ± sample std over the seeds listed.",
-        RECONSTRUCTION_NOTE,
+        FINE_MAPS_NOTE if fine else RECONSTRUCTION_NOTE,
     ]
     if with_paper:
         notes.append("The paper's figures are on its official test sets (test-repeated: new "
