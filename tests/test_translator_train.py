@@ -60,6 +60,26 @@ def test_finished_run_is_cached_and_other_settings_refused(tmp_path: Path) -> No
         train_run(tmp_path / "r", replace(config, dropout=0.1), tc, data, data, progress=False)
 
 
+
+def test_an_unfinished_run_takes_another_cap_and_ends_as_a_run_with_that_cap(tmp_path: Path
+                                                                            ) -> None:
+    config, data = small(), fixture_data()
+    tc = replace(TINY_TRAIN, max_epochs=4, patience=10)
+    straight = train_run(tmp_path / "two", config, replace(tc, max_epochs=2), data, data,
+                         progress=False)
+    train_run(tmp_path / "cut", config, tc, data, data, progress=False,
+              max_epochs_this_sitting=2)
+    with pytest.raises(RunMismatch, match="trained 2 epochs, more than the new cap of 1"):
+        train_run(tmp_path / "cut", config, replace(tc, max_epochs=1), data, data,
+                  progress=False)
+    cut = train_run(tmp_path / "cut", config, replace(tc, max_epochs=2), data, data,
+                    progress=False, on_epoch=lambda r: pytest.fail("no epoch is left"))
+    assert [h["loss"] for h in cut.history] == [h["loss"] for h in straight.history]
+    assert json.loads((tmp_path / "cut" / "run.json").read_text())["train"]["max_epochs"] == 2
+    # A finished run keeps its cap: another one is other settings.
+    with pytest.raises(RunMismatch, match="other settings"):
+        train_run(tmp_path / "cut", config, tc, data, data, progress=False)
+
 SCRIPT = """
 import sys
 from dataclasses import replace

@@ -149,16 +149,44 @@ def _normalized(doc: dict[str, Any]) -> dict[str, Any]:
 
 
 def _open_run(run_dir: Path, doc: dict[str, Any]) -> None:
+    """Start the run's folder, or check that it holds this run.
+
+    An unfinished run may take another epoch cap: epochs do not depend on the cap, so
+    the run ends as one started with that cap would, as long as it has not trained more
+    epochs than the cap already.
+    """
     run_dir.mkdir(parents=True, exist_ok=True)
     path = run_dir / "run.json"
-    if path.exists():
-        old = _normalized(json.loads(path.read_text(encoding="utf-8")))
-        if old != json.loads(json.dumps(doc, sort_keys=True)):
-            changed = sorted(k for k in doc if old.get(k) != json.loads(json.dumps(doc[k])))
-            raise RunMismatch(f"run folder {run_dir} holds a run with other settings "
-                              f"({', '.join(changed)}); delete it or choose another folder")
-    else:
+    if not path.exists():
         _write_json(path, doc)
+        return
+    old = _normalized(json.loads(path.read_text(encoding="utf-8")))
+    new = json.loads(json.dumps(doc, sort_keys=True))
+    if old == new:
+        return
+    if _only_cap_differs(old, new) and not (run_dir / "done.json").exists():
+        done = _epochs_done(run_dir)
+        if done > new["train"]["max_epochs"]:
+            raise RunMismatch(f"run folder {run_dir} has trained {done} epochs, more than "
+                              f"the new cap of {new['train']['max_epochs']}")
+        _write_json(path, doc)
+        return
+    changed = sorted(k for k in doc if old.get(k) != new[k])
+    raise RunMismatch(f"run folder {run_dir} holds a run with other settings "
+                      f"({', '.join(changed)}); delete it or choose another folder")
+
+
+def _only_cap_differs(old: dict[str, Any], new: dict[str, Any]) -> bool:
+    def capless(d: dict[str, Any]) -> dict[str, Any]:
+        return {**d, "train": {k: v for k, v in d.get("train", {}).items() if k != "max_epochs"}}
+    return capless(old) == capless(new)
+
+
+def _epochs_done(run_dir: Path) -> int:
+    ckpt = run_dir / "checkpoint.pt"
+    if not ckpt.exists():
+        return 0
+    return int(torch.load(ckpt, weights_only=False)["state"]["epoch"])
 
 
 def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: TrainConfig,
