@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from test_translator_config import _two_map_data
-from translator_fixture import SMALL, TINY_TRAIN
+from translator_fixture import SMALL, TINY_TRAIN, fixture_data
 from typer.testing import CliRunner
 
 from app.cli import app as cli
@@ -136,6 +136,14 @@ def test_a_fine_map_report_names_its_maps_and_the_command_that_rebuilds_it(tmp_p
     assert "ends in the gold goal's place" in text and "place-level maps scores 0" not in text
     assert "run on the fine-grained maps of this dataset" in text
     assert "reconstructed, attribute-free" not in text
+    assert "## Baselines" not in text  # no examples to score them on
+    data = fixture_data()
+    text = write_results(plan, [_record("edge-pointer-fine")], [data[0][0].map_id],
+                         {"train": data, "dev": data}, figures=False).read_text()
+    table = text[text.index("## Baselines"):].splitlines()
+    gold = [line for line in table if line.startswith("| gold goal + shortest path |")]
+    assert [line.split(" | ")[1] for line in gold] == ["dev (8)", "held-out maps (16)"]
+    assert all(line.endswith("| 100.00 |") for line in gold)  # the gold goal is always reached
     place = replace(plan, maps_dir=None, model_changes=())
     text = write_results(place, [_record("edge-pointer-fine")], ["map1"],
                          {"train": empty, "dev": empty}, figures=False).read_text()

@@ -24,25 +24,17 @@ def baselines(
 ) -> None:
     """Print the scores of a goal + the shortest path, on dev and on the held-out maps."""
     from app.data.dataset import load_split
-    from app.experiments.baselines import BASELINES, score_baseline
+    from app.experiments.baselines import baseline_table
     from app.experiments.table3 import heldout_maps
 
     try:
-        train, train_maps = load_split(data, "train", maps_dir=maps)
-        dev, dev_maps = load_split(data, "dev", maps_dir=maps)
+        train = load_split(data, "train", maps_dir=maps)
+        dev = load_split(data, "dev", maps_dir=maps)
     except errors() as err:
         fail(str(err))
-    held = set(heldout_maps(train_maps, count=heldout))
-    sets = {"dev": (dev, dev_maps),
-            "held-out maps": ([e for e in train + dev if e.map_id in held],
-                              {**train_maps, **dev_maps})}
-    typer.echo("| baseline | examples | EM | F1 | ED | GM |")
-    typer.echo("| --- | --- | ---: | ---: | ---: | ---: |")
-    for name, goal_of in BASELINES.items():
-        for label, (examples, split_maps) in sets.items():
-            s = score_baseline(examples, split_maps, goal_of)
-            typer.echo(f"| {name} | {label} ({s.n}) | {s.em:.2f} | {s.f1:.2f} | {s.ed:.3f} "
-                       f"| {s.gm:.2f} |")
+    held = set(heldout_maps(train[1], count=heldout))
+    for line in baseline_table(train, dev, held):
+        typer.echo(line)
 
 
 def table3(

@@ -27,14 +27,14 @@ from __future__ import annotations
 
 import heapq
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph, Step
 from app.maps.schema import NavMap
 from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
 
-__all__ = ["BASELINES", "named_goal", "score_baseline", "shortest_plan"]
+__all__ = ["BASELINES", "baseline_table", "named_goal", "score_baseline", "shortest_plan"]
 
 PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "lab": "L"}
 NAMED = re.compile(r"\b(office|room|kitchen|bathroom|lab)\s*-?\s*(?:number\s*)?(\d+)\b",
@@ -90,3 +90,21 @@ BASELINES: Mapping[str, Callable[[Example, BehavioralGraph], str | None]] = {
     "named goal + shortest path": lambda ex, g: named_goal(ex.instruction, g),
     "gold goal + shortest path": lambda ex, g: g.place(ex.goal),
 }
+
+
+def baseline_table(train: tuple[Sequence[Example], Mapping[str, NavMap]],
+                   dev: tuple[Sequence[Example], Mapping[str, NavMap]],
+                   held: Collection[str]) -> list[str]:
+    """The Markdown table of every baseline on dev and on the held-out maps ``held`` (every
+    train and dev example of them, as Table 3's unseen maps)."""
+    sets = {"dev": dev,
+            "held-out maps": ([e for e in [*train[0], *dev[0]] if e.map_id in held],
+                              {**train[1], **dev[1]})}
+    lines = ["| baseline | examples | EM | F1 | ED | GM |",
+             "| --- | --- | ---: | ---: | ---: | ---: |"]
+    for name, goal_of in BASELINES.items():
+        for label, (examples, split_maps) in sets.items():
+            s = score_baseline(examples, split_maps, goal_of)
+            lines.append(f"| {name} | {label} ({s.n}) | {s.em:.2f} | {s.f1:.2f} | {s.ed:.3f} "
+                         f"| {s.gm:.2f} |")
+    return lines

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from app.data.dataset import Example
+from app.experiments.baselines import baseline_table
 from app.experiments.plan import Table3, shown_path
 from app.experiments.rows import RETIRED, ROWS
 from app.maps.schema import NavMap
@@ -227,6 +228,8 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
             _table(docs, rows, fine=plan.maps_dir is not None), ]
     if missing:
         text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
+    if plan.maps_dir is not None:
+        text += _baselines(full, held)
     running = _in_progress(plan)
     if running:
         text += ["Runs in progress (resumed by the same command):", "", *running, ""]
@@ -281,6 +284,18 @@ def _header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
         "a cell of one seed carries no ± (no spread measured).",
         *_ensemble_note(docs),
         _goal_match_note(fine=plan.maps_dir is not None), ""]
+
+
+def _baselines(full: dict[str, Data], held: Sequence[str]) -> list[str]:
+    """Two baselines beside the rows: a goal, then the shortest path to it."""
+    if not full["dev"][0]:
+        return []
+    return ["## Baselines: a goal, then the shortest path", "",
+            "On a fine-grained map a goal fixes the plan almost always, so these bound what a "
+            "translator adds: the last room the instruction names by type and number, and "
+            "the gold goal (the ceiling of any model that only finds the goal). Also printed "
+            "by `navplan baselines`.", "",
+            *baseline_table(full["train"], full["dev"], set(held)), ""]
 
 
 def _goal_match_note(*, fine: bool) -> str:
