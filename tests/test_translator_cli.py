@@ -159,3 +159,15 @@ def test_routes_curve_scores_a_model_folder_as_its_run_does(routes_run: tuple[Pa
     assert "a model folder" in text
     for a, b in zip(by_run["points"], by_model["points"], strict=True):
         assert a["scored"] == b["scored"] and abs(a["em"] - b["em"]) < 1e-9
+
+
+def test_train_takes_a_patience_and_refuses_a_negative_one(tmp_path: Path) -> None:
+    data = write_fixture_dataset(tmp_path / "data")
+    args = ["train", "--row", "ablation", "--data", str(data), "--out", str(tmp_path / "m"),
+            "--epochs", "3", "--run-dir", str(tmp_path / "run")]
+    bad = runner.invoke(app, [*args, "--patience", "-1"])
+    assert bad.exit_code == 2 and "--patience takes 0 or more" in bad.output
+    assert not (tmp_path / "run").exists()
+    ok = runner.invoke(app, [*args, "--patience", "7"])
+    assert ok.exit_code == 0, ok.output
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["train"]["patience"] == 7

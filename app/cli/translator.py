@@ -29,6 +29,9 @@ def train(
     maps: Annotated[Path | None, typer.Option(help="maps folder (default DATA/maps)")] = None,
     seed: Annotated[int, typer.Option(help="seed of everything random")] = 0,
     epochs: Annotated[int | None, typer.Option(help="at most this many epochs")] = None,
+    patience: Annotated[int | None, typer.Option(
+        help="stop after this many epochs without a better dev EM (default: the row's)")
+                        ] = None,
     embeddings: Annotated[str | None, typer.Option(
         help="GloVe-format vector file, or 'wordpiece' (packaged MiniLM table); default "
              "the row's own (wordpiece for edge-pointer-wordpiece, else learned)")] = None,
@@ -53,6 +56,10 @@ def train(
         mc, tc = r.model, r.train_config(seed=seed)
         if epochs is not None:
             tc = replace(tc, max_epochs=epochs, min_epochs=min(tc.min_epochs, epochs))
+        if patience is not None:
+            if patience < 0:
+                fail(f"--patience takes 0 or more, not {patience}", 2)
+            tc = replace(tc, patience=patience)
         tr = load_split(data, train_split, maps_dir=maps)
         dv = load_split(data, dev_split, maps_dir=maps)
         folder = run_dir or ROOT / "runs" / "train" / f"{r.runs}-s{seed}"
