@@ -83,6 +83,10 @@ def test_retired_rows_are_shown_as_historical_and_the_findings_are_kept(tmp_path
     assert some.report_rows == ("ablation", "edge-pointer-wordpiece")  # no history then
     assert whole.model_dir("ablation") == tmp_path / "store" / "ablation"
     assert whole.model_dir("edge-pointer") == tmp_path / "edge-pointer"
+    fine = replace(whole, maps_dir=tmp_path / "maps-fine")
+    assert fine.model_dir("ablation") == tmp_path / "store" / "ablation"
+    assert fine.model_dir("edge-pointer") == tmp_path / "store" / "edge-pointer"  # not replaced
+    assert fine.model_dir("edge-pointer-fine") == tmp_path / "edge-pointer-fine"
     whole.results.parent.mkdir(parents=True)
     whole.results.write_text("# old report\n\n## Findings\n\nWritten by hand.\n")
     docs = [_record("edge-pointer-countatt"), _record("edge-pointer-wordpiece")]

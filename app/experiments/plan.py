@@ -50,9 +50,12 @@ class Table3:
 
     def model_dir(self, name: str) -> Path:
         """Where a row's final model goes: the paper's rows under ``store_dir``; navplan's
-        own model (over the 3 MB of a paper row, for its map memory) beside that folder,
-        unless the table is on maps of its own (it then keeps every row under it)."""
-        if row(name).paper or self.maps_dir is not None:
+        own model (over the 3 MB of a paper row, for its map memory) beside that folder.
+        On maps of the table's own (``maps_dir``), a row made for both kinds of map stays
+        under ``store_dir``, so that it does not replace the place-level model of the same
+        name; a row for fine-grained maps only goes beside it."""
+        r = row(name)
+        if r.paper or (self.maps_dir is not None and not r.fine_only):
             return self.store_dir / name
         return self.store_dir.parent / name
 

@@ -261,6 +261,9 @@ def _hand_written(report: Path) -> str:
     return text[at + 1:] if at >= 0 else ""
 
 
+_OWN = {False: "edge-pointer", True: "edge-pointer-fine"}  # a row of navplan's own, by map kind
+
+
 def _header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
             full: dict[str, Data]) -> list[str]:
     """The report's title, the command that wrote it, and what its columns mean."""
@@ -274,8 +277,9 @@ def _header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
         "completes the rest.", "",
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
         f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
-        f"`{shown_path(plan.store_dir)}/<row>/` (navplan's own rows in "
-        f"`{shown_path(plan.model_dir('edge-pointer').parent)}/<row>/`).",
+        f"`{shown_path(plan.store_dir)}/<row>/` (navplan's own rows"
+        f"{' for fine-grained maps only' if plan.maps_dir is not None else ''} in "
+        f"`{shown_path(plan.model_dir(_OWN[plan.maps_dir is not None]).parent)}/<row>/`).",
         f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "
