@@ -312,12 +312,25 @@ def _goal_match_note(*, fine: bool) -> str:
             "scores 0).")
 
 
+def _figure_path(report: Path, name: str) -> Path:
+    """A figure beside the report: ``results.md`` has ``name``, another report
+    ``<its stem>-<name>`` (so that a second table never draws over the first's).
+
+    >>> _figure_path(Path("docs/results.md"), "attention.png").name
+    'attention.png'
+    >>> _figure_path(Path("docs/results-fine.md"), "attention.png").name
+    'results-fine-attention.png'
+    """
+    stem = "" if report.stem == "results" else f"{report.stem}-"
+    return report.parent / f"{stem}{name}"
+
+
 def _figures(plan: Table3, docs: Sequence[dict[str, Any]], full: dict[str, Data],
              figures: bool) -> tuple[Path | None, str | None]:
     """The position plot (its path, None when there is none) and the attention heatmap
     (its Markdown); ``figures`` False keeps the PNGs of the last call."""
     out = plan.results
-    fig_pos = out.parent / "position_accuracy.png"
+    fig_pos = _figure_path(out, "position_accuracy.png")
     full_dev = {d["row"]: d["splits"]["dev"]["by_position"] for d in docs
                 if d["kind"] == "full" and d["seed"] == 0}
     drawn = fig_pos.exists() and not figures
@@ -328,7 +341,7 @@ def _figures(plan: Table3, docs: Sequence[dict[str, Any]], full: dict[str, Data]
             drawn = True
         except ReportError:  # too few plans per position (tiny data sets)
             pass
-    heat_png = out.parent / "attention.png"
+    heat_png = _figure_path(out, "attention.png")
     heat = _heatmap(plan, full, heat_png) if full_dev and figures else None
     if heat is None and not figures and heat_png.exists():
         heat = f"![decoder attention]({heat_png.name})"
