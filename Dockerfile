@@ -25,7 +25,7 @@ COPY maps ./maps
 # check they agree).
 COPY model_store/default model_store/default-fine ./model_store/
 COPY model_store/edge-pointer-ensemble ./model_store/edge-pointer-ensemble
-COPY model_store/edge-pointer-fine ./model_store/edge-pointer-fine
+COPY model_store/edge-pointer-fine-averaged ./model_store/edge-pointer-fine-averaged
 
 RUN groupadd --system --gid 10001 navplan \
     && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent navplan \
