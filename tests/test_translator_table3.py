@@ -32,8 +32,9 @@ def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:
     assert "Ours with mask, ordered triplets †" in text and "Ablation (instruction only) |" in text
     assert "61.17 / 93.54 / 0.75 / 61.36" in text  # the paper's figures beside ours
     assert "## Run times" in text and "## Error analysis" in text and "navplan table3" in text
-    assert (tmp_path / "docs" / "attention.png").stat().st_size > 1000
-    assert (tmp_path / "docs" / "position_accuracy.png").exists()
+    # Figures beside a report other than results.md carry its name: r-attention.png.
+    assert (tmp_path / "docs" / "r-attention.png").stat().st_size > 1000
+    assert (tmp_path / "docs" / "r-position_accuracy.png").exists()
     for row in plan.rows:
         assert load_model(plan.store_dir / row)[2].name == row
     trained = sum("training in" in line for line in lines)
