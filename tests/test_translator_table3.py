@@ -42,6 +42,14 @@ def test_table3_runs_caches_and_reports(tmp_path: Path) -> None:
     lines.clear()
     run_table3(plan, log=lines.append)
     assert not any("training in" in line for line in lines)  # all cached
+    # A final model deleted while its finished run is still here is made again from it.
+    before = (plan.runs_dir / "table3" / "ablation" / "s0" / "full" / "eval.json").read_text()
+    version = load_model(plan.store_dir / "ablation")[2].version
+    shutil.rmtree(plan.store_dir / "ablation")
+    run_table3(plan, log=lines.append)
+    assert load_model(plan.store_dir / "ablation")[2].version == version
+    after = (plan.runs_dir / "table3" / "ablation" / "s0" / "full" / "eval.json").read_text()
+    assert json.loads(after)["splits"] == json.loads(before)["splits"]
     # Without the run folders, a full run's record is rebuilt from its committed model.
     first = (plan.runs_dir / "table3" / "ablation" / "s0" / "full" / "eval.json").read_text()
     for row in plan.rows:

@@ -153,13 +153,22 @@ def _record(path: Path, doc: dict[str, Any], log: Callable[[str], None]) -> dict
     return doc
 
 
+def _model_to_remake(plan: Table3, name: str, seed: int, kind: str) -> bool:
+    """Whether a recorded run's final model folder is gone while its finished run is still
+    here to make it again (the run's best weights and checkpoint, not only its record)."""
+    train_dir = plan.run_dir(row(name).runs, seed, kind)
+    return (kind == "full" and seed == 0 and not is_model_folder(plan.model_dir(name))
+            and all((train_dir / f).exists() for f in ("done.json", "best.pt",
+                                                       "checkpoint.pt")))
+
+
 def _run_row(plan: Table3, name: str, seed: int, kind: str, data: dict[str, Data],
              log: Callable[[str], None]) -> dict[str, Any]:
     folder = plan.run_dir(name, seed, kind)
     eval_path = folder / "eval.json"
-    if eval_path.exists():
-        return _read_record(eval_path)
     r = row(name)
+    if eval_path.exists() and not _model_to_remake(plan, name, seed, kind):
+        return _read_record(eval_path)
     mc = replace(r.model, **dict(plan.model_changes))
     tc = r.train_config(seed=seed, base=plan.train_config)
     if plan.max_epochs is not None:
