@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from pathlib import Path
+from dataclasses import fields
 from typing import Any
 
 from app.experiments.plan import Table3, shown_path
@@ -18,16 +18,13 @@ from app.experiments.rows import ROWS
 __all__ = ["report_header"]
 
 
-_OWN = {False: "edge-pointer", True: "edge-pointer-fine"}  # a row of navplan's own, by map kind
-
-
 def report_header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[str],
                   full: Mapping[str, tuple[Sequence[Any], Any]]) -> list[str]:
     """The report's title, the command that wrote it, and what its columns mean."""
     return [
         "# Table 3 reproduction", "",
         f"Written by `{' '.join(_command(plan))}` (Makefile: "
-        f"`make {'table3' if plan.maps_dir is None else 'table3-fine'}`) on "
+        f"`make {'table3-fine' if plan.fine else 'table3'}`) on "
         f"{time.strftime('%Y-%m-%d')}, on a shared 2-core CPU"
         f"{_extra_commands(docs)}. Runs are cached under "
         f"`{shown_path(plan.runs_dir)}/table3/`; rerunning the command skips finished runs and "
@@ -35,8 +32,8 @@ def report_header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         f"- **dev**: trained on all of train ({len(full['train'][0])} examples, 88 maps), "
         f"early stopping on dev ({len(full['dev'][0])} examples); seed-0 models in "
         f"`{shown_path(plan.store_dir)}/<row>/` (navplan's own rows"
-        f"{' for fine-grained maps only' if plan.maps_dir is not None else ''} in "
-        f"`{shown_path(plan.model_dir(_OWN[plan.maps_dir is not None]).parent)}/<row>/`).",
+        f"{' for fine-grained maps only' if plan.fine else ''} in "
+        f"`{shown_path(plan.model_dir(_own_row(plan)).parent)}/<row>/`).",
         f"- **seen maps / unseen maps**: trained on train without {len(held)} held-out maps "
         f"({', '.join(held)}; `random.Random({plan.heldout_seed})`), early stopping on dev "
         "without them; *seen maps* is that dev, *unseen maps* every train and dev example "
@@ -44,7 +41,12 @@ def report_header(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
         f"- Seeds: {_seed_note(docs)} Cells over several seeds give mean ± sample std; "
         "a cell of one seed carries no ± (no spread measured).",
         *_ensemble_note(docs),
-        _goal_match_note(fine=plan.maps_dir is not None), ""]
+        _goal_match_note(fine=plan.fine), ""]
+
+
+def _own_row(plan: Table3) -> str:
+    """A row of navplan's own for the table's kind of map (where such rows keep models)."""
+    return "edge-pointer-fine" if plan.fine else "edge-pointer"
 
 
 def _goal_match_note(*, fine: bool) -> str:
@@ -111,9 +113,8 @@ def _command(plan: Table3) -> list[str]:
         cmd += ["--maps", shown_path(plan.maps_dir)]
     if (limit := dict(plan.model_changes).get("max_triplets")) is not None:
         cmd += ["--max-triplets", str(limit)]
-    for flag, value, default in (("--runs", plan.runs_dir, Path("runs")),
-                                 ("--store", plan.store_dir, Path("model_store/table3")),
-                                 ("--out", plan.results, Path("docs/results.md"))):
-        if shown_path(value) != shown_path(default):
-            cmd += [flag, shown_path(value)]
+    defaults: dict[str, Any] = {f.name: f.default for f in fields(Table3)}
+    for flag, name in (("--runs", "runs_dir"), ("--store", "store_dir"), ("--out", "results")):
+        if shown_path(getattr(plan, name)) != shown_path(defaults[name]):
+            cmd += [flag, shown_path(getattr(plan, name))]
     return cmd

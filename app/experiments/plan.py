@@ -33,6 +33,11 @@ class Table3:
     model_changes: tuple[tuple[str, Any], ...] = ()  # e.g. small sizes for tests
 
     @property
+    def fine(self) -> bool:
+        """Whether the table is on maps of its own (``--maps``, the fine-grained ones)."""
+        return self.maps_dir is not None
+
+    @property
     def whole(self) -> bool:
         """Whether the plan covers every row (the report then shows the retired ones too)."""
         return set(GROUPS["all"]) <= set(self.rows)
@@ -55,7 +60,7 @@ class Table3:
         under ``store_dir``, so that it does not replace the place-level model of the same
         name; a row for fine-grained maps only goes beside it."""
         r = row(name)
-        if r.paper or (self.maps_dir is not None and not r.fine_only):
+        if r.paper or (self.fine and not r.fine_only):
             return self.store_dir / name
         return self.store_dir.parent / name
 

@@ -225,10 +225,10 @@ def write_results(plan: Table3, docs: Sequence[dict[str, Any]], held: Sequence[s
             "## Summary", "", *_summary(docs, rows), "",
             *_historical(docs, rows, findings=bool(kept)),
             "## Beside the paper", "",
-            _table(docs, rows, fine=plan.maps_dir is not None), ]
+            _table(docs, rows, fine=plan.fine), ]
     if missing:
         text += [f"Rows not finished yet: {', '.join(missing)}.", ""]
-    if plan.maps_dir is not None:
+    if plan.fine:
         text += _baselines(full, held)
     running = _in_progress(plan)
     if running:

@@ -205,7 +205,7 @@ def _run_row(plan: Table3, name: str, seed: int, kind: str, data: dict[str, Data
         save_model(plan.model_dir(name), result.model, result.featurizer, mc, tc, name=name,
                    metrics=metrics, card=model_card(name, mc, metrics, trained_on="train",
                                                     embeddings=r.embeddings,
-                                                    fine=plan.maps_dir is not None))
+                                                    fine=plan.fine))
     return _record(eval_path, doc, log)
 
 
