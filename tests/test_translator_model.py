@@ -25,6 +25,22 @@ def _model(row: str, seed: int = 0, **changes: object) -> tuple[nn.Module, objec
     return build_model(config, fz), collate(items)
 
 
+def test_batch_edge_tensors_from_the_cached_index_match_the_edges() -> None:
+    """collate reads each item's cached edge index; it must equal the edges' own ids."""
+    _, items = featurized(small())
+    batch = collate(items)
+    gt = batch.gt
+    for row, (g, enc) in enumerate(zip(batch.graphs, batch.encodings, strict=True)):
+        n = len(enc.triplets)
+        assert gt.src[row, :n].tolist() == [g.index[e.source] for e in enc.edges]
+        assert gt.dst[row, :n].tolist() == [g.index[e.target] for e in enc.edges]
+        assert gt.beh[row, :n].tolist() == [OUTPUT_VOCAB.index(e.behavior) for e in enc.edges]
+        assert set(gt.beh[row, n:].tolist()) <= {-1}  # padding is no behavior
+    again = collate(items)  # a second batch of the same items shares nothing mutable
+    again.gt.src[0, 0] = 99
+    assert collate(items).gt.src[0, 0].item() == gt.src[0, 0].item()
+
+
 def test_batch_layout_matches_triplets_and_gold() -> None:
     fz, items = featurized(small())
     batch = collate(items)

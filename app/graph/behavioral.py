@@ -24,7 +24,10 @@ from collections.abc import Iterable, Sequence
 from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
+import numpy as np
+
 from app.errors import MapError
+from app.graph.behaviors import BEHAVIOR_INDEX
 from app.maps.schema import Edge, NavMap, Node
 
 if TYPE_CHECKING:
@@ -76,6 +79,13 @@ class BehavioralGraph:
         self._step: dict[tuple[str, str], list[str]] = {}
         for e in navmap.edges:
             self._step.setdefault((e.source, e.behavior), []).append(e.target)
+
+    def edge_index(self, edges: Sequence[Edge]) -> np.ndarray:
+        """``(3, E)`` int64: each edge's source index, behavior id in
+        :data:`app.graph.behaviors.OUTPUT_VOCAB` and target index."""
+        rows = ([self.index[e.source] for e in edges], [BEHAVIOR_INDEX[e.behavior] for e in edges],
+                [self.index[e.target] for e in edges])
+        return np.array(rows, dtype=np.int64).reshape(3, len(edges))
 
     @cached_property
     def nx(self) -> nx.MultiDiGraph:

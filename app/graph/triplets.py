@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import Edge
@@ -53,6 +54,21 @@ class TripletEncoding:
     @property
     def truncated(self) -> bool:
         return self.dropped > 0
+
+    # Views that every plan on this encoding reads, made once per (cached) encoding.
+    @cached_property
+    def edges(self) -> list[Edge]:
+        return [t.edge for t in self.triplets]
+
+    @cached_property
+    def texts(self) -> list[str]:
+        """Each triplet as the service shows it: ``"O-1 oor C-1"``."""
+        return [str(t) for t in self.triplets]
+
+    @cached_property
+    def steps(self) -> list[tuple[str, str, str]]:
+        """Each triplet's edge as (source, behavior without attributes, target)."""
+        return [(e.source, e.behavior, e.target) for e in self.edges]
 
 
 def _key(t: Triplet) -> tuple[str, str, str]:

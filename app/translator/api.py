@@ -179,9 +179,7 @@ class Translator:
 
     def _result(self, batch: Batch, row: int, d: Decoded, *, top: bool = True) -> PlanResult:
         graph, start, enc = batch.graphs[row], batch.starts[row], batch.encodings[row]
-        triplets = [t.tokens for t in enc.triplets]
-        path, warnings = _node_path(graph, start, d, [
-            (t.edge.source, t.edge.behavior, t.edge.target) for t in enc.triplets])
+        path, warnings = _node_path(graph, start, d, enc.steps)
         if top:
             warnings = [*batch.warnings[row], *warnings,
                         *route_warnings(graph.map, self.reads_routes)]
@@ -192,6 +190,6 @@ class Translator:
         alternatives = ([self._result(batch, row, a, top=False) for a in d.alternatives]
                         if top else [])
         return PlanResult(behaviors=list(d.behaviors), path=path, goal=path[-1],
-                          score=float(d.score), triplets=[" ".join(t) for t in triplets],
+                          score=float(d.score), triplets=list(enc.texts),
                           attention=attention, alternatives=alternatives, warnings=warnings,
                           decode_steps=len(d.attention), choices=d.choices)

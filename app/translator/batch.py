@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 
 from app.data.dataset import Example
@@ -51,22 +52,23 @@ class GraphTensors:
 
     @classmethod
     def from_graphs(cls, graphs: Sequence[BehavioralGraph],
-                    edges: Sequence[Sequence[Edge]] | None = None) -> GraphTensors:
+                    edges: Sequence[Sequence[Edge]] | None = None,
+                    index: Sequence[np.ndarray] | None = None) -> GraphTensors:
+        """``edges`` default to each map's, sorted; ``index`` is their
+        :meth:`BehavioralGraph.edge_index` when the caller has it cached."""
         if edges is None:
             edges = [sorted(g.map.edges, key=lambda e: (e.source, e.behavior, e.target))
                      for g in graphs]
-        b = len(graphs)
+        if index is None:
+            index = [g.edge_index(es) for g, es in zip(graphs, edges, strict=True)]
         e_max = max((len(es) for es in edges), default=0) or 1
-        src = torch.zeros(b, e_max, dtype=torch.long)
-        dst = torch.zeros(b, e_max, dtype=torch.long)
-        beh = torch.full((b, e_max), -1, dtype=torch.long)
-        for row, (g, es) in enumerate(zip(graphs, edges, strict=True)):
-            if es:
-                src[row, : len(es)] = torch.tensor([g.index[e.source] for e in es])
-                dst[row, : len(es)] = torch.tensor([g.index[e.target] for e in es])
-                beh[row, : len(es)] = torch.tensor([BEHAVIOR_INDEX[e.behavior] for e in es])
+        rows = torch.zeros(3, len(graphs), e_max, dtype=torch.long)  # src, beh, dst
+        rows[1] = -1
+        for row, ix in enumerate(index):
+            rows[:, row, : ix.shape[1]] = torch.from_numpy(ix)
         n_max = max(len(g.node_ids) for g in graphs)
-        return cls(src, beh, dst, n_max, [g.index for g in graphs], [list(es) for es in edges])
+        return cls(rows[0], rows[1], rows[2], n_max, [g.index for g in graphs],
+                   [list(es) for es in edges])
 
     def start_sets(self, starts: Sequence[str]) -> torch.Tensor:
         """One-node sets ``(B, N)`` for each row's start node."""
@@ -154,12 +156,12 @@ def collate(items: Sequence[Item]) -> Batch:
     l_max = max(len(it.triplet_ids) for it in items) or 1
     triplets = torch.zeros(len(items), l_max, 3, dtype=torch.long)  # (B, L, 3)
     for i, it in enumerate(items):
-        if it.triplet_ids:
-            triplets[i, : len(it.triplet_ids)] = torch.tensor(it.triplet_ids, dtype=torch.long)
+        triplets[i, : len(it.triplet_ids)] = torch.from_numpy(it.triplet_ids)
     t_lengths = torch.tensor([len(it.triplet_ids) for it in items], dtype=torch.long)
     graphs = [it.graph for it in items]
     encodings = [it.encoding for it in items]
-    gt = GraphTensors.from_graphs(graphs, edges=[[t.edge for t in e.triplets] for e in encodings])
+    gt = GraphTensors.from_graphs(graphs, edges=[e.edges for e in encodings],
+                                  index=[it.edge_index for it in items])
     batch = Batch(words, lengths, triplets, t_lengths,
                   torch.tensor([it.start_id for it in items], dtype=torch.long),
                   encodings, graphs, [it.start for it in items], gt,

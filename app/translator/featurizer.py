@@ -14,6 +14,8 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding, encode_triplets
@@ -144,12 +146,12 @@ class Featurizer:
                             f"{len(enc.triplets)} are used (those around {start} kept)")
         hit = self._triplet_ids.get(id(enc))
         if hit is None or hit[0] is not enc:  # kept beside the encoding it belongs to
-            hit = (enc, [tuple(self.graph_tokens.encode(t.tokens)) for t in enc.triplets])
+            ids = [self.graph_tokens.encode(t.tokens) for t in enc.triplets]
+            hit = (enc, np.array(ids, dtype=np.int64).reshape(len(ids), 3),
+                   graph.edge_index(enc.edges))
             self._triplet_ids.put(id(enc), hit)
-        ids = hit[1]
-        return Item(self.words.encode(pre.tokens), enc, ids,  # type: ignore[arg-type]
-                    graph, start, self.graph_tokens.id(start), pre.tokens, tuple(warnings),
-                    example)
+        return Item(self.words.encode(pre.tokens), enc, hit[1], hit[2], graph, start,
+                    self.graph_tokens.id(start), pre.tokens, tuple(warnings), example)
 
     def items(self, examples: Iterable[Example], maps: Mapping[str, NavMap]) -> list[Item]:
         """Featurize examples once (training reuses the items every epoch)."""
