@@ -99,6 +99,7 @@ def _config(settings: Settings, app: Any, **more: Any) -> Any:
 
     return uvicorn.Config(
         app, host=settings.host, port=settings.port, lifespan="on", access_log=False,
+        http=settings.http, loop=settings.loop,
         log_config=uvicorn_log_config(settings.log_level),
         timeout_graceful_shutdown=int(settings.shutdown_timeout_s), **more)
 

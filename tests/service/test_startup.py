@@ -84,3 +84,28 @@ def test_serve_exits_3_with_one_line_and_no_traceback(case: str, tmp_path: Path)
     assert "Traceback" not in output
     naming = [line for line in output.splitlines() if needle in line]
     assert len(naming) == 1, output
+
+
+def test_serve_hands_uvicorn_the_parser_and_loop_the_settings_name() -> None:
+    from app.cli.serve import _config
+
+    config = _config(Settings(http="h11", loop="asyncio"), app=None)
+    assert (config.http, config.loop) == ("h11", "asyncio")
+    assert (_config(Settings(), app=None).http, _config(Settings(), app=None).loop) == (
+        "auto", "auto")
+
+
+def test_auto_takes_the_installed_c_parser_and_uvloop() -> None:
+    """navplan installs httptools and uvloop, so uvicorn's "auto" picks them, not h11."""
+    from uvicorn.protocols.http.auto import AutoHTTPProtocol
+
+    assert AutoHTTPProtocol.__name__ == "HttpToolsProtocol"
+    if sys.platform != "win32":
+        import uvloop  # noqa: F401  (what loop="auto" takes when it imports)
+
+
+def test_an_unknown_http_parser_is_one_clear_line(tmp_path: Path) -> None:
+    done = _serve({"NAVPLAN_HTTP": "bogus"}, tmp_path)
+    output = done.stdout + done.stderr
+    assert "http: Input should be 'auto', 'httptools' or 'h11'" in output
+    assert "Traceback" not in output
