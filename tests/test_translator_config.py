@@ -78,7 +78,9 @@ def test_the_table_defines_each_row_once_and_the_rest_derives_from_it() -> None:
     assert ROW_ORDER[:2] == ("edge-pointer-wordpiece", "edge-pointer-averaged")
     assert ROW_ORDER[-1] == "edge-pointer-ensemble"  # it joins the runs of another row
     assert ROW_ORDER.index("ours-mask-ordered") < ROW_ORDER.index("baseline")
-    assert group("fine") == tuple(ROWS) and group("paper") == GROUPS["paper"]
+    assert group("fine") == (*group("paper"), "edge-pointer-fine", "edge-pointer-fine-chained",
+                             "edge-pointer-fine-averaged")
+    assert group("paper") == GROUPS["paper"]
     assert group("all") == tuple(n for n in ROWS if not n.startswith("edge-pointer-fine"))
     assert set(group("paper")) | set(group("navplan")) == set(group("all"))
     assert group("seeds-heldout") == (

@@ -39,8 +39,9 @@ class Table3:
 
     @property
     def whole(self) -> bool:
-        """Whether the plan covers every row (the report then shows the retired ones too)."""
-        return set(GROUPS["all"]) <= set(self.rows)
+        """Whether the plan covers every place-level row (the report then shows the retired
+        ones too: they were place-level rows)."""
+        return not self.fine and set(GROUPS["all"]) <= set(self.rows)
 
     @property
     def report_rows(self) -> tuple[str, ...]:

@@ -178,7 +178,9 @@ ROW_ORDER: tuple[str, ...] = tuple(sorted(ROWS, key=lambda n: ROWS[n].priority))
 
 GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "all": tuple(n for n, r in ROWS.items() if not r.fine_only),
-    "fine": tuple(ROWS),
+    # On fine-grained maps: the paper's rows and navplan's rows for those maps (the
+    # place-level ones run cf loops, which fine maps do not have).
+    "fine": tuple(n for n, r in ROWS.items() if r.paper or r.fine_only),
     "paper": tuple(n for n, r in ROWS.items() if r.paper),
     "navplan": tuple(n for n, r in ROWS.items() if not r.paper and not r.fine_only),
     **{f"seeds-{kind}": tuple(n for n, r in ROWS.items() if kind in r.seed_kinds)
