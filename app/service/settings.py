@@ -85,8 +85,8 @@ class Settings(BaseSettings):
     shutdown_timeout_s: float = Field(default=30.0, gt=0,
                                       description="on SIGTERM, longest wait for requests")
     http: Literal["auto", "httptools", "h11"] = Field(
-        default="auto", description="uvicorn's HTTP parser: auto takes httptools (C) when "
-        "installed, as it is with navplan, else h11 (pure Python)")
+        default="auto", description="uvicorn's HTTP parser: auto takes httptools when "
+        "installed, else h11")
     loop: Literal["auto", "uvloop", "asyncio"] = Field(
         default="auto", description="uvicorn's event loop: auto takes uvloop when installed")
     log_level: Literal["debug", "info", "warning", "error"] = Field(

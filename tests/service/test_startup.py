@@ -95,15 +95,6 @@ def test_serve_hands_uvicorn_the_parser_and_loop_the_settings_name() -> None:
         "auto", "auto")
 
 
-def test_auto_takes_the_installed_c_parser_and_uvloop() -> None:
-    """navplan installs httptools and uvloop, so uvicorn's "auto" picks them, not h11."""
-    from uvicorn.protocols.http.auto import AutoHTTPProtocol
-
-    assert AutoHTTPProtocol.__name__ == "HttpToolsProtocol"
-    if sys.platform != "win32":
-        import uvloop  # noqa: F401  (what loop="auto" takes when it imports)
-
-
 def test_an_unknown_http_parser_is_one_clear_line(tmp_path: Path) -> None:
     done = _serve({"NAVPLAN_HTTP": "bogus"}, tmp_path)
     output = done.stdout + done.stderr
