@@ -171,3 +171,18 @@ def test_train_takes_a_patience_and_refuses_a_negative_one(tmp_path: Path) -> No
     ok = runner.invoke(app, [*args, "--patience", "7"])
     assert ok.exit_code == 0, ok.output
     assert json.loads((tmp_path / "run" / "run.json").read_text())["train"]["patience"] == 7
+
+
+def test_train_takes_a_batch_size_and_scheduled_sampling_off(tmp_path: Path) -> None:
+    data = write_fixture_dataset(tmp_path / "data")
+    args = ["train", "--row", "ablation", "--data", str(data), "--out", str(tmp_path / "m"),
+            "--epochs", "2", "--run-dir", str(tmp_path / "run")]
+    bad = runner.invoke(app, [*args, "--batch-size", "0"])
+    assert bad.exit_code == 2 and "--batch-size takes 1 or more" in bad.output
+    assert not (tmp_path / "run").exists()
+    ok = runner.invoke(app, [*args, "--batch-size", "8", "--no-scheduled-sampling"])
+    assert ok.exit_code == 0, ok.output
+    train = json.loads((tmp_path / "run" / "run.json").read_text())["train"]
+    assert train["batch_size"] == 8 and train["scheduled_sampling"] is False
+    history = json.loads((tmp_path / "m" / "config.json").read_text())
+    assert history["train"]["batch_size"] == 8

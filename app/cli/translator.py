@@ -15,9 +15,24 @@ from app.cli.common import ROOT, errors, fail
 from app.cli.experiments import baselines, routes_curve, table3
 from app.data.dataset import DEFAULT_DATA_DIR
 from app.experiments.rows import ROWS
+from app.translator.config import TrainConfig
 
 __all__ = ["ensemble", "evaluate", "plan", "register", "train"]
 
+
+
+def _train_config(tc: TrainConfig, *, epochs: int | None, patience: int | None,
+                  batch_size: int | None, scheduled_sampling: bool | None) -> TrainConfig:
+    """The row's training configuration with the options given on the command line."""
+    if epochs is not None:
+        tc = replace(tc, max_epochs=epochs, min_epochs=min(tc.min_epochs, epochs))
+    if patience is not None and patience < 0:
+        fail(f"--patience takes 0 or more, not {patience}", 2)
+    if batch_size is not None and batch_size < 1:
+        fail(f"--batch-size takes 1 or more, not {batch_size}", 2)
+    changes: dict[str, Any] = {"patience": patience, "batch_size": batch_size,
+                               "scheduled_sampling": scheduled_sampling}
+    return replace(tc, **{k: v for k, v in changes.items() if v is not None})
 
 
 def train(
@@ -37,6 +52,11 @@ def train(
              "the row's own (wordpiece for edge-pointer-wordpiece, else learned)")] = None,
     run_dir: Annotated[Path | None, typer.Option(
         help="checkpoint folder (default runs/train/<row>-s<seed>); rerun to resume")] = None,
+    batch_size: Annotated[int | None, typer.Option(
+        help="examples per update (default: the row's)")] = None,
+    scheduled_sampling: Annotated[bool | None, typer.Option(
+        "--scheduled-sampling/--no-scheduled-sampling",
+        help="feed the decoder its own choices in training (default: the row's)")] = None,
 ) -> None:
     """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
     from app.data.dataset import load_split
@@ -53,13 +73,9 @@ def train(
             fail(f"{row} is an ensemble of {r.members}, seeds "
                  f"{', '.join(map(str, r.member_seeds))}: train those (navplan train --row "
                  f"{r.members} --seed N), then join them with navplan ensemble", 2)
-        mc, tc = r.model, r.train_config(seed=seed)
-        if epochs is not None:
-            tc = replace(tc, max_epochs=epochs, min_epochs=min(tc.min_epochs, epochs))
-        if patience is not None:
-            if patience < 0:
-                fail(f"--patience takes 0 or more, not {patience}", 2)
-            tc = replace(tc, patience=patience)
+        mc = r.model
+        tc = _train_config(r.train_config(seed=seed), epochs=epochs, patience=patience,
+                           batch_size=batch_size, scheduled_sampling=scheduled_sampling)
         tr = load_split(data, train_split, maps_dir=maps)
         dv = load_split(data, dev_split, maps_dir=maps)
         folder = run_dir or ROOT / "runs" / "train" / f"{r.runs}-s{seed}"
