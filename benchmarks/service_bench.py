@@ -201,7 +201,8 @@ def model_folder(given: Path | None) -> Path:
 def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, threads: int,
                maps_dir: Path) -> tuple[list[float], float, str]:
     """Latencies of ``translator.plan`` one at a time, and plans/s of ``plan_batch`` (32),
-    loaded as the service loads it (``Settings.engine``)."""
+    loaded as the service loads it (``Settings.engine``); the label names the model and
+    the median decoding steps of a plan (a fine map's plans take one per position)."""
     import torch
 
     from app.service.inference import load_translator
@@ -210,8 +211,8 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     torch.set_num_threads(threads)
     translator = load_translator(directory, Settings().engine)
     navmap = load_map(maps_dir / f"{MAP_ID}.json")
-    for start, text in pairs:  # the same warm pass as the service gets
-        translator.plan(navmap, start, text)
+    steps = [translator.plan(navmap, start, text).decode_steps  # the service's warm pass
+             for start, text in pairs]
     lat = []
     for i in range(repeats):
         start, text = pairs[i % len(pairs)]
@@ -225,7 +226,8 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     for _ in range(rounds):
         translator.plan_batch(batch)
     per_s = rounds * 32 / (time.perf_counter() - t0)
-    return lat, per_s, f"{translator.name}@{translator.version} from {directory.name}"
+    return lat, per_s, (f"{translator.name}@{translator.version} from {directory.name}; "
+                        f"median {statistics.median(steps):g} decoding steps a plan")
 
 
 def upload(url: str, token: str | None, maps_dir: Path) -> None:
@@ -318,7 +320,7 @@ def main() -> None:
     lat, batch_rate, model = in_process(pairs, min(args.requests, 300), directory,
                                         Settings().torch_threads, maps_dir)
     base = statistics.median(lat)
-    print(f"model {model}; {len(pairs)} (start, instruction) pairs on {MAP_ID}")
+    print(f"model {model}, over {len(pairs)} (start, instruction) pairs on {MAP_ID}")
     print(f"in-process translator.plan: p50 {base:.2f} ms, p99 {pct(lat, 99):.2f} ms "
           f"({1000 / base:.0f} plans/s one at a time); plan_batch(32): {batch_rate:.0f} plans/s")
 
