@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from app.cli import app as cli
 from app.experiments.results import write_results
-from app.experiments.rows import group
+from app.experiments.rows import default_rows, group
 from app.experiments.table3 import Table3, run_table3
 from app.translator.store.folder import load_model
 
@@ -162,3 +162,19 @@ def test_a_fine_map_report_names_its_maps_and_the_command_that_rebuilds_it(tmp_p
                          {"train": empty, "dev": empty}, figures=False).read_text()
     assert "(Makefile: `make table3`)" in text and "--maps" not in text.splitlines()[2]
     assert "reconstructed, attribute-free" in text
+
+
+def test_the_command_names_rows_only_when_they_are_not_the_kinds_default(tmp_path: Path) -> None:
+    empty: tuple[list[Any], dict[str, Any]] = ([], {})
+    for fine in (False, True):
+        plan = Table3(data_dir=tmp_path, maps_dir=tmp_path / "maps-fine" if fine else None,
+                      runs_dir=tmp_path / "r", results=tmp_path / f"{fine}.md",
+                      store_dir=tmp_path / "store", rows=default_rows(fine))
+        head = write_results(plan, [], [], {"train": empty, "dev": empty},
+                             figures=False).read_text().splitlines()[2]
+        assert "--rows" not in head, head
+        fewer = replace(plan, rows=default_rows(fine)[:1])
+        head = write_results(fewer, [], [], {"train": empty, "dev": empty},
+                             figures=False).read_text().splitlines()[2]
+        assert f"--rows {default_rows(fine)[0]}`" in head or \
+            f"--rows {default_rows(fine)[0]} " in head, head

@@ -67,13 +67,14 @@ def table3(
 ) -> None:
     """Train and evaluate every Table 3 row (cached runs are skipped) and write the report."""
     from app.experiments.plan import Table3, shown_path
+    from app.experiments.rows import default_rows
     from app.experiments.rows import group as group_rows
     from app.experiments.rows import row as table_row
 
     if rows and group:
         fail("give --rows or --group, not both", 2)
     try:
-        every = group_rows("fine" if maps else "all")  # fine-only rows: on fine maps
+        every = default_rows(maps is not None)
         chosen = group_rows(group) if group else tuple(rows) if rows else every
         for name in chosen:
             table_row(name)

@@ -13,7 +13,7 @@ from dataclasses import fields
 from typing import Any
 
 from app.experiments.plan import Table3, shown_path
-from app.experiments.rows import ROWS
+from app.experiments.rows import default_rows
 
 __all__ = ["report_header"]
 
@@ -104,7 +104,7 @@ def _command(plan: Table3) -> list[str]:
     cmd = ["navplan", "table3"]
     for s in plan.seeds:
         cmd += ["--seeds", str(s)]
-    if tuple(plan.rows) != tuple(ROWS):
+    if tuple(plan.rows) != default_rows(plan.fine):
         for r in plan.rows:
             cmd += ["--rows", r]
     if plan.max_epochs is not None:

@@ -26,7 +26,7 @@ from typing import Any
 from app.translator.config import ConfigError, ModelConfig, TrainConfig
 
 __all__ = ["GROUPS", "KINDS", "MODELS", "RETIRED", "ROWS", "ROW_ORDER", "TABLE3", "RetiredRow",
-           "Row", "group", "row"]
+           "Row", "default_rows", "group", "row"]
 
 KINDS = ("full", "heldout")  # the two runs of a row and seed (app.experiments.table3)
 
@@ -199,6 +199,12 @@ def row(name: str) -> Row:
         return ROWS[name]
     except KeyError:
         raise ConfigError(f"unknown row {name!r} (known: {', '.join(ROWS)})") from None
+
+
+def default_rows(fine: bool) -> tuple[str, ...]:
+    """What ``navplan table3`` runs without ``--rows`` or ``--group``: every row for its
+    kind of map (``fine``: the fine-grained maps of ``--maps``)."""
+    return GROUPS["fine" if fine else "all"]
 
 
 def group(name: str) -> tuple[str, ...]:
