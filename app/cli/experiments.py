@@ -66,18 +66,16 @@ def table3(
              "the limit with a warning)")] = None,
 ) -> None:
     """Train and evaluate every Table 3 row (cached runs are skipped) and write the report."""
+    from app.experiments import rows as table_rows
     from app.experiments.plan import Table3, shown_path
-    from app.experiments.rows import default_rows
-    from app.experiments.rows import group as group_rows
-    from app.experiments.rows import row as table_row
 
     if rows and group:
         fail("give --rows or --group, not both", 2)
     try:
-        every = default_rows(maps is not None)
-        chosen = group_rows(group) if group else tuple(rows) if rows else every
+        chosen = (table_rows.group(group) if group else tuple(rows) if rows
+                  else table_rows.default_rows(maps is not None))
         for name in chosen:
-            table_row(name)
+            table_rows.row(name)
     except errors() as err:
         fail(str(err), 2)
     kinds_ = tuple(kinds) if kinds else KINDS
