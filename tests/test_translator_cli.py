@@ -161,10 +161,15 @@ def test_routes_curve_scores_a_model_folder_as_its_run_does(routes_run: tuple[Pa
         assert a["scored"] == b["scored"] and abs(a["em"] - b["em"]) < 1e-9
 
 
-def test_train_takes_a_patience_and_refuses_a_negative_one(tmp_path: Path) -> None:
+def _train_ablation(tmp_path: Path, epochs: int) -> list[str]:
+    """``navplan train`` of the ablation row on the fixture dataset, out and run in tmp_path."""
     data = write_fixture_dataset(tmp_path / "data")
-    args = ["train", "--row", "ablation", "--data", str(data), "--out", str(tmp_path / "m"),
-            "--epochs", "3", "--run-dir", str(tmp_path / "run")]
+    return ["train", "--row", "ablation", "--data", str(data), "--out", str(tmp_path / "m"),
+            "--epochs", str(epochs), "--run-dir", str(tmp_path / "run")]
+
+
+def test_train_takes_a_patience_and_refuses_a_negative_one(tmp_path: Path) -> None:
+    args = _train_ablation(tmp_path, 3)
     bad = runner.invoke(app, [*args, "--patience", "-1"])
     assert bad.exit_code == 2 and "--patience takes 0 or more" in bad.output
     assert not (tmp_path / "run").exists()
@@ -174,9 +179,7 @@ def test_train_takes_a_patience_and_refuses_a_negative_one(tmp_path: Path) -> No
 
 
 def test_train_takes_a_batch_size_and_scheduled_sampling_off(tmp_path: Path) -> None:
-    data = write_fixture_dataset(tmp_path / "data")
-    args = ["train", "--row", "ablation", "--data", str(data), "--out", str(tmp_path / "m"),
-            "--epochs", "2", "--run-dir", str(tmp_path / "run")]
+    args = _train_ablation(tmp_path, 2)
     bad = runner.invoke(app, [*args, "--batch-size", "0"])
     assert bad.exit_code == 2 and "--batch-size takes 1 or more" in bad.output
     assert not (tmp_path / "run").exists()
@@ -184,5 +187,5 @@ def test_train_takes_a_batch_size_and_scheduled_sampling_off(tmp_path: Path) -> 
     assert ok.exit_code == 0, ok.output
     train = json.loads((tmp_path / "run" / "run.json").read_text())["train"]
     assert train["batch_size"] == 8 and train["scheduled_sampling"] is False
-    history = json.loads((tmp_path / "m" / "config.json").read_text())
-    assert history["train"]["batch_size"] == 8
+    saved = json.loads((tmp_path / "m" / "config.json").read_text())
+    assert saved["train"]["batch_size"] == 8

@@ -127,8 +127,8 @@ class Batch:
 def gold_edge_targets(encoding: TripletEncoding, example: Example) -> list[int]:
     """1 + the triplet index of each gold step's edge, then 0 for stop (-100 if dropped)."""
     index: dict[tuple[str, str, str], int] = {}
-    for i, t in enumerate(encoding.triplets):
-        index.setdefault((t.edge.source, t.edge.behavior, t.edge.target), i)
+    for i, edge in enumerate(encoding.steps):
+        index.setdefault(edge, i)
     here = example.start
     out = []
     for step in example.plan:

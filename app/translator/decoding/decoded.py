@@ -47,7 +47,7 @@ def edge_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
     memory = len(encoding.triplets)
     for h in hyps:
         idx = [t - 1 for t in h.tokens if 0 < t <= memory]
-        behaviors, path = edge_plan(start, [encoding.triplets[i].edge for i in idx])
+        behaviors, path = edge_plan(start, [encoding.edges[i] for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
         attention = [row[:memory] for row in h.attention]
         choices = [edge_choices(row, memory, runs=False) for row in h.log_probs]
@@ -64,7 +64,7 @@ def runs_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
     memory = len(encoding.triplets)
     for h in hyps:
         idx = expand(h.tokens, encoding, start)
-        behaviors, path = edge_plan(start, [encoding.triplets[i].edge for i in idx])
+        behaviors, path = edge_plan(start, [encoding.edges[i] for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
         attention = step_rows([row[:memory] for row in h.attention], h.tokens, runs=True)
         choices = step_rows([edge_choices(row, memory, runs=True) for row in h.log_probs],
