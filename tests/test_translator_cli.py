@@ -161,6 +161,32 @@ def test_routes_curve_scores_a_model_folder_as_its_run_does(routes_run: tuple[Pa
         assert a["scored"] == b["scored"] and abs(a["em"] - b["em"]) < 1e-9
 
 
+def test_routes_curve_refine_plans_the_refined_maps_and_counts_missing_starts_as_misses(
+        routes_run: tuple[Path, Path, Path], tmp_path: Path) -> None:
+    from app.data.dataset import load_split
+    from app.data.driven import split_for_routes
+    from app.experiments.routecurve import refined_maps
+
+    data, _, run = routes_run
+    out = tmp_path / "refined.md"
+    result = runner.invoke(app, ["routes-curve", "--runs", str(run), "--data", str(data),
+                                 "--split", "train", "--counts", "0", "--counts", "3",
+                                 "--refine", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    text = out.read_text()
+    assert "refined into fine-grained maps" in text and "--refine" in text
+    assert "| plannable |" in text
+    none, three = json.loads(out.with_suffix(".json").read_text())["points"]
+    assert none["plannable"] == 0 and none["em"] == 0.0 and none["scored"] > 0
+    examples, maps = load_split(data, "train")
+    scored, driven = split_for_routes(examples, maps, per_map=3, seed=0)
+    fine = refined_maps(driven)
+    assert all(any(n.place for n in m.nodes) for m in fine.values())  # fine-grained maps
+    starts = {k: {n.id for n in m.nodes} for k, m in fine.items()}
+    expected = sum(ex.start in starts.get(ex.map_id, ()) for ex in scored)
+    assert 0 < three["plannable"] == expected <= three["scored"] == none["scored"]
+
+
 def _train_ablation(tmp_path: Path, epochs: int) -> list[str]:
     """``navplan train`` of the ablation row on the fixture dataset, out and run in tmp_path."""
     data = write_fixture_dataset(tmp_path / "data")

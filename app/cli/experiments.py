@@ -126,6 +126,9 @@ def routes_curve(
     counts: Annotated[list[int] | None, typer.Option(
         "--counts", help="driven routes per map (repeatable; default 0 5 10 20 40 80)")] = None,
     seed: Annotated[int, typer.Option(help="seed of the halving")] = 0,
+    refine: Annotated[bool, typer.Option(
+        help="plan each map refined from its driven routes into a fine-grained map (runs of "
+        "a fine-map row; ROW's default runs then lie under runs/fine/table3)")] = False,
     out: Annotated[Path, typer.Option(help="the report")] = ROOT / "docs" / "driven-routes.md",
 ) -> None:
     """Score held-out-maps runs on their unseen maps given 0, 5, 10, ... driven routes each."""
@@ -137,8 +140,8 @@ def routes_curve(
         scored = table_row(row)
     except errors() as err:
         fail(str(err), 2)
-    shared = scored.runs
-    dirs = runs or sorted(d for d in (ROOT / "runs" / "table3" / shared).glob("s*/heldout")
+    table = ROOT / "runs" / ("fine/table3" if refine else "table3")
+    dirs = runs or sorted(d for d in (table / scored.runs).glob("s*/heldout")
                           if (d / "done.json").exists())
     if not dirs:
         fail("no finished run folders: give --runs, or run make table3 first")
@@ -147,14 +150,15 @@ def routes_curve(
         fail(f"--counts takes 0 or more, not {bad[0]}", 2)
     try:
         doc = route_curve([Path(d) for d in dirs], data, split, counts=chosen, seed=seed,
-                          averaged=runs is None and scored.averaged)
+                          averaged=runs is None and scored.averaged, refine=refine)
     except errors() as err:
         fail(str(err))
     shown = [shown_path(Path(d)) for d in dirs]
     doc["runs"], doc["data"] = shown, shown_path(data)
     command = "navplan routes-curve" + (
         f" --row {row}" if runs is None else "".join(f" --runs {d}" for d in shown)) + (
-        "" if counts is None else "".join(f" --counts {n}" for n in chosen))
+        "" if counts is None else "".join(f" --counts {n}" for n in chosen)) + (
+        f" --data {shown_path(data)} --refine" if refine else "")
     text = curve_markdown(doc, command)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text, encoding="utf-8")

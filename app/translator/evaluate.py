@@ -40,15 +40,18 @@ def decode_items(model: torch.nn.Module, items: Sequence[Item], *, batch_size: i
     return [d for d in out if d is not None]
 
 
-def corpus_items(decoded: Sequence[Decoded], items: Sequence[Item]) -> list[CorpusItem]:
+def corpus_items(decoded: Sequence[Decoded], items: Sequence[Item], *,
+                 gold_places: bool = False) -> list[CorpusItem]:
+    """Predictions beside their gold plans. ``gold_places``: the gold plans are in place
+    notation (not lifted onto the items' fine maps), so their goal is a place already."""
     rows = []
     for d, it in zip(decoded, items, strict=True):
         if it.example is None:
             raise ValueError("scoring needs items built from examples with gold plans")
         place = it.graph.place  # GM compares places: on a fine map, through each node's place
+        goal = it.example.goal if gold_places else place(it.example.goal)
         rows.append(CorpusItem(tuple(d.behaviors), tuple(it.example.behaviors),
-                               frozenset(place(n) for n in d.end_nodes),
-                               place(it.example.goal), d.valid))
+                               frozenset(place(n) for n in d.end_nodes), goal, d.valid))
     return rows
 
 
