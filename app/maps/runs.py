@@ -17,9 +17,15 @@ from collections.abc import Iterable, Sequence
 
 from app.maps.schema import NavMap
 
-__all__ = ["CF", "corridor_runs", "corridors", "entry_of_start", "route_disagreements"]
+__all__ = ["CF", "corridor_runs", "corridors", "entry_of_start", "route_disagreements",
+           "run_edge"]
 
 CF = "cf"
+
+
+def run_edge(source: str, behavior: str, target: str) -> str:
+    """The name of an edge as a run's entry or exit: ``"O-1 ool C-1"``."""
+    return f"{source} {behavior} {target}"
 
 
 def entry_of_start(start: str) -> str:
@@ -42,7 +48,7 @@ def corridor_runs(start: str, plan: Sequence[tuple[str, str]], *, corridors: Ite
         if behavior == CF and target == here:
             run += 1
             continue
-        exit_ = f"{here} {behavior} {target}"
+        exit_ = run_edge(here, behavior, target)
         if here in corridor_set:
             out.append((entry, exit_, run))
         entry, run, here = exit_, 0, target

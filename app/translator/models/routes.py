@@ -42,16 +42,12 @@ import numpy as np
 from app.data.dataset import Example, Step, parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding
-from app.maps.runs import CF, corridor_runs, corridors, entry_of_start
+from app.maps.runs import CF, corridor_runs, corridors, entry_of_start, run_edge
 
 __all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "driven_counts", "entry_of_start",
            "route_key", "run_pairs"]
 
 ROUTE_CAPACITY = 32768  # (map, entry, exit) keys a model can remember
-
-
-def _edge(source: str, behavior: str, target: str) -> str:
-    return f"{source} {behavior} {target}"
 
 
 def route_key(map_key: int, entry: str, exit_: str) -> int:
@@ -167,20 +163,19 @@ class RouteTable:
               map_key: int) -> KnownCounts:
         """The known counts between the encoding's edges (see :class:`KnownCounts`): the
         map's driven routes first, then what training taught."""
-        triplets = encoding.triplets
+        steps = encoding.steps
         cells: list[tuple[int, int, int, int]] = []  # row, col, 1 + count, key
         driven = driven_counts(graph, map_key)
         if not self.counts and not driven:
-            return KnownCounts(len(triplets), (), (), (), ())
+            return KnownCounts(len(steps), (), (), (), ())
         halls = corridors(graph.map)
-        names = [_edge(t.edge.source, t.edge.behavior, t.edge.target) for t in triplets]
-        loop = [t.edge.behavior == CF and t.edge.source == t.edge.target for t in triplets]
+        names = [run_edge(*step) for step in steps]
+        loop = [b == CF and a == c for a, b, c in steps]
         into: dict[str, list[int]] = {}
-        for i, t in enumerate(triplets):
+        for i, (_, _, target) in enumerate(steps):
             if not loop[i]:
-                into.setdefault(t.edge.target, []).append(i)
-        for j, t in enumerate(triplets):
-            here = t.edge.source
+                into.setdefault(target, []).append(i)
+        for j, (here, _, _) in enumerate(steps):
             if here not in halls or loop[j]:
                 continue
             entries = [(1 + i, names[i]) for i in into.get(here, [])]
@@ -192,7 +187,7 @@ class RouteTable:
                 if count is not None:
                     cells.append((row, j, 1 + count, key))
         rows, cols, values, keys = zip(*cells, strict=True) if cells else ((), (), (), ())
-        return KnownCounts(len(triplets), rows, cols, values, keys)
+        return KnownCounts(len(steps), rows, cols, values, keys)
 
     def to_arrays(self, capacity: int = ROUTE_CAPACITY
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
