@@ -19,12 +19,12 @@ from app.data.dataset import DEFAULT_DATA_DIR, format_answer, load_split
 from app.maps.schema import NavMap
 from app.maps.validate import validate_map
 from app.refine import NoRoutes, NotPlaceLevel, RouteConflict, refine_map, signs
+from app.refine.orient import turned
 
 FINE_DIR = DEFAULT_DATA_DIR / "maps-fine"
 needs_data = pytest.mark.skipif(not FINE_DIR.is_dir() or not (DEFAULT_DATA_DIR / "maps").is_dir(),
                                 reason=f"dataset maps not found at {DEFAULT_DATA_DIR}")
 TURNS = frozenset({"lt", "rt", "sp", "chl", "chr", "chs"})
-COMPASS = "ENWS"
 NODE = re.compile(r"^(?P<group>[^@]+)@(?P<pos>\d+):(?P<heading>[ENWS])$")
 
 
@@ -80,26 +80,9 @@ def count_disagreements(mine: dict[str, Any], ref: dict[str, Any]) -> list[str]:
 
 
 def rotated(fine: dict[str, Any], quarter_turns: int) -> set[tuple[str, str, str]]:
-    """The edges of a fine map turned by quarter turns to the left (positions renumbered
-    so that they still grow east or north)."""
-    length: dict[str, int] = defaultdict(int)
-    for n in fine["nodes"]:
-        m = NODE.match(n["id"])
-        if m:
-            length[m["group"]] = max(length[m["group"]], int(m["pos"]) + 1)
-
-    def turn(nid: str) -> str:
-        m = NODE.match(nid)
-        if not m:
-            return nid
-        heading = (COMPASS.index(m["heading"]) + quarter_turns) % 4
-        pos = int(m["pos"])
-        axis = (0 if m["heading"] in "EW" else 1) + quarter_turns
-        if axis % 4 >= 2:
-            pos = length[m["group"]] - 1 - pos
-        return f"{m['group']}@{pos}:{COMPASS[heading]}"
-
-    return {(turn(e["source"]), e["behavior"], turn(e["target"])) for e in fine["edges"]}
+    """The edges of a fine map turned by quarter turns to the left (:func:`turned`)."""
+    return {(e.source, e.behavior, e.target)
+            for e in turned(NavMap.model_validate(fine), quarter_turns).edges}
 
 
 # -- the dataset's maps -----------------------------------------------------------------

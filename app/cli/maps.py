@@ -19,6 +19,7 @@ from app.maps.notation import format_edge
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid, Problem, ValidationReport, validate_map
 from app.refine import refine_map
+from app.refine.orient import refine_layout
 
 app = typer.Typer(help="Validate, inspect and draw map files.", no_args_is_help=True)
 
@@ -165,15 +166,26 @@ def refine(
     file: Annotated[Path, typer.Argument(help="place-level map JSON file with driven routes")],
     output: Annotated[Path, typer.Option("-o", "--output", help="the fine-grained map to "
                                          "write (JSON)")],
+    from_layout: Annotated[bool, typer.Option(
+        "--from-layout", help="also read the corridors off the map's x/y layout (every node "
+        "needs x and y; driven routes are then optional), and face the layout's way")] = False,
+    new_id: Annotated[str | None, typer.Option("--id", help="the fine map's id (default: "
+                                               "the input's)")] = None,
 ) -> None:
-    """Solve a place-level map's corridors from its driven routes and write the
-    fine-grained map: position nodes, door sides, junctions and an x/y layout."""
+    """Solve a place-level map's corridors from its driven routes (or its layout) and write
+    the fine-grained map: position nodes, door sides, junctions and an x/y layout."""
     m, _ = _load(file)
     try:
-        refined = refine_map(m)
+        refined = refine_layout(m) if from_layout else refine_map(m)
     except MapInvalid as err:
         raise _fail(f"{file}: {err}") from None
-    text = json.dumps(refined.map.model_dump(exclude_none=True), indent=1) + "\n"
+    doc = refined.map.model_dump(exclude_none=True)
+    if new_id is not None:
+        report = validate_map({**doc, "id": new_id})
+        if not report.ok:
+            raise _fail(f"--id {new_id!r}: {report.errors[0]}")
+        doc["id"] = new_id
+    text = json.dumps(doc, indent=1) + "\n"
     try:
         output.write_text(text, encoding="utf-8")
     except OSError as err:
