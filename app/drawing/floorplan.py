@@ -200,12 +200,16 @@ def _door_shapes(scene: Scene, m: NavMap, plan: FloorPlan, band: float,
                   title=f"{u} oio {v}", **{"data-source": u, "data-target": v})
 
 
-def draw_floor_plan(scene: Scene, m: NavMap, plan: FloorPlan, band: float) -> list[Rect]:
-    """The plan under any route; returns the label boxes drawn (badges keep off them)."""
+def draw_floor_plan(scene: Scene, m: NavMap, plan: FloorPlan, band: float
+                    ) -> tuple[list[Rect], list[Rect]]:
+    """The plan under any route; returns the label boxes drawn and, of them, the place
+    names' (badges keep off them, off names first)."""
     taken: list[Rect] = list(plan.rooms.values())
     _corridor_shapes(scene, m, plan, band, taken)
     _door_shapes(scene, m, plan, band, taken)
-    return taken[len(plan.rooms):]
+    names = [label_rect(shape) for group in scene.groups if group.cls == "place-labels"
+             for shape in group.shapes if isinstance(shape, Label)]
+    return taken[len(plan.rooms):], names
 
 
 def draw_floor_nodes(scene: Scene, m: NavMap, plan: FloorPlan) -> None:

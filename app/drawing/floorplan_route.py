@@ -54,8 +54,8 @@ def _mark_box(plan: FloorPlan, node: str) -> Rect:
     return Rect(x, y, MARK, MARK)
 
 
-def draw_floor_route_marks(scene: Scene, plan: FloorPlan, route: Route, labels: list[Rect]
-                           ) -> None:
+def draw_floor_route_marks(scene: Scene, plan: FloorPlan, route: Route, labels: list[Rect],
+                           names: list[Rect] | None = None) -> None:
     """Arrowheads and a badge per behavior (``3 cf``), then the start and goal tags."""
     pts = route_points(plan, route)
     start, goal = _mark_box(plan, route.start), _mark_box(plan, route.path[-1])
@@ -67,7 +67,7 @@ def draw_floor_route_marks(scene: Scene, plan: FloorPlan, route: Route, labels: 
     tags = [Rect(b.x + b.w / 2, b.y + b.h / 2, b.w, b.h) for b in (start_tag[1], goal_tag[1])
             if isinstance(b, Box)]
     shapes: list[Shape] = []
-    badges = Badges([*plan.rooms.values(), *tags], labels)
+    badges = Badges([*plan.rooms.values(), *tags], labels, names, (plan.width, plan.height))
     for i, (a, b) in enumerate(zip(route.path, route.path[1:], strict=False)):
         p, q = _ends(plan, a, b)
         if length(p, q) > 24.0:

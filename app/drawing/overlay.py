@@ -114,11 +114,19 @@ class Badges:
     (a route that comes back along the same line puts two on one spot), and off the map's
     labels where a nearby spot is free."""
 
-    def __init__(self, obstacles: list[Rect], labels: list[Rect]) -> None:
+    def __init__(self, obstacles: list[Rect], labels: list[Rect], names: list[Rect] | None = None,
+                 size: tuple[float, float] | None = None) -> None:
         self.obstacles = obstacles  # node boxes: a badge on one would hide its label
         self.labels = labels  # behavior and landmark labels: kept clear when there is room
+        self.names = names or []  # place names among them: kept clear before any other label
+        self.size = size  # the drawing's width and height, where a badge must lie inside
         self.placed: list[Rect] = []
         self.shapes: list[Shape] = []
+
+    def _inside(self, r: Rect) -> bool:
+        if self.size is None:
+            return True
+        return r.w / 2 <= r.x <= self.size[0] - r.w / 2 and r.h / 2 <= r.y <= self.size[1] - r.h / 2
 
     def add(self, at: Point, number: str, behavior: str, nudge: Point = (0.0, -1.0)) -> None:
         text = f"{number} {behavior}" if behavior else number
@@ -131,9 +139,14 @@ class Badges:
         spots = [add(at, direction, dist) for direction, dist in offsets]
         rects = [Rect(spot[0], spot[1], w + 4, 22.0) for spot in spots]
         hard = [*self.placed, *self.obstacles]
-        free = [i for i, r in enumerate(rects) if not _overlaps(r, hard)]
+        free = [i for i, r in enumerate(rects) if not _overlaps(r, hard) and self._inside(r)]
         near = [i for i in free if abs(offsets[i][1]) <= 42.0]  # still plainly its edge's
-        pick = min(near, key=lambda i: _covered(rects[i], self.labels)) if near else \
+        # off a place's name, a step further out if need be; then off other labels
+        named = [i for i in free if abs(offsets[i][1]) <= 63.0
+                 and not _covered(rects[i], self.names)]
+        pool = [i for i in near if i in named] or named or near
+        pick = min(pool, key=lambda i: (abs(offsets[i][1]) > 42.0,
+                                        _covered(rects[i], self.labels))) if pool else \
             free[0] if free else None
         spot, rect = (spots[pick], rects[pick]) if pick is not None else \
             (at, Rect(at[0], at[1], w + 4, 22.0))

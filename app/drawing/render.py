@@ -96,13 +96,13 @@ def build_floor_scene(navmap: NavMap, route: Route | None = None,
     plan = floor_plan(navmap, cfg)
     scene = Scene(0.0, 0.0, BACKGROUND, attrs={"data-map-id": navmap.id,
                                                 "data-granularity": "fine-grained"})
-    labels = draw_floor_plan(scene, navmap, plan, cfg.band)
+    labels, names = draw_floor_plan(scene, navmap, plan, cfg.band)
     if route is not None:
         draw_floor_route_line(scene, plan, route)
         scene.attrs.update({"data-start": route.start, "data-goal": route.path[-1]})
     draw_floor_nodes(scene, navmap, plan)
     if route is not None:
-        draw_floor_route_marks(scene, plan, route, labels)
+        draw_floor_route_marks(scene, plan, route, labels, names)
     panel_height = draw_panel(scene, navmap, plan.width, route, name=position_name,
                               legend=FLOOR_LEGEND)
     scene.width = plan.width + PANEL_WIDTH
