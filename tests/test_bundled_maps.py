@@ -15,6 +15,7 @@ from app.graph.trace import count_paths, trace_behaviors
 from app.maps.notation import PREFIX_TYPES, format_triplets, map_from_triplets
 from app.maps.schema import NavMap
 from app.maps.validate import load_map, validate_map
+from app.refine.orient import refine_layout
 
 MAPS_DIR = Path(__file__).resolve().parents[1] / "maps"
 NAMES = ("office-floor", "lab-wing", "two-corridors")
@@ -155,19 +156,24 @@ def test_no_bundled_map_is_a_copy_of_a_dataset_map() -> None:
 
 
 # The fine-grained versions: corridor positions (maps-fine conventions), x/y and landmarks.
-FINE = {"office-floor-fine": "office-floor", "two-corridors-fine": "two-corridors"}
+FINE = {"office-floor-fine": "office-floor", "two-corridors-fine": "two-corridors",
+        "lab-wing-fine": "lab-wing"}
+MARKED = ("office-floor-fine", "two-corridors-fine")  # landmarks placed on their cf steps too
 POSITION = re.compile(r"(C-\d+)@(\d+):([NESW])")
 # (fine map, start, behaviors, the place-level plan they make once projected onto places)
 FINE_PLANS = [
-    ("office-floor-fine", "O-0", "ool cf cf cf iol", "O-0 ool C-0 cf C-0 cf C-0 cf C-0 iol O-3"),
-    ("office-floor-fine", "K-0", "oor cf cf cf cf cf lt cf cf cf cf ior",
-     "K-0 oor C-0" + " cf C-0" * 5 + " lt C-1" + " cf C-1" * 4 + " ior R-1"),
-    ("office-floor-fine", "O-9", "ool cf cf rt cf cf cf iol",
-     "O-9 ool C-1 cf C-1 cf C-1 rt C-0 cf C-0 cf C-0 cf C-0 iol B-0"),
-    ("two-corridors-fine", "O-1", "ool cf cf cf sp cf cf cf ior",
-     "O-1 ool C-0 cf C-0 cf C-0 cf C-0 sp C-1 cf C-1 cf C-1 cf C-1 ior R-1"),
-    ("two-corridors-fine", "B-1", "ool cf rt cf cf cf cf cf cf rt cf cf cf ior",
-     "B-1 ool C-1 cf C-1 rt C-2" + " cf C-2" * 6 + " rt C-3 cf C-3 cf C-3 cf C-3 ior B-3"),
+    ("office-floor-fine", "O-0", "ool cf cf cf cf cf iol",
+     "O-0 ool C-0" + " cf C-0" * 5 + " iol O-3"),
+    ("office-floor-fine", "K-0", "oor cf cf cf cf cf cf cf cf lt cf cf cf cf ior",
+     "K-0 oor C-0" + " cf C-0" * 8 + " lt C-1" + " cf C-1" * 4 + " ior R-1"),
+    ("office-floor-fine", "O-9", "ool cf cf cf rt cf cf cf cf iol",
+     "O-9 ool C-1" + " cf C-1" * 3 + " rt C-0" + " cf C-0" * 4 + " iol B-0"),
+    ("two-corridors-fine", "O-1", "ool cf cf cf sp cf cf ior",
+     "O-1 ool C-0 cf C-0 cf C-0 cf C-0 sp C-1 cf C-1 cf C-1 ior R-1"),
+    ("two-corridors-fine", "B-1", "ool cf rt cf cf cf cf cf rt cf cf ior",
+     "B-1 ool C-1 cf C-1 rt C-2" + " cf C-2" * 5 + " rt C-3 cf C-3 cf C-3 ior B-3"),
+    ("lab-wing-fine", "O-1", "ool cf cf cf chs cf cf iol",
+     "O-1 ool C-0" + " cf C-0" * 3 + " chs C-1 cf C-1 cf C-1 iol L-2"),
 ]
 
 
@@ -207,7 +213,21 @@ def test_fine_map_follows_the_fine_conventions(name: str, coarse: str) -> None:
             assert round(off, 2) in (0.38, 0.62), (room.id, spot.id)
 
 
-@pytest.mark.parametrize("name", FINE)
+@pytest.mark.parametrize(("name", "coarse"), FINE.items())
+def test_fine_map_is_its_place_level_maps_layout_refined(name: str, coarse: str) -> None:
+    """The twins come from ``navplan maps refine maps/<coarse>.json --from-layout --id <name>``;
+    landmarks on their cf steps were placed afterwards."""
+    made = refine_layout(bundled(coarse)).map
+    mine = bundled(name)
+    assert [n.model_dump() for n in mine.nodes] == [n.model_dump() for n in made.nodes]
+    assert [(e.source, e.behavior, e.target) for e in mine.edges] == \
+        [(e.source, e.behavior, e.target) for e in made.edges]
+    for a, b in zip(mine.edges, made.edges, strict=True):
+        if a.behavior != "cf":
+            assert a.landmarks == b.landmarks, (a.source, a.behavior, a.target)
+
+
+@pytest.mark.parametrize("name", MARKED)
 def test_fine_map_carries_landmarks_on_its_edges(name: str) -> None:
     m = bundled(name)
     marked = [e for e in m.edges if e.landmarks]

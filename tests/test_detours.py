@@ -94,23 +94,22 @@ def test_plan_is_not_the_shortest(item: dict[str, str]) -> None:
     assert len(gold) > len(best)
 
 
-def test_every_item_on_a_map_with_a_fine_twin_but_one_has_a_fine_plan() -> None:
-    twins = [item for item in ITEMS if (MAPS / f"{item['map']}-fine.json").is_file()]
-    assert len(FINE_ITEMS) >= 28 and len(twins) - len(FINE_ITEMS) <= 1
-    assert all((MAPS / f"{item['map']}-fine.json").is_file() for item in FINE_ITEMS)
+def test_every_item_has_a_fine_plan_on_its_maps_twin() -> None:
+    assert FINE_ITEMS == ITEMS
+    assert all((MAPS / f"{item['map']}-fine.json").is_file() for item in ITEMS)
 
 
 @pytest.mark.parametrize("item", FINE_ITEMS, ids=[f"{i['map']}-{i['start']}" for i in FINE_ITEMS])
-def test_fine_plan_is_the_same_route_on_the_fine_map(item: dict[str, str]) -> None:
+def test_fine_plan_is_the_place_level_plan_lifted_onto_the_twin(item: dict[str, str]) -> None:
     fine = _fine_graph(item["map"])
     start, steps = parse_answer(item[FINE_PLAN])
     assert start == item["start"]
     path = fine.execute(start, steps)
     _, place_steps = parse_answer(item["plan"])
-    # The same exits, turns and entries, reaching the same places; only cf counts may differ
-    # (they follow the fine map's door positions).
-    turns = [(s.behavior, fine.place(t)) for s, t in zip(steps, path[1:], strict=True)
-             if s.behavior != "cf"]
-    assert turns == [(s.behavior, s.target) for s in place_steps if s.behavior != "cf"]
+    # The twins are the place-level maps' layouts refined (navplan maps refine --from-layout),
+    # so the two plans agree step for step, cf counts included.
+    assert [(s.behavior, fine.place(t)) for s, t in zip(steps, path[1:], strict=True)] == \
+        [(s.behavior, s.target) for s in place_steps]
+    assert fine.lift(start, place_steps) == list(steps)
     shortest = shortest_plan(fine, start, fine.place(path[-1]))
     assert shortest is not None and len(steps) > len(shortest)
