@@ -37,6 +37,7 @@ from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid, Problem, load_map, validate_map
 from app.refine import refine_map
+from app.refine.orient import refine_layout
 from app.service.store import (
     MapChanged,
     MapExists,
@@ -262,11 +263,14 @@ class MapCatalog:
 
         return self._parsed(self.store.update(map_id, change))
 
-    def refine(self, map_id: str, new_id: str | None = None) -> MapRecord:
-        """Store the fine-grained map that ``map_id``'s driven routes describe, as
-        ``new_id`` (``<map_id>-fine`` without it); raise MapInvalid (no routes, routes that
-        contradict) or MapExists, changing nothing."""
-        fine = refine_map(self.get(map_id).map).map
+    def refine(self, map_id: str, new_id: str | None = None, *, from_layout: bool = False
+               ) -> MapRecord:
+        """Store the fine-grained map that ``map_id``'s driven routes (and, ``from_layout``,
+        its x/y layout) describe, as ``new_id`` (``<map_id>-fine`` without it); raise
+        MapInvalid (no routes, routes that contradict, a layout without routes in it) or
+        MapExists, changing nothing."""
+        source = self.get(map_id).map
+        fine = (refine_layout(source) if from_layout else refine_map(source)).map
         return self.create({**fine.model_dump(exclude_none=True),
                             "id": new_id or f"{map_id}-fine"})
 

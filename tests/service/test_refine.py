@@ -3,7 +3,9 @@ and the web page's button for it."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -12,9 +14,12 @@ from fastapi.testclient import TestClient
 
 from app.maps.schema import NavMap
 from app.refine import refine_map
+from app.refine.orient import refine_layout
 from service.helpers import wait_ready
 from service.test_web import browse
 from service.test_web import pytestmark as needs_chromium
+
+MAPS = Path(__file__).resolve().parents[2] / "maps"
 
 ROUTES = ["O-1 oor C-1 cf C-1 ior O-2",
           "O-1 oor C-1 cf C-1 cf C-1 lt C-2 iol K-1",
@@ -142,3 +147,25 @@ def test_the_page_offers_refine_on_a_place_level_map_with_routes(
         assert page.get_attribute('#map-list button[data-map-id="floor-r-fine"]',
                                   "aria-current") == "true"
         assert page.is_hidden("#refine")  # the fine map has no routes and is fine-grained
+
+
+def test_a_map_with_a_layout_refines_from_it_into_its_twin(client: TestClient) -> None:
+    doc = json.loads((MAPS / "office-floor.json").read_text(encoding="utf-8"))
+    assert client.post("/maps", json=doc).status_code == 201 and not doc.get("routes")
+    no_routes = client.post("/maps/office-floor/refine")
+    assert no_routes.status_code == 422 and "no driven routes" in no_routes.text
+    r = client.post("/maps/office-floor/refine", params={"from_layout": "true",
+                                                         "id": "office-floor-layout"})
+    assert r.status_code == 201, r.text
+    stored = client.get("/maps/office-floor-layout").json()
+    want = refine_layout(NavMap.model_validate(doc)).map.model_dump(exclude_none=True)
+    assert stored == {**want, "id": "office-floor-layout"}
+    twin = json.loads((MAPS / "office-floor-fine.json").read_text(encoding="utf-8"))
+    assert [n["id"] for n in stored["nodes"]] == [n["id"] for n in twin["nodes"]]
+
+
+def test_a_layout_without_coordinates_is_422_naming_the_node(client: TestClient) -> None:
+    assert client.post("/maps", json=floor_with_routes("floor-r", ROUTES)).status_code == 201
+    r = client.post("/maps/floor-r/refine", params={"from_layout": "true"})
+    assert r.status_code == 422 and "has no x/y" in r.text
+    assert client.get("/maps/floor-r-fine").status_code == 404  # nothing stored

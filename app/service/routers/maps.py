@@ -177,14 +177,19 @@ async def remove_routes(map_id: MapIdPath, catalog: CatalogDep, _writer: WriterD
              summary="Store the fine-grained map that a map's driven routes describe",
              responses={**NOT_FOUND, 401: WRITE_ERRORS[401], 409: _err("the new id is taken"),
                         422: _err("the map has no routes, or routes that contradict: "
-                                  "a problem for each route, naming what it says")})
+                                  "a problem for each route, naming what it says; from its "
+                                  "layout: a node without x/y, or an edge the layout "
+                                  "cannot make")})
 async def refine(map_id: MapIdPath, response: Response, catalog: CatalogDep,
                  _writer: WriterDep,
                  new_id: Annotated[str | None, Query(
                      alias="id", pattern=ID_PATTERN,
-                     description="id of the fine map; <map id>-fine without it")] = None
+                     description="id of the fine map; <map id>-fine without it")] = None,
+                 from_layout: Annotated[bool, Query(
+                     description="also read the corridors off the map's x/y layout (every "
+                     "node needs x and y; driven routes are then optional)")] = False
                  ) -> MapSummary:
-    rec = await asyncio.to_thread(catalog.refine, map_id, new_id)
+    rec = await asyncio.to_thread(catalog.refine, map_id, new_id, from_layout=from_layout)
     response.headers["Location"] = f"/maps/{rec.id}"
     return summary(rec)
 
