@@ -169,3 +169,19 @@ def test_a_layout_without_coordinates_is_422_naming_the_node(client: TestClient)
     r = client.post("/maps/floor-r/refine", params={"from_layout": "true"})
     assert r.status_code == 422 and "has no x/y" in r.text
     assert client.get("/maps/floor-r-fine").status_code == 404  # nothing stored
+
+
+@needs_chromium
+def test_the_page_offers_refine_from_the_layout_on_a_map_drawn_to_scale(
+        make_app: Callable[..., FastAPI]) -> None:
+    doc = json.loads((MAPS / "office-floor.json").read_text(encoding="utf-8"))
+    with browse(make_app()) as page:
+        base = page.url.rstrip("/")
+        assert page.request.post(f"{base}/maps", data=doc).status == 201
+        page.reload()
+        page.click('#map-list button[data-map-id="office-floor"]')
+        page.wait_for_selector("#refine:not([hidden])")  # no routes, but x/y on every node
+        page.click("#refine")
+        page.wait_for_function("document.getElementById('message').textContent"
+                               ".startsWith('Made office-floor-fine from the layout')")
+        page.wait_for_selector('#drawing svg[data-granularity=fine-grained]')

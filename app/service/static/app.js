@@ -143,7 +143,8 @@ function showRoutes() {
     ...(readOnly ? [] : [el("button", { type: "button", class: "remove", title: "remove this route",
                                         "aria-label": `remove route ${i + 1}`, onclick: () => removeRoute(i) }, "×")]))));
   $("driven-form").hidden = readOnly;
-  $("refine").hidden = readOnly || !routes.length || summary.granularity !== "place-level";
+  $("refine").hidden = readOnly || summary.granularity !== "place-level" ||
+    !(routes.length || drawnToScale(state.doc));
   $("keep-route").hidden = readOnly || !state.shown;
 }
 
@@ -193,13 +194,21 @@ async function removeRoute(i) {
     (s) => `Removed route ${i + 1}; ${s.id} has ${s.routes}.`);
 }
 
-// Refining: the routes' corridor counts solved into a fine-grained map, stored under a new id.
+// Refining: the routes' corridor counts (or, without routes, the x/y layout's) solved into a
+// fine-grained map, stored under a new id.
+function drawnToScale(doc) {
+  return Boolean(doc && doc.nodes.length && doc.nodes.every((n) => n.x != null && n.y != null));
+}
+
 async function refineMap() {
   const source = state.mapId;
+  const fromLayout = !(state.doc.routes || []).length;
   try {
-    const s = await api(`${mapPath(source)}/refine`, { method: "POST", headers: writeHeaders() });
+    const s = await api(`${mapPath(source)}/refine${fromLayout ? "?from_layout=true" : ""}`,
+                        { method: "POST", headers: writeHeaders() });
     await loadMaps(s.id);
-    showMessage(`Made ${s.id} from the routes of ${source}: ${s.nodes} nodes, ${s.edges} edges.`, [], true);
+    showMessage(`Made ${s.id} from the ${fromLayout ? "layout" : "routes"} of ${source}: ` +
+                `${s.nodes} nodes, ${s.edges} edges.`, [], true);
   } catch (err) {
     showMessage(`Not refined: ${err.message}`, err.problems);
   }
