@@ -45,7 +45,7 @@ __all__ = [
     "resolve_model_dir",
 ]
 
-TranslatorFactory = Callable[[Path], Any]  # a Translator or a TranslatorPair
+TranslatorFactory = Callable[..., Any]  # (model dir[, fine_dir=]) -> a Translator or a pair
 FINE_POINTER = "default-fine"  # in the model store: the folder for fine-grained maps
 ENGINES = ("onnx", "torch")
 WARMUP_INSTRUCTION = "go out of the room and turn left"  # any short sentence will do

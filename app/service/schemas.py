@@ -213,3 +213,5 @@ class ModelCard(_Out):
     card: str
     load_seconds: float
     warmup_seconds: float
+    fine_model: str | None = Field(None, description="name@version of the model that plans "
+                                   "fine-grained maps, when one is loaded beside this one")

@@ -53,6 +53,9 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=1, le=65535, description="port to bind")
     model_dir: Path | None = Field(
         default=None, description="translator folder; unset: the one <model_store>/default names")
+    fine_model_dir: Path | None = Field(
+        default=None, description="model for fine-grained maps; unset: the one "
+        "<model_store>/default-fine names, if that file exists (else the default plans all)")
     model_store: Path = Field(default=ROOT / "model_store", description="model folders")
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",

@@ -23,6 +23,7 @@ from app.service.inference import (
     Planner,
     TranslatorFactory,
     load_translator,
+    resolve_fine_model_dir,
     resolve_model_dir,
     warm_up,
 )
@@ -72,13 +73,14 @@ class ServiceState:
             log.warning("NAVPLAN_API_TOKEN is not set: POST/PUT/DELETE /maps are open to anyone",
                         extra={"event": "writes_open"})
 
-    def _load_model(self, directory: Path) -> Planner:
+    def _load_model(self, directory: Path, fine: Path | None) -> Planner:
         s = self.settings
         import torch  # only here: the rest of the service does not need it
 
         torch.set_num_threads(s.torch_threads)
         t0 = time.perf_counter()
-        translator = self.factory(directory)
+        translator = self.factory(directory) if fine is None else \
+            self.factory(directory, fine_dir=fine)
         info = ModelInfo.describe(translator, directory)
         info.load_seconds = time.perf_counter() - t0
         bundled = self.catalog.bundled if self.catalog is not None else {}
@@ -93,10 +95,16 @@ class ServiceState:
         directory: Path | None = None
         try:
             directory = resolve_model_dir(s.model_dir, s.model_store)
-            self.planner = await asyncio.to_thread(self._load_model, directory)
+            fine = resolve_fine_model_dir(s.fine_model_dir, s.model_store)
+            self.planner = await asyncio.to_thread(self._load_model, directory, fine)
         except Exception as err:
             setting = (f"NAVPLAN_MODEL_DIR={s.model_dir}" if s.model_dir is not None else
                        f"NAVPLAN_MODEL_DIR is unset, so {s.model_store / 'default'} names it")
+            if "fine-grained maps" in str(err):
+                setting = (f"NAVPLAN_FINE_MODEL_DIR={s.fine_model_dir}"
+                           if s.fine_model_dir is not None else
+                           f"NAVPLAN_FINE_MODEL_DIR is unset, so "
+                           f"{s.model_store / 'default-fine'} names it")
             reason = _one_line(err)
             if directory is not None and str(directory) not in reason:
                 reason = f"{directory}: {reason}"

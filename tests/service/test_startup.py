@@ -16,6 +16,7 @@ from fastapi.testclient import TestClient
 from app.service.main import create_app
 from app.service.settings import Settings
 from app.service.state import StartupFailed
+from service.helpers import wait_ready
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL_MODEL = ROOT / "model_store" / "edge-pointer"
@@ -100,3 +101,40 @@ def test_an_unknown_http_parser_is_one_clear_line(tmp_path: Path) -> None:
     output = done.stdout + done.stderr
     assert "http: Input should be 'auto', 'httptools' or 'h11'" in output
     assert "Traceback" not in output
+
+
+def test_a_missing_fine_model_names_its_setting(make_settings: Callable[..., Settings],
+                                                tmp_path: Path) -> None:
+    if not SMALL_MODEL.is_dir():
+        pytest.skip(f"{SMALL_MODEL} is not in this checkout")
+    message = start_up_error(make_settings(model_dir=SMALL_MODEL,
+                                           fine_model_dir=tmp_path / "no-such-model"))
+    assert f"NAVPLAN_FINE_MODEL_DIR={tmp_path / 'no-such-model'}" in message
+    assert "\n" not in message
+
+
+def test_fine_maps_go_to_the_fine_model_the_store_names(make_settings: Callable[..., Settings],
+                                                       tmp_path: Path) -> None:
+    """``<model_store>/default-fine`` names the model for fine maps; /models shows it, and a
+    plan on a fine map comes from it."""
+    from map_factory import fine_grained_doc
+    from translator_fixture import save_tiny
+
+    from app.maps.schema import NavMap
+    from app.translator.api import Translator
+
+    store = tmp_path / "store"
+    store.mkdir()
+    place = save_tiny(store, "edge-pointer-routes")
+    fine = save_tiny(store, "edge-pointer", seed=1, cf_runs=False)
+    (store / "default-fine").write_text(fine.name + "\n")
+    with TestClient(create_app(make_settings(model_dir=place, model_store=store))) as c:
+        wait_ready(c)
+        card = c.get("/models").json()
+        alone = Translator.load(fine)
+        assert card["fine_model"] == f"{alone.name}@{alone.version}"
+        doc = fine_grained_doc()
+        r = c.post("/plan", json={"map": doc, "start": "O-1", "instruction": "go out"})
+        assert r.status_code == 200, r.text
+        want = alone.plan(NavMap.model_validate(doc), "O-1", "go out")
+        assert r.json()["behaviors"] == want.behaviors and r.json()["path"] == want.path

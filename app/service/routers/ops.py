@@ -67,4 +67,5 @@ async def models(planner: PlannerDep) -> ModelCard:
                      inference=planner.mode, engine=info.engine,
                      config=info.config, metrics=info.metrics,
                      card=info.card, load_seconds=round(info.load_seconds, 4),
-                     warmup_seconds=round(info.warmup_seconds, 4))
+                     warmup_seconds=round(info.warmup_seconds, 4),
+                     fine_model=info.fine_model or None)
