@@ -2,9 +2,12 @@
 
     .venv/bin/python benchmarks/detours.py                       # model_store/default
     .venv/bin/python benchmarks/detours.py --fine                # model_store/default-fine
+    .venv/bin/python benchmarks/detours.py --as-served           # both, as the service pairs them
 
 With ``--fine`` the items with a ``fine_plan`` are planned on the maps' fine-grained twins
-(maps/<id>-fine.json) and judged against that plan.
+(maps/<id>-fine.json) and judged against that plan. With ``--as-served`` the place-level
+maps are planned as the service plans them: the model beside model_store/default-fine's,
+which plans a map drawn to scale on its layout twin (app/translator/pair.py).
 
 Each item is planned from its start on its bundled map (maps/<id>.json). An item is
 followed exactly when the predicted behaviors equal the gold ones and, on a place-level
@@ -30,6 +33,7 @@ from app.data.dataset import format_answer, parse_answer  # noqa: E402
 from app.graph.behavioral import BehavioralGraph, Step  # noqa: E402
 from app.maps import NavMap, load_map  # noqa: E402
 from app.translator.api import Translator  # noqa: E402
+from app.translator.pair import TranslatorPair  # noqa: E402
 from app.translator.plans import PlanJob  # noqa: E402
 
 DEFAULT_SET = ROOT / "tests" / "detours" / "detours.jsonl"
@@ -78,8 +82,10 @@ def judge(item: dict[str, str], graph: BehavioralGraph, behaviors: list[str],
 
 
 def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16, *,
-        fine: bool = False) -> list[Outcome]:
-    translator = Translator.load(model)
+        fine: bool = False, fine_model: Path | None = None) -> list[Outcome]:
+    translator: Translator | TranslatorPair = Translator.load(model)
+    if fine_model is not None:
+        translator = TranslatorPair(translator, Translator.load(fine_model), layout_twins=True)
     maps: dict[str, NavMap] = {}
     graphs: dict[str, BehavioralGraph] = {}
     suffix = "-fine" if fine else ""
@@ -97,7 +103,7 @@ def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 1
     return outcomes
 
 
-def report(model: Path, outcomes: list[Outcome], seconds: float) -> str:
+def report(model: Path | str, outcomes: list[Outcome], seconds: float) -> str:
     n = len(outcomes)
     exact = sum(o.exact for o in outcomes)
     turns = sum(o.turns_right for o in outcomes)
@@ -131,14 +137,21 @@ def main(argv: list[str] | None = None) -> int:
                         help="folder of the maps the set names")
     parser.add_argument("--fine", action="store_true",
                         help="plan the items that have a fine_plan on the fine-grained twins")
+    parser.add_argument("--as-served", action="store_true",
+                        help="pair the model with model_store/default-fine's, as the service "
+                             "does: maps drawn to scale are planned on their layout twins")
     args = parser.parse_args(argv)
     items = load_set(args.set_path)
     if args.fine:
         items = [it for it in items if PLAN_KEY[True] in it]
     model = args.model or (DEFAULT_FINE_MODEL if args.fine else DEFAULT_MODEL)
+    if args.as_served and args.fine:
+        raise SystemExit("detours: --as-served plans the place-level maps; leave out --fine")
+    fine_model = DEFAULT_FINE_MODEL if args.as_served else None
     began = time.perf_counter()
-    outcomes = run(model, items, args.maps, fine=args.fine)
-    print(report(model, outcomes, time.perf_counter() - began))
+    outcomes = run(model, items, args.maps, fine=args.fine, fine_model=fine_model)
+    shown = f"{model} with {fine_model} for maps drawn to scale" if fine_model else str(model)
+    print(report(shown, outcomes, time.perf_counter() - began))
     return 0
 
 

@@ -7,9 +7,14 @@ from pathlib import Path
 from map_factory import fine_grained_doc, navmap
 from translator_fixture import fixture_map, same_plans, save_tiny
 
+from app.graph.behavioral import BehavioralGraph, PlanError
+from app.maps.validate import load_map
+from app.refine.orient import refine_layout
 from app.translator.api import Translator
-from app.translator.pair import TranslatorPair
-from app.translator.plans import PlanJob
+from app.translator.pair import LAYOUT_NOTE, TranslatorPair, layout_twin
+from app.translator.plans import PlanJob, PlanResult
+
+MAPS = Path(__file__).resolve().parents[1] / "maps"
 
 
 def test_each_map_kind_goes_to_its_own_model(tmp_path: Path) -> None:
@@ -27,3 +32,45 @@ def test_each_map_kind_goes_to_its_own_model(tmp_path: Path) -> None:
         alone = pair.for_map(job.map).plan(job.map, job.start, job.instruction)
         same_plans(answer, alone)
         assert answer.path[0] == job.start
+
+
+def test_a_map_drawn_to_scale_is_planned_on_its_layout_twin(tmp_path: Path) -> None:
+    place = Translator.load(save_tiny(tmp_path, "edge-pointer-routes"))
+    fine = Translator.load(save_tiny(tmp_path, "edge-pointer", seed=1, cf_runs=False))
+    pair = TranslatorPair(place, fine, layout_twins=True)
+    floor = load_map(MAPS / "office-floor.json")
+    twin = refine_layout(floor).map
+    text = "leave to the right and enter the second office on the left"
+    got = pair.plan(floor, "O-1", text)
+    on_twin = fine.plan(twin, "O-1", text)
+    graph, fine_graph = BehavioralGraph(floor), BehavioralGraph(twin)
+    projected = [fine_graph.place(n) for n in on_twin.path]
+    try:
+        graph.execute("O-1", list(zip(on_twin.behaviors, projected[1:], strict=True)))
+    except PlanError:  # the twin's plan does not run on the place-level map: the place model's
+        same_plans(got, place.plan(floor, "O-1", text))
+    else:
+        assert got.behaviors == on_twin.behaviors and got.path == projected
+        assert got.goal == projected[-1] and LAYOUT_NOTE in got.warnings
+        assert got.triplets == on_twin.triplets  # the attention is over the twin's triplets
+    # a corridor start (no such node on the twin), a map without x/y, or twins off: place's
+    same_plans(pair.plan(floor, "C-0", text), place.plan(floor, "C-0", text))
+    bare = fixture_map()
+    same_plans(pair.plan(bare, "O-1", text), place.plan(bare, "O-1", text))
+    off = TranslatorPair(place, fine)
+    same_plans(off.plan(floor, "O-1", text), place.plan(floor, "O-1", text))
+
+
+def test_a_twin_plan_that_cannot_run_on_the_place_level_map_falls_back(tmp_path: Path) -> None:
+    place = Translator.load(save_tiny(tmp_path, "edge-pointer-routes"))
+    fine = Translator.load(save_tiny(tmp_path, "edge-pointer", seed=1, cf_runs=False))
+    pair = TranslatorPair(place, fine, layout_twins=True)
+    floor = load_map(MAPS / "office-floor.json")
+    twin = layout_twin(floor)
+    assert twin is not None and layout_twin(fixture_map()) is None  # the fixture has no x/y
+    assert ("K-0", "oio", "O-0") in {(e.source, e.behavior, e.target) for e in twin.edges}
+    assert not any(e.behavior == "oio" for e in floor.edges)  # facing doors: oio on the twin
+    across = PlanResult(["oio"], ["K-0", "O-0"], "O-0", 0.0, [], [])
+    job = PlanJob(floor, "K-0", "cross to office 0")
+    got = pair._on_place_map(job, across, BehavioralGraph(twin))
+    same_plans(got, place.plan(floor, "K-0", "cross to office 0"))

@@ -84,11 +84,12 @@ def resolve_fine_model_dir(fine_model_dir: Path | None, model_store: Path) -> Pa
         raise ModelNotFound(f"the model for fine-grained maps: {err}") from err
 
 
-def load_translator(directory: Path, engine: str = "onnx", fine_dir: Path | None = None
-                    ) -> Translator | TranslatorPair:
+def load_translator(directory: Path, engine: str = "onnx", fine_dir: Path | None = None, *,
+                    layout_twins: bool = True) -> Translator | TranslatorPair:
     """The translator of ``directory`` (with the one of ``fine_dir`` for fine-grained
-    maps, when given); ``engine`` onnx compiles an edge pointer's stages (a behavior
-    decoder runs eager torch either way)."""
+    maps, when given, which with ``layout_twins`` also plans place-level maps drawn to
+    scale, :mod:`app.translator.pair`); ``engine`` onnx compiles an edge pointer's stages
+    (a behavior decoder runs eager torch either way)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
 
@@ -97,7 +98,8 @@ def load_translator(directory: Path, engine: str = "onnx", fine_dir: Path | None
         return Translator.load(folder, compiled=engine == "onnx" and edge)
 
     place = one(directory)
-    return place if fine_dir is None else TranslatorPair(place, one(fine_dir))
+    return place if fine_dir is None else TranslatorPair(place, one(fine_dir),
+                                                         layout_twins=layout_twins)
 
 
 def _read_json(path: Path) -> Any:

@@ -27,7 +27,8 @@ def create_app(settings: Settings | None = None, *,
     by default :func:`load_translator` with ``Settings.engine``)."""
     settings = settings if settings is not None else Settings()
     if translator_factory is None:
-        translator_factory = partial(load_translator, engine=settings.engine)
+        translator_factory = partial(load_translator, engine=settings.engine,
+                                     layout_twins=settings.layout_twins)
     configure_logging(settings.log_level)
     metrics = ServiceMetrics()
     state = ServiceState(settings, metrics, translator_factory)

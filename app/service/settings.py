@@ -56,6 +56,9 @@ class Settings(BaseSettings):
     fine_model_dir: Path | None = Field(
         default=None, description="model for fine-grained maps; unset: the one "
         "<model_store>/default-fine names, if that file exists (else the default plans all)")
+    layout_twins: bool = Field(
+        default=True, description="with a model for fine-grained maps: plan a place-level map "
+        "drawn to scale (x and y on every node) on the fine map its layout gives")
     model_store: Path = Field(default=ROOT / "model_store", description="model folders")
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",

@@ -4,48 +4,126 @@ A model trained on place-level maps and one trained on fine-grained maps read
 different graphs: a corridor is one node in the first, a line of positions in the
 second. :class:`TranslatorPair` sends each request to the model of its map's kind
 (:attr:`app.maps.schema.NavMap.declares_places`) and answers in the requests' order.
+
+A place-level map drawn to scale (``x`` and ``y`` on every node) says how many
+positions lie between its doors, which the place-level model can only guess. With
+``layout_twins``, such a map is planned by the fine model on its *layout twin*, the fine
+map its layout refines into (:func:`app.refine.orient.refine_layout`), and the plan is
+answered in the place-level map's nodes. A request whose start the twin lacks (a
+corridor), a map whose layout does not refine, or a plan that does not run on the
+place-level map (a twin has ``oio`` between every two facing doors) goes to the
+place-level model as before.
 """
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
+from app.graph.behavioral import BehavioralGraph, PlanError, Step
 from app.maps.schema import NavMap
+from app.maps.validate import MapInvalid
+from app.refine.orient import refine_layout
 from app.translator.api import Translator
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["TranslatorPair"]
+__all__ = ["LAYOUT_NOTE", "TranslatorPair", "layout_twin"]
+
+LAYOUT_NOTE = ("planned on the fine-grained map this map's x/y layout gives: the attention "
+               "is over that map's triplets")
+TWINS_CACHED = 256  # layout twins kept, by the map's contents
+
+
+def layout_twin(navmap: NavMap) -> NavMap | None:
+    """The fine map a place-level map's layout refines into, or None: a fine map, a node
+    without ``x``/``y``, or a layout (with the map's driven routes) that does not refine."""
+    if navmap.declares_places or not navmap.nodes or any(
+            n.x is None or n.y is None for n in navmap.nodes):
+        return None
+    try:
+        return refine_layout(navmap).map
+    except MapInvalid:
+        return None
+
+
+def _projected(result: PlanResult, twin: BehavioralGraph) -> PlanResult:
+    """``result`` of a twin in the place-level map's nodes, alternatives too."""
+    return replace(result, path=[twin.place(n) for n in result.path],
+                   goal=twin.place(result.goal),
+                   alternatives=[_projected(a, twin) for a in result.alternatives],
+                   warnings=[*result.warnings, LAYOUT_NOTE])
 
 
 class TranslatorPair:
-    """``place`` plans on place-level maps, ``fine`` on fine-grained ones; ``name``,
+    """``place`` plans on place-level maps, ``fine`` on fine-grained ones (and, with
+    ``layout_twins``, on the layout twins of place-level maps drawn to scale); ``name``,
     ``version`` and the rest of what describes the service's model are ``place``'s."""
 
-    def __init__(self, place: Translator, fine: Translator):
+    def __init__(self, place: Translator, fine: Translator, *, layout_twins: bool = False):
         self.place, self.fine = place, fine
         self.name, self.version = place.name, place.version
         self.config: dict[str, Any] = place.config
         self.stored, self.engine = place.stored, place.engine
+        self.layout_twins = layout_twins
+        self._twins: OrderedDict[str, tuple[NavMap, BehavioralGraph] | None] = OrderedDict()
 
     def for_map(self, navmap: NavMap) -> Translator:
         return self.fine if navmap.declares_places else self.place
 
+    def twin(self, navmap: NavMap) -> tuple[NavMap, BehavioralGraph] | None:
+        """The map's layout twin and its graph (cached), or None."""
+        if not self.layout_twins or navmap.declares_places:
+            return None
+        key = hashlib.blake2b(navmap.model_dump_json().encode(), digest_size=16).hexdigest()
+        if key not in self._twins:
+            fine = layout_twin(navmap)
+            self._twins[key] = (fine, BehavioralGraph(fine)) if fine is not None else None
+            while len(self._twins) > TWINS_CACHED:
+                self._twins.popitem(last=False)
+        self._twins.move_to_end(key)
+        return self._twins[key]
+
     def plan(self, navmap: NavMap, start: str, instruction: str, *, beam_size: int = 1
              ) -> PlanResult:
-        return self.for_map(navmap).plan(navmap, start, instruction, beam_size=beam_size)
+        return self.plan_batch([PlanJob(navmap, start, instruction, beam_size)])[0]
+
+    def _route(self, job: PlanJob) -> tuple[Translator, PlanJob, BehavioralGraph | None]:
+        """Which model plans ``job``, on which map; the twin's graph when it is a twin."""
+        twin = self.twin(job.map)
+        if twin is not None and job.start in twin[1]:
+            return self.fine, replace(job, map=twin[0]), twin[1]
+        return self.for_map(job.map), job, None
 
     def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
-        """Each kind's requests in one call of its model, answered in the given order."""
+        """Each model's requests in one call of it, answered in the given order."""
+        routed = [self._route(r) for r in requests]
         out: list[PlanResult | None] = [None] * len(requests)
         for model in (self.place, self.fine):
-            idx = [i for i, r in enumerate(requests) if self.for_map(r.map) is model]
+            idx = [i for i, (m, _, _) in enumerate(routed) if m is model]
             if idx:
-                for i, result in zip(idx, model.plan_batch([requests[i] for i in idx]),
+                for i, result in zip(idx, model.plan_batch([routed[i][1] for i in idx]),
                                      strict=True):
                     out[i] = result
-        return [r for r in out if r is not None]
+        answers = [r for r in out if r is not None]
+        return [self._on_place_map(job, result, twin) if twin is not None else result
+                for job, result, (_, _, twin) in zip(requests, answers, routed, strict=True)]
+
+    def _on_place_map(self, job: PlanJob, result: PlanResult, twin: BehavioralGraph
+                      ) -> PlanResult:
+        """A twin's plan in ``job``'s place-level nodes; if it does not run there, the
+        place-level model's plan instead."""
+        projected = _projected(result, twin)
+        steps = [Step(b, t) for b, t in zip(projected.behaviors, projected.path[1:], strict=True)]
+        try:
+            BehavioralGraph(job.map).execute(job.start, steps)
+        except PlanError:
+            return self.place.plan(job.map, job.start, job.instruction, beam_size=job.beam_size)
+        return projected
 
     def clear_cache(self) -> None:
         self.place.clear_cache()
         self.fine.clear_cache()
+        self._twins.clear()
