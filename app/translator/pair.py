@@ -30,18 +30,23 @@ from app.refine.orient import refine_layout
 from app.translator.api import Translator
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["LAYOUT_NOTE", "TranslatorPair", "layout_twin"]
+__all__ = ["LAYOUT_NOTE", "TranslatorPair", "drawn_to_scale", "layout_twin"]
 
 LAYOUT_NOTE = ("planned on the fine-grained map this map's x/y layout gives: the attention "
                "is over that map's triplets")
 TWINS_CACHED = 256  # layout twins kept, by the map's contents
 
 
+def drawn_to_scale(navmap: NavMap) -> bool:
+    """A place-level map with ``x`` and ``y`` on every node."""
+    return bool(navmap.nodes) and not navmap.declares_places and all(
+        n.x is not None and n.y is not None for n in navmap.nodes)
+
+
 def layout_twin(navmap: NavMap) -> NavMap | None:
-    """The fine map a place-level map's layout refines into, or None: a fine map, a node
-    without ``x``/``y``, or a layout (with the map's driven routes) that does not refine."""
-    if navmap.declares_places or not navmap.nodes or any(
-            n.x is None or n.y is None for n in navmap.nodes):
+    """The fine map a place-level map's layout refines into, or None: not drawn to scale,
+    or a layout (with the map's driven routes) that does not refine."""
+    if not drawn_to_scale(navmap):
         return None
     try:
         return refine_layout(navmap).map
@@ -75,7 +80,7 @@ class TranslatorPair:
 
     def twin(self, navmap: NavMap) -> tuple[NavMap, BehavioralGraph] | None:
         """The map's layout twin and its graph (cached), or None."""
-        if not self.layout_twins or navmap.declares_places:
+        if not self.layout_twins or not drawn_to_scale(navmap):  # before hashing the map
             return None
         key = hashlib.blake2b(navmap.model_dump_json().encode(), digest_size=16).hexdigest()
         if key not in self._twins:
