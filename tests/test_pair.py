@@ -72,5 +72,7 @@ def test_a_twin_plan_that_cannot_run_on_the_place_level_map_falls_back(tmp_path:
     assert not any(e.behavior == "oio" for e in floor.edges)  # facing doors: oio on the twin
     across = PlanResult(["oio"], ["K-0", "O-0"], "O-0", 0.0, [], [])
     job = PlanJob(floor, "K-0", "cross to office 0")
-    got = pair._on_place_map(job, across, BehavioralGraph(twin))
+    cached = pair.twin(floor)
+    assert cached is not None and cached.map == twin
+    got = pair._on_place_map(job, across, cached)
     same_plans(got, place.plan(floor, "K-0", "cross to office 0"))

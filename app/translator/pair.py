@@ -20,7 +20,7 @@ from __future__ import annotations
 import hashlib
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from app.graph.behavioral import BehavioralGraph, PlanError, Step
@@ -54,6 +54,15 @@ def layout_twin(navmap: NavMap) -> NavMap | None:
         return None
 
 
+@dataclass(frozen=True)
+class _Twin:
+    """A place-level map's layout twin, with the graphs of both."""
+
+    map: NavMap
+    graph: BehavioralGraph
+    place_graph: BehavioralGraph
+
+
 def _projected(result: PlanResult, twin: BehavioralGraph) -> PlanResult:
     """``result`` of a twin in the place-level map's nodes, alternatives too."""
     return replace(result, path=[twin.place(n) for n in result.path],
@@ -73,19 +82,28 @@ class TranslatorPair:
         self.config: dict[str, Any] = place.config
         self.stored, self.engine = place.stored, place.engine
         self.layout_twins = layout_twins
-        self._twins: OrderedDict[str, tuple[NavMap, BehavioralGraph] | None] = OrderedDict()
+        self._twins: OrderedDict[str, _Twin | None] = OrderedDict()
+        self._keys: dict[int, tuple[NavMap, str]] = {}  # id(map) -> (map, its contents' key)
 
     def for_map(self, navmap: NavMap) -> Translator:
         return self.fine if navmap.declares_places else self.place
 
-    def twin(self, navmap: NavMap) -> tuple[NavMap, BehavioralGraph] | None:
-        """The map's layout twin and its graph (cached), or None."""
+    def twin(self, navmap: NavMap) -> _Twin | None:
+        """The map's layout twin, with the graphs of both maps (cached), or None."""
         if not self.layout_twins or not drawn_to_scale(navmap):  # before hashing the map
             return None
-        key = hashlib.blake2b(navmap.model_dump_json().encode(), digest_size=16).hexdigest()
+        seen = self._keys.get(id(navmap))  # the service hands the same object for one map
+        if seen is not None and seen[0] is navmap:
+            key = seen[1]
+        else:
+            key = hashlib.blake2b(navmap.model_dump_json().encode(), digest_size=16).hexdigest()
+            if len(self._keys) >= TWINS_CACHED:
+                self._keys.clear()
+            self._keys[id(navmap)] = (navmap, key)
         if key not in self._twins:
             fine = layout_twin(navmap)
-            self._twins[key] = (fine, BehavioralGraph(fine)) if fine is not None else None
+            self._twins[key] = _Twin(fine, BehavioralGraph(fine), BehavioralGraph(navmap)) \
+                if fine is not None else None
             while len(self._twins) > TWINS_CACHED:
                 self._twins.popitem(last=False)
         self._twins.move_to_end(key)
@@ -95,11 +113,11 @@ class TranslatorPair:
              ) -> PlanResult:
         return self.plan_batch([PlanJob(navmap, start, instruction, beam_size)])[0]
 
-    def _route(self, job: PlanJob) -> tuple[Translator, PlanJob, BehavioralGraph | None]:
-        """Which model plans ``job``, on which map; the twin's graph when it is a twin."""
+    def _route(self, job: PlanJob) -> tuple[Translator, PlanJob, _Twin | None]:
+        """Which model plans ``job``, on which map; the twin when it is one."""
         twin = self.twin(job.map)
-        if twin is not None and job.start in twin[1]:
-            return self.fine, replace(job, map=twin[0]), twin[1]
+        if twin is not None and job.start in twin.graph:
+            return self.fine, replace(job, map=twin.map), twin
         return self.for_map(job.map), job, None
 
     def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
@@ -116,14 +134,13 @@ class TranslatorPair:
         return [self._on_place_map(job, result, twin) if twin is not None else result
                 for job, result, (_, _, twin) in zip(requests, answers, routed, strict=True)]
 
-    def _on_place_map(self, job: PlanJob, result: PlanResult, twin: BehavioralGraph
-                      ) -> PlanResult:
+    def _on_place_map(self, job: PlanJob, result: PlanResult, twin: _Twin) -> PlanResult:
         """A twin's plan in ``job``'s place-level nodes; if it does not run there, the
         place-level model's plan instead."""
-        projected = _projected(result, twin)
+        projected = _projected(result, twin.graph)
         steps = [Step(b, t) for b, t in zip(projected.behaviors, projected.path[1:], strict=True)]
         try:
-            BehavioralGraph(job.map).execute(job.start, steps)
+            twin.place_graph.execute(job.start, steps)
         except PlanError:
             return self.place.plan(job.map, job.start, job.instruction, beam_size=job.beam_size)
         return projected
@@ -132,3 +149,4 @@ class TranslatorPair:
         self.place.clear_cache()
         self.fine.clear_cache()
         self._twins.clear()
+        self._keys.clear()
