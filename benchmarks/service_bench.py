@@ -205,11 +205,13 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     the median decoding steps of a plan (a fine map's plans take one per position)."""
     import torch
 
-    from app.service.inference import load_translator
+    from app.service.inference import load_translator, resolve_fine_model_dir
     from app.translator.api import PlanJob
 
     torch.set_num_threads(threads)
-    translator = load_translator(directory, Settings().engine)
+    s = Settings()  # the service's defaults: the model for fine maps beside the one given
+    fine = resolve_fine_model_dir(s.fine_model_dir, s.model_store)
+    translator = load_translator(directory, s.engine, fine, layout_twins=s.layout_twins)
     navmap = load_map(maps_dir / f"{MAP_ID}.json")
     steps = [translator.plan(navmap, start, text).decode_steps  # the service's warm pass
              for start, text in pairs]
@@ -226,7 +228,8 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     for _ in range(rounds):
         translator.plan_batch(batch)
     per_s = rounds * 32 / (time.perf_counter() - t0)
-    return lat, per_s, (f"{translator.name}@{translator.version} from {directory.name}; "
+    beside = f", fine maps by {fine.name}" if fine is not None else ""
+    return lat, per_s, (f"{translator.name}@{translator.version} from {directory.name}{beside}; "
                         f"median {statistics.median(steps):g} decoding steps a plan")
 
 
