@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/detours.py                       # model_store/default
     .venv/bin/python benchmarks/detours.py --fine                # model_store/default-fine
     .venv/bin/python benchmarks/detours.py --as-served           # both, as the service pairs them
+    .venv/bin/python benchmarks/detours.py --fine --no-named-goals   # the model's own plans
 
 With ``--fine`` the items with a ``fine_plan`` are planned on the maps' fine-grained twins
 (maps/<id>-fine.json) and judged against that plan. With ``--as-served`` the place-level
@@ -82,10 +83,13 @@ def judge(item: dict[str, str], graph: BehavioralGraph, behaviors: list[str],
 
 
 def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16, *,
-        fine: bool = False, fine_model: Path | None = None) -> list[Outcome]:
-    translator: Translator | TranslatorPair = Translator.load(model)
+        fine: bool = False, fine_model: Path | None = None, named_goals: bool = True
+        ) -> list[Outcome]:
+    translator: Translator | TranslatorPair = Translator.load(model, named_goals=named_goals)
     if fine_model is not None:
-        translator = TranslatorPair(translator, Translator.load(fine_model), layout_twins=True)
+        translator = TranslatorPair(translator, Translator.load(fine_model,
+                                                                named_goals=named_goals),
+                                    layout_twins=True)
     maps: dict[str, NavMap] = {}
     graphs: dict[str, BehavioralGraph] = {}
     suffix = "-fine" if fine else ""
@@ -140,6 +144,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--as-served", action="store_true",
                         help="pair the model with model_store/default-fine's, as the service "
                              "does: maps drawn to scale are planned on their layout twins")
+    parser.add_argument("--named-goals", action=argparse.BooleanOptionalAction, default=True,
+                        help="end plans in the room the last sentence names, as the service "
+                             "does by default (app/translator/goals.py)")
     args = parser.parse_args(argv)
     items = load_set(args.set_path)
     if args.fine:
@@ -149,8 +156,10 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("detours: --as-served plans the place-level maps; leave out --fine")
     fine_model = DEFAULT_FINE_MODEL if args.as_served else None
     began = time.perf_counter()
-    outcomes = run(model, items, args.maps, fine=args.fine, fine_model=fine_model)
+    outcomes = run(model, items, args.maps, fine=args.fine, fine_model=fine_model,
+                   named_goals=args.named_goals)
     shown = f"{model} with {fine_model} for maps drawn to scale" if fine_model else str(model)
+    shown += "" if args.named_goals else " (--no-named-goals)"
     print(report(shown, outcomes, time.perf_counter() - began))
     return 0
 

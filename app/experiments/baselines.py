@@ -26,19 +26,16 @@ example. So two baselines bound what a translator adds:
 from __future__ import annotations
 
 import heapq
-import re
 from collections.abc import Callable, Collection, Mapping, Sequence
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph, Step
 from app.maps.schema import NavMap
+from app.translator.goals import named_room
 from app.translator.metrics import CorpusItem, CorpusScores, score_corpus
 
 __all__ = ["BASELINES", "baseline_table", "named_goal", "score_baseline", "shortest_plan"]
 
-PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "lab": "L"}
-NAMED = re.compile(r"\b(office|room|kitchen|bathroom|lab)\s*-?\s*(?:number\s*)?(\d+)\b",
-                   re.IGNORECASE)
 
 
 def shortest_plan(graph: BehavioralGraph, start: str, goal: str) -> list[Step] | None:
@@ -63,12 +60,9 @@ def shortest_plan(graph: BehavioralGraph, start: str, goal: str) -> list[Step] |
 
 
 def named_goal(instruction: str, graph: BehavioralGraph) -> str | None:
-    """The last place the instruction names that the map holds."""
-    for kind, number in reversed(NAMED.findall(instruction)):
-        node = f"{PREFIX[kind.lower()]}-{int(number)}"
-        if node in graph:
-            return node
-    return None
+    """The last place the instruction names that the map holds
+    (:func:`app.translator.goals.named_room`, over the whole instruction)."""
+    return named_room(instruction, graph)
 
 
 def score_baseline(examples: Sequence[Example], maps: Mapping[str, NavMap],

@@ -59,6 +59,9 @@ class Settings(BaseSettings):
     layout_twins: bool = Field(
         default=True, description="with a model for fine-grained maps: plan a place-level map "
         "drawn to scale (x and y on every node) on the fine map its layout gives")
+    named_goals: bool = Field(
+        default=True, description="end a plan in the room the instruction's last sentence "
+        "names (office 5, Room-8) when a beam of 4 holds such a plan")
     model_store: Path = Field(default=ROOT / "model_store", description="model folders")
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",

@@ -39,6 +39,7 @@ from app.translator.errors import (
     UnknownStart,
 )
 from app.translator.featurizer import _LRU, Featurizer, graph_cache
+from app.translator.goals import honour_named_goals
 from app.translator.models.edge_pointer import DecodingStages, EdgePointerModel, plan_edges
 from app.translator.models.ensemble import EnsembleModel
 from app.translator.plans import (
@@ -102,8 +103,9 @@ class Translator:
     version: str
 
     def __init__(self, model: torch.nn.Module, featurizer: Featurizer, stored: StoredModel,
-                 *, compiled: bool = False):
+                 *, compiled: bool = False, named_goals: bool = True):
         self.model = model.eval()
+        self.named_goals = named_goals  # hold plans to the room the words name (goals.py)
         self.featurizer = featurizer
         self.stored = stored
         self.name = stored.name
@@ -123,11 +125,14 @@ class Translator:
         self.engine = "onnx" if compiled else "torch"
 
     @classmethod
-    def load(cls, directory: str | Path, *, compiled: bool = False) -> Translator:
+    def load(cls, directory: str | Path, *, compiled: bool = False, named_goals: bool = True
+             ) -> Translator:
         """Verify and load a model folder; ``compiled`` runs an edge pointer in ONNX
-        Runtime (:mod:`app.translator.compiled`)."""
+        Runtime (:mod:`app.translator.compiled`); ``named_goals`` ends a plan in the room
+        the instruction's last sentence names where a small beam allows
+        (:mod:`app.translator.goals`)."""
         model, featurizer, stored = load_model(directory)
-        return cls(model, featurizer, stored, compiled=compiled)
+        return cls(model, featurizer, stored, compiled=compiled, named_goals=named_goals)
 
     def clear_cache(self) -> None:
         """Forget every cached graph encoding (keys are map contents, so edits never hit)."""
@@ -138,8 +143,16 @@ class Translator:
         return self.plan_batch([PlanJob(navmap, start, instruction, beam_size)])[0]
 
     def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
-        """Plan every request; requests with the same beam size share one forward pass."""
+        """Plan every request; requests with the same beam size share one forward pass.
+        With ``named_goals``, a plan that misses the room its instruction names is
+        searched again (:func:`app.translator.goals.honour_named_goals`)."""
         check_requests(requests)
+        results = self._searched(requests)
+        if not self.named_goals:
+            return results
+        return honour_named_goals(requests, results, self._searched)
+
+    def _searched(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         out: list[PlanResult | None] = [None] * len(requests)
         for beam in sorted({r.beam_size for r in requests}):
             idx = [i for i, r in enumerate(requests) if r.beam_size == beam]
