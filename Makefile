@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup test lint serve table3 table3-seeds table3-fine ensemble bench clean
+.PHONY: setup test lint serve table3 table3-seeds table3-fine table3-fine-seeds ensemble bench clean
 
 setup: $(STAMP)
 
@@ -52,6 +52,15 @@ FINE := --maps ../shared/data/behavioral-navigation/maps-fine --max-triplets 320
 table3-fine: $(PRETRAINED)
 	$(BIN)/navplan table3 $(FINE)
 	$(BIN)/navplan baselines
+
+# Seeds 1 and 2 on fine maps of the paper's best row, the two ablations and the default's
+# runs (edge-pointer-fine-averaged averages edge-pointer-fine-chained's), both kinds; then
+# the report again, over every record. Resumable, like the rest.
+FINE_SEEDED := --rows ours-mask-ordered --rows ablation --rows ablation-mask \
+	--rows edge-pointer-fine-chained
+table3-fine-seeds: $(PRETRAINED)
+	$(BIN)/navplan table3 $(FINE) $(FINE_SEEDED) --seeds 1 --seeds 2 --out runs/fine/seeds.md
+	$(BIN)/navplan table3 $(FINE) --report-only
 
 # The default model: the full runs the ensemble row joins (seeds 0-2, from make table3 and
 # make table3-seeds) as one ensemble; and the same of their held-out-maps runs, scored on the
