@@ -3,21 +3,25 @@
     .venv/bin/python benchmarks/named_goals.py --model model_store/default-fine \
         --maps ../shared/data/behavioral-navigation/maps-fine
     .venv/bin/python benchmarks/named_goals.py --model model_store/default
-    .venv/bin/python benchmarks/named_goals.py --model FOLDER --data runs/fine/data/heldout \
-        --split heldout --maps runs/fine/data/heldout/maps   # maps the model never saw
+    .venv/bin/python benchmarks/named_goals.py \
+        --model runs/fine/table3/edge-pointer-fine-chained/s1/heldout \
+        --data runs/fine/data/heldout --split heldout   # maps the run never saw
 
 Each example of the split is planned through ``Translator.plan_batch`` twice, with
 ``named_goals`` off (the model's own greedy plans, as Table 3 scores them) and on (the
 service's default, app/translator/goals.py), and scored as Table 3 scores (EM on
 behaviors; GM on the goal's place). The report gives both, how many instructions name a
 room in their last sentence, how many plans missed it and were searched again, how many
-plans changed, and which of those became right or wrong.
+plans changed, and which of those became right or wrong. A finished training run's
+folder is first saved as a model folder (its averaged weights where averaging kept them,
+else its best epoch's; float16, as the model store keeps them) in a temporary folder.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -31,6 +35,18 @@ from app.translator.api import Translator  # noqa: E402
 from app.translator.goals import named_goal  # noqa: E402
 from app.translator.metrics import CorpusItem, score_corpus  # noqa: E402
 from app.translator.plans import PlanJob, PlanResult  # noqa: E402
+from app.translator.store.files import is_model_folder  # noqa: E402
+from app.translator.store.folder import save_model  # noqa: E402
+from app.translator.training.members import load_member  # noqa: E402
+
+
+def model_folder(given: Path, scratch: Path) -> Path:
+    """``given`` if it is a model folder, else the finished run ``given`` saved as one."""
+    if is_model_folder(given):
+        return given
+    m = load_member(given)
+    return save_model(scratch / "model", m.model, m.featurizer, m.model_config,
+                      m.train_config, name=f"{given} ({m.weights})")
 
 
 def plans(translator: Translator, examples: list[Example], maps: dict[str, NavMap],
@@ -61,9 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     examples, maps = load_split(args.data, args.split, maps_dir=args.maps)
     graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
     runs = {}
-    for on in (False, True):
-        translator = Translator.load(args.model, named_goals=on)
-        runs[on] = plans(translator, examples, maps)
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = model_folder(args.model, Path(scratch))
+        for on in (False, True):
+            translator = Translator.load(folder, named_goals=on)
+            runs[on] = plans(translator, examples, maps)
     print(f"model {translator.name}@{translator.version}, {args.split} of {args.data} "
           f"({len(examples)} examples, maps {args.maps or args.data / 'maps'})")
     rows = {on: scored(res, examples, graphs) for on, (res, _) in runs.items()}
