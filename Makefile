@@ -54,12 +54,10 @@ table3-fine: $(PRETRAINED)
 	$(BIN)/navplan baselines
 
 # Seeds 1 and 2 on fine maps of the paper's best row, the two ablations and the default's
-# runs (edge-pointer-fine-averaged averages edge-pointer-fine-chained's), both kinds; then
-# the report again, over every record. Resumable, like the rest.
-FINE_SEEDED := --rows ours-mask-ordered --rows ablation --rows ablation-mask \
-	--rows edge-pointer-fine-chained
+# runs (app/experiments/rows.py, group seeds-fine), both kinds; then the report again,
+# over every record. Resumable, like the rest.
 table3-fine-seeds: $(PRETRAINED)
-	$(BIN)/navplan table3 $(FINE) $(FINE_SEEDED) --seeds 1 --seeds 2 --out runs/fine/seeds.md
+	$(BIN)/navplan table3 $(FINE) --group seeds-fine --seeds 1 --seeds 2 --out runs/fine/seeds.md
 	$(BIN)/navplan table3 $(FINE) --report-only
 
 # The default model: the full runs the ensemble row joins (seeds 0-2, from make table3 and

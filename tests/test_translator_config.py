@@ -120,6 +120,7 @@ def test_the_makefile_names_no_row() -> None:
                    if re.search(rf"(?<![\w-]){re.escape(n)}(?![\w-])", makefile))
     assert named == ["edge-pointer-ensemble"]  # the default model, built by make ensemble
     assert "--group seeds-heldout" in makefile and "--group seeds-full" in makefile
+    assert "--group seeds-fine" in makefile
 
 
 def test_config_round_trip_and_checks() -> None:

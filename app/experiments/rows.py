@@ -185,9 +185,14 @@ GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "navplan": tuple(n for n, r in ROWS.items() if not r.paper and not r.fine_only),
     **{f"seeds-{kind}": tuple(n for n, r in ROWS.items() if kind in r.seed_kinds)
        for kind in KINDS},
+    # Seeds 1 and 2 on fine maps: the paper's best row, the two ablations, and the runs
+    # of the fine-map default (edge-pointer-fine-averaged averages them).
+    "seeds-fine": tuple(n for n in ROWS if n in {
+        "ablation", "ablation-mask", "ours-mask-ordered", "edge-pointer-fine-chained"}),
 })
 """Named sets of rows (``navplan table3 --group``), each in report order; ``seeds-full``
-and ``seeds-heldout`` are the rows whose runs of that kind make table3-seeds repeats."""
+and ``seeds-heldout`` are the rows whose runs of that kind make table3-seeds repeats,
+``seeds-fine`` those make table3-fine-seeds repeats on fine maps, both kinds."""
 
 
 def row(name: str) -> Row:
