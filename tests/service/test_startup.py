@@ -138,3 +138,29 @@ def test_fine_maps_go_to_the_fine_model_the_store_names(make_settings: Callable[
         assert r.status_code == 200, r.text
         want = alone.plan(NavMap.model_validate(doc), "O-1", "go out")
         assert r.json()["behaviors"] == want.behaviors and r.json()["path"] == want.path
+
+
+@pytest.mark.parametrize("named_goals", [True, False])
+def test_named_goals_follow_their_setting(make_settings: Callable[..., Settings],
+                                          tmp_path: Path, named_goals: bool) -> None:
+    """NAVPLAN_NAMED_GOALS reaches the loaded translator: on, a plan ends in the room the
+    last sentence names (the tiny model's beam reaches office 3, tests/test_goals.py);
+    off, the model's own plan answers."""
+    from map_factory import place_level_doc
+    from translator_fixture import save_tiny
+
+    from app.maps.schema import NavMap
+    from app.translator.api import Translator
+
+    model = save_tiny(tmp_path, "edge-pointer")
+    text = "exit to the left. office 3 is on your right"
+    settings = make_settings(model_dir=model, model_store=tmp_path, named_goals=named_goals)
+    with TestClient(create_app(settings)) as c:
+        wait_ready(c)
+        r = c.post("/plan", json={"map": place_level_doc(), "start": "O-1",
+                                  "instruction": text})
+    assert r.status_code == 200, r.text
+    want = Translator.load(model, named_goals=named_goals).plan(
+        NavMap.model_validate(place_level_doc()), "O-1", text)
+    assert (r.json()["goal"] == "O-3") is named_goals and r.json()["path"] == want.path
+    assert any("office 3" in w or "O-3" in w for w in r.json()["warnings"]) is named_goals
