@@ -33,8 +33,7 @@ sys.path.insert(0, str(ROOT))
 from app.data.dataset import format_answer, parse_answer  # noqa: E402
 from app.graph.behavioral import BehavioralGraph, Step  # noqa: E402
 from app.maps import NavMap, load_map  # noqa: E402
-from app.translator.api import Translator  # noqa: E402
-from app.translator.pair import TranslatorPair  # noqa: E402
+from app.service.inference import load_translator  # noqa: E402
 from app.translator.plans import PlanJob  # noqa: E402
 
 DEFAULT_SET = ROOT / "tests" / "detours" / "detours.jsonl"
@@ -85,11 +84,8 @@ def judge(item: dict[str, str], graph: BehavioralGraph, behaviors: list[str],
 def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16, *,
         fine: bool = False, fine_model: Path | None = None, named_goals: bool = True
         ) -> list[Outcome]:
-    translator: Translator | TranslatorPair = Translator.load(model, named_goals=named_goals)
-    if fine_model is not None:
-        translator = TranslatorPair(translator, Translator.load(fine_model,
-                                                                named_goals=named_goals),
-                                    layout_twins=True)
+    translator = load_translator(model, "torch", fine_model, layout_twins=True,
+                                 named_goals=named_goals)  # as the service loads them
     maps: dict[str, NavMap] = {}
     graphs: dict[str, BehavioralGraph] = {}
     suffix = "-fine" if fine else ""

@@ -18,6 +18,7 @@ True
 
 from __future__ import annotations
 
+import hashlib
 import threading
 import weakref
 from collections.abc import Callable
@@ -25,7 +26,7 @@ from typing import TypeVar
 
 from app.maps.schema import NavMap
 
-__all__ = ["map_fingerprint", "routes_fingerprint"]
+__all__ = ["content_fingerprint", "map_fingerprint", "routes_fingerprint"]
 
 T = TypeVar("T")
 
@@ -66,3 +67,10 @@ def map_fingerprint(navmap: NavMap) -> tuple[str, int]:
 def routes_fingerprint(navmap: NavMap) -> int:
     """A hash of the map's driven routes (0 for none)."""
     return hash(tuple(r.plan for r in navmap.routes)) if navmap.routes else 0
+
+
+@_per_object
+def content_fingerprint(navmap: NavMap) -> str:
+    """A digest of everything the map holds, layout and attributes included (what a map
+    derived from its coordinates, such as a layout twin, depends on)."""
+    return hashlib.blake2b(navmap.model_dump_json().encode(), digest_size=16).hexdigest()

@@ -88,11 +88,11 @@ def honour_named_goals(requests: Sequence[PlanJob], results: list[PlanResult],
                                      for i in narrow]) if narrow else [], strict=True))
     out = list(results)
     for i, goal in missed.items():
-        best = _ending_in(goal, wider.get(i, results[i]))
+        source = wider.get(i, results[i])  # the beam searched for a plan ending there
+        best = _ending_in(goal, source)
         if best is None:
             continue
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
-        source = wider.get(i, results[i])
         out[i] = replace(best, warnings=[*source.warnings,
                                          NOTE.format(goal=goal, was=results[i].goal)],
                          alternatives=others[: len(results[i].alternatives)]

@@ -17,13 +17,13 @@ place-level model as before.
 
 from __future__ import annotations
 
-import hashlib
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 from app.graph.behavioral import BehavioralGraph, PlanError, Step
+from app.maps.fingerprints import content_fingerprint
 from app.maps.schema import NavMap
 from app.maps.validate import MapInvalid
 from app.refine.orient import refine_layout
@@ -83,7 +83,6 @@ class TranslatorPair:
         self.stored, self.engine = place.stored, place.engine
         self.layout_twins = layout_twins
         self._twins: OrderedDict[str, _Twin | None] = OrderedDict()
-        self._keys: dict[int, tuple[NavMap, str]] = {}  # id(map) -> (map, its contents' key)
 
     def for_map(self, navmap: NavMap) -> Translator:
         return self.fine if navmap.declares_places else self.place
@@ -92,14 +91,7 @@ class TranslatorPair:
         """The map's layout twin, with the graphs of both maps (cached), or None."""
         if not self.layout_twins or not drawn_to_scale(navmap):  # before hashing the map
             return None
-        seen = self._keys.get(id(navmap))  # the service hands the same object for one map
-        if seen is not None and seen[0] is navmap:
-            key = seen[1]
-        else:
-            key = hashlib.blake2b(navmap.model_dump_json().encode(), digest_size=16).hexdigest()
-            if len(self._keys) >= TWINS_CACHED:
-                self._keys.clear()
-            self._keys[id(navmap)] = (navmap, key)
+        key = content_fingerprint(navmap)  # hashed once per map object
         if key not in self._twins:
             fine = layout_twin(navmap)
             self._twins[key] = _Twin(fine, BehavioralGraph(fine), BehavioralGraph(navmap)) \
@@ -149,4 +141,3 @@ class TranslatorPair:
         self.place.clear_cache()
         self.fine.clear_cache()
         self._twins.clear()
-        self._keys.clear()
