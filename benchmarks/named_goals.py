@@ -35,15 +35,16 @@ from app.translator.api import Translator  # noqa: E402
 from app.translator.goals import named_goal  # noqa: E402
 from app.translator.metrics import CorpusItem, score_corpus  # noqa: E402
 from app.translator.plans import PlanJob, PlanResult  # noqa: E402
-from app.translator.store.files import is_model_folder  # noqa: E402
+from app.translator.store.files import is_model_folder, resolve_model_dir  # noqa: E402
 from app.translator.store.folder import save_model  # noqa: E402
 from app.translator.training.members import load_member  # noqa: E402
 
 
 def model_folder(given: Path, scratch: Path) -> Path:
-    """``given`` if it is a model folder, else the finished run ``given`` saved as one."""
-    if is_model_folder(given):
-        return given
+    """``given`` if it is a model folder (or a pointer file that names one), else the
+    finished run ``given`` saved as one."""
+    if is_model_folder(given) or given.is_file():
+        return resolve_model_dir(given)
     m = load_member(given)
     return save_model(scratch / "model", m.model, m.featurizer, m.model_config,
                       m.train_config, name=f"{given} ({m.weights})")

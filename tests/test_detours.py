@@ -1,5 +1,6 @@
-"""The detour set (tests/detours/detours.jsonl): routes people describe that are not the
-shortest path to their goal. Checks the set itself; no trained model is needed."""
+"""The detour sets (tests/detours/detours.jsonl and detours-unseen.jsonl): routes people
+describe that are not the shortest path to their goal. Checks the sets themselves; no
+trained model is needed."""
 
 from __future__ import annotations
 
@@ -16,17 +17,20 @@ from app.maps import load_map
 
 ROOT = Path(__file__).resolve().parent.parent
 SET = ROOT / "tests" / "detours" / "detours.jsonl"
+UNSEEN = ROOT / "tests" / "detours" / "detours-unseen.jsonl"  # written after the rules of
+# app/translator/goals.py were fixed: no rule was shaped by these
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan"}
 FINE_PLAN = "fine_plan"  # the same route on the map's fine-grained twin, maps/<map>-fine.json
 
 
-def _items() -> list[dict[str, str]]:
-    lines = SET.read_text(encoding="utf-8").splitlines()
+def _items(path: Path) -> list[dict[str, str]]:
+    lines = path.read_text(encoding="utf-8").splitlines()
     return [json.loads(line) for line in lines if line.strip()]
 
 
-ITEMS = _items()
+MAIN = _items(SET)
+ITEMS = MAIN + _items(UNSEEN)
 GRAPHS: dict[str, BehavioralGraph] = {}
 
 
@@ -48,11 +52,11 @@ def _ids() -> list[str]:
 
 
 def test_set_size_and_spread() -> None:
-    assert len(ITEMS) >= 40
-    maps = Counter(item["map"] for item in ITEMS)
+    assert len(MAIN) >= 40 and len(ITEMS) - len(MAIN) >= 15
+    maps = Counter(item["map"] for item in MAIN)
     for place_level in ("lab-wing", "office-floor", "two-corridors"):
         assert maps[place_level] >= 10, maps
-    starts = {(item["map"], item["start"]) for item in ITEMS}
+    starts = {(item["map"], item["start"]) for item in MAIN}
     assert len(starts) >= 30
 
 

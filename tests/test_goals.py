@@ -10,10 +10,12 @@ from translator_fixture import fixture_map, save_tiny
 
 from app.translator.api import PlanJob, Translator
 from app.translator.goals import (
-    RERANK_BEAM,
+    RERANK_BEAMS,
+    Named,
     honour_named_goals,
     last_sentence,
     named_goal,
+    named_visits,
 )
 from app.translator.plans import PlanResult
 
@@ -50,7 +52,7 @@ def test_a_missed_named_room_takes_the_likeliest_beam_plan_ending_there() -> Non
             _job("go right")]
     plain = [_result("O-2", -0.1), _result("O-2", -0.2), _result("R-1", -0.3)]
     out = honour_named_goals(jobs, plain, replan)
-    assert [len(a) for a in asked] == [1] and asked[0][0].beam_size == RERANK_BEAM
+    assert [len(a) for a in asked] == [1] and asked[0][0].beam_size == RERANK_BEAMS[0]
     assert out[0].goal == "O-3" and out[0].score == -3.0 and out[0].alternatives == []
     assert out[0].warnings[0] == "w" and "O-3" in out[0].warnings[1]
     assert out[1:] == plain[1:]  # already in the named room; no room named
@@ -67,30 +69,93 @@ def test_a_wide_beam_is_searched_in_its_own_alternatives() -> None:
         raise AssertionError("a beam of its own needs no second search")
 
     first = _result("O-2", -0.1, _result("O-3", -1.0), _result("R-1", -2.0))
-    out = honour_named_goals([_job("enter office 3", beam=RERANK_BEAM)], [first], replan)
+    out = honour_named_goals([_job("enter office 3", beam=RERANK_BEAMS[-1])], [first], replan)
     assert out[0].goal == "O-3"
     assert [a.goal for a in out[0].alternatives] == ["O-2", "R-1"]
 
 
-# With the tiny untrained model's weights (seed 0): from O-1 the fourth plan of the beam
-# ends in office 3, and no plan of it ends in office 2; the kitchen is not named by number.
-@pytest.mark.parametrize(("text", "replaced"), [
-    ("exit to the left. office 3 is on your right", True),
-    ("exit to the left. office 2 is on your right", False),
-    ("leave and go into the kitchen on the left", False)])
-def test_the_translator_ends_where_its_beam_can_reach_the_named_room(
-        tmp_path: Path, text: str, replaced: bool) -> None:
+def test_the_rooms_named_on_the_way_leave_out_those_passed() -> None:
+    nodes = {"O-1", "O-2", "O-3", "R-1", "R-2", "K-1"}
+    assert named_visits("Exit office 1, stop at room 1 first, then go to office 3",
+                        nodes) == ["O-1", "R-1", "O-3"]
+    assert named_visits("walk past office 2, room 2 and office 3, into room 1",
+                        nodes) == ["R-1"]  # a list after "past" is passed to its end
+    assert named_visits("directly across from office 2 is office 3", nodes) == ["O-3"]
+    assert named_visits("go straight across into room 1. Leave room 1 and enter office 9",
+                        nodes) == ["R-1"]  # once for a room named twice; office 9 is not here
+    assert named_visits("go into the kitchen", nodes) == []
+
+
+def _plan(path: list[str], score: float, *alternatives: PlanResult) -> PlanResult:
+    return PlanResult(behaviors=["b"] * (len(path) - 1), path=path, goal=path[-1],
+                      score=score, triplets=[], attention=[], alternatives=list(alternatives))
+
+
+def test_a_plan_that_skips_a_named_stop_takes_the_likeliest_beam_plan_that_makes_it() -> None:
+    text = "leave office 1, stop at room 1 first, then go into office 3"
+    held = Named.of(_job(text))
+    assert held == Named("O-3", ("O-1", "R-1", "O-3"))
+    direct = _plan(["O-1", "C-1", "O-3"], -0.1)
+    wrong_order = _plan(["O-1", "C-1", "O-3", "C-1", "R-1"], -1.0)  # ends elsewhere
+    by_room = _plan(["O-1", "C-1", "R-1", "C-1", "O-3"], -2.0)
+    out = honour_named_goals([_job(text)], [direct],
+                             lambda jobs: [_plan(direct.path, -0.1, wrong_order, by_room)])
+    assert out[0].path == by_room.path
+    assert out[0].warnings == ["goes by way of R-1, as the instruction names; the model's "
+                               "likeliest plan ended in O-3"]
+
+
+def test_a_wider_beam_is_searched_only_for_the_names_a_narrower_one_could_not_meet() -> None:
+    widths: list[int] = []
+    text = "leave office 1, stop at room 1 first, then go into office 3"
+
+    def replan(jobs: list[PlanJob]) -> list[PlanResult]:
+        widths.append(jobs[0].beam_size)
+        ends_right = _plan(["O-1", "C-1", "O-3"], -0.5)
+        if jobs[0].beam_size < RERANK_BEAMS[-1]:
+            return [_plan(["O-1", "C-1", "O-2"], -0.1, ends_right)]
+        return [_plan(["O-1", "C-1", "O-2"], -0.1, ends_right,
+                      _plan(["O-1", "C-1", "R-1", "C-1", "O-3"], -3.0))]
+
+    out = honour_named_goals([_job(text)], [_plan(["O-1", "C-1", "O-2"], -0.1)], replan)
+    assert widths == list(RERANK_BEAMS) and out[0].path[2] == "R-1"
+    # no beam makes the stop: the plan that at least ends in the named goal stands
+    out = honour_named_goals([_job(text)], [_plan(["O-1", "C-1", "O-2"], -0.1)],
+                             lambda jobs: [_plan(["O-1", "C-1", "O-2"], -0.1,
+                                                 _plan(["O-1", "C-1", "O-3"], -0.5))])
+    assert out[0].path == ["O-1", "C-1", "O-3"] and out[0].warnings[-1].startswith("ends in")
+    # ... and a plan that already ends there stays the model's
+    mine = _plan(["O-1", "C-1", "O-3"], -0.1)
+    assert honour_named_goals([_job(text)], [mine], lambda jobs: [mine])[0] is mine
+
+
+# With the tiny untrained model's weights (seed 0), from O-1: a beam of 4 has a plan that
+# ends in office 3, only a beam of 16 one that ends in office 2, neither one that ends in
+# room 1; the kitchen is not named by number.
+@pytest.mark.parametrize(("text", "beam"), [
+    ("exit to the left. office 3 is on your right", 4),
+    ("exit to the left. office 2 is on your right", 16),
+    ("exit to the left. room 1 is on your right", None),
+    ("leave and go into the kitchen on the left", None)])
+def test_the_translator_ends_where_its_beams_can_reach_the_named_room(
+        tmp_path: Path, text: str, beam: int | None) -> None:
     folder = save_tiny(tmp_path, "edge-pointer")
     plain, named = Translator.load(folder, named_goals=False), Translator.load(folder)
     navmap = fixture_map()
     goal = named_goal(text, {n.id for n in navmap.nodes})
     greedy = plain.plan(navmap, "O-1", text)
-    wide = plain.plan(navmap, "O-1", text, beam_size=RERANK_BEAM)
-    reachable = [c for c in (wide, *wide.alternatives) if c.goal == goal]
+
+    def ending_there(width: int) -> list[PlanResult]:
+        wide = plain.plan(navmap, "O-1", text, beam_size=width)
+        return [c for c in (wide, *wide.alternatives) if c.goal == goal]
+
+    reached = {width: ending_there(width) for width in RERANK_BEAMS}
+    assert greedy.goal != goal
+    assert next((w for w in RERANK_BEAMS if reached[w]), None) == beam
     got = named.plan(navmap, "O-1", text)
-    assert greedy.goal != goal and bool(reachable) is replaced
-    if replaced:
-        assert (got.behaviors, got.path) == (reachable[0].behaviors, reachable[0].path)
+    if beam is not None:
+        assert (got.behaviors, got.path) == (reached[beam][0].behaviors,
+                                             reached[beam][0].path)
         assert got.goal == goal and got.warnings[-1].startswith(f"ends in {goal}")
     else:
         assert (got.behaviors, got.path, got.warnings) == (

@@ -1,11 +1,19 @@
 """Rooms an instruction names, and plans that end in the room it names.
 
-People often name where they want to go ("... and enter office 11 on your right"). A
-model that reads the words may still end in the door before it. With *named goals*, a
-plan whose goal is not the room the instruction's last sentence names by type and number
-gives way to the likeliest plan of a small beam that ends there; when no plan of the
-beam does, the model's plan stands. The route stays the model's (a detour stays a
-detour): only its end is held to the name.
+People often name where they want to go ("... and enter office 11 on your right"), and
+on a detour the rooms they want to stop at on the way ("stop at room 0 first, then ...").
+A model that reads the words may still end in the door before it, or skip the stop. With
+*named goals*, a plan is held to what the instruction names by type and number:
+
+* its goal is the room the last sentence names (:func:`named_goal`);
+* it enters or leaves the rooms the instruction names on the way, in the order named,
+  leaving out those it names as passed ("walk past office 5", "across from room 2")
+  (:func:`named_visits`).
+
+A plan that misses either gives way to the likeliest plan of a beam that meets both, or
+failing that to the likeliest that ends in the named goal; when no plan of the beam
+does, the model's plan stands. The route stays the model's: a beam plan is held to
+names, never built from them.
 
 >>> named_room("pass office 1 and go into room 1", {"O-1", "R-1"})
 'R-1'
@@ -20,27 +28,85 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Container, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["RERANK_BEAM", "honour_named_goals", "last_sentence", "named_goal", "named_room"]
+__all__ = ["RERANK_BEAMS", "Named", "honour_named_goals", "last_sentence", "named_goal",
+           "mentions", "named_room", "named_visits", "visits_in_order"]
 
 PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "lab": "L"}
 NAMED = re.compile(r"\b(office|room|kitchen|bathroom|lab)\s*-?\s*(?:number\s*)?(\d+)\b",
                    re.IGNORECASE)
+PASSING = re.compile(r"\b(?:past|pass|passes|passed|passing|opposite|beyond|beside|by"
+                     r"|across\s+from|next\s+to)\b")
+LEAVING = re.compile(r"\b(?:exit|exits|exiting|leave|leaves|leaving|out\s+of|from)\b")
+ENTERING = re.compile(r"\b(?:into|enter|in|to|at|reach)\s*$")
+LIST_GAP = re.compile(r"^[\s,]*(?:(?:and|or)\s+)?(?:the\s+)?$")  # "office 2, office 9 and"
 SENTENCE_END = re.compile(r"[.!?;]+(?:\s+|$)")
-RERANK_BEAM = 4  # the beam a greedy plan is re-planned with when it misses the named room
+RERANK_BEAMS = (4, 16)  # the beams a plan that misses the names is searched again with
+
+
+def mentions(text: str) -> list[tuple[str, str]]:
+    """Each room ``text`` names by type and number ("office 5", "Room-8"), in order, as
+    (node id, how): ``"passed"`` after a passing word ("walk past", "across from", among
+    the three words before the name, and the rest of a list that follows one), ``"left"``
+    after a word of leaving ("exit", "out of", "from"), else ``"entered"``; a name just
+    after "into", "enter", "to", "at", "in" or "reach" is always entered.
+
+    >>> mentions("Exit office 1, walk past office 2, room 3 and go into Room-1")
+    [('O-1', 'left'), ('O-2', 'passed'), ('R-3', 'passed'), ('R-1', 'entered')]
+    >>> mentions("go straight across into lab 3")
+    [('L-3', 'entered')]
+    """
+    out: list[tuple[str, str]] = []
+    how, end, low = "entered", 0, text.lower()
+    for m in NAMED.finditer(text):
+        gap = low[end:m.start()]
+        window = " ".join(gap.split()[-3:])
+        if ENTERING.search(window):
+            how = "entered"
+        elif PASSING.search(window):
+            how = "passed"
+        elif LEAVING.search(window):
+            how = "left"
+        elif not (how == "passed" and LIST_GAP.match(gap)):
+            how = "entered"
+        end = m.end()
+        out.append((f"{PREFIX[m.group(1).lower()]}-{int(m.group(2))}", how))
+    return out
 
 
 def named_room(text: str, nodes: Container[str]) -> str | None:
-    """The last room ``text`` names by type and number ("office 5", "Room-8") that
-    ``nodes`` holds."""
-    for kind, number in reversed(NAMED.findall(text)):
-        node = f"{PREFIX[kind.lower()]}-{int(number)}"
-        if node in nodes:
-            return node
-    return None
+    """The last room ``text`` names as entered (:func:`mentions`) that ``nodes`` holds."""
+    return next((node for node, how in reversed(mentions(text))
+                 if how == "entered" and node in nodes), None)
+
+
+def named_visits(text: str, nodes: Container[str]) -> list[str]:
+    """The rooms ``text`` names as entered or left (not passed, :func:`mentions`) that
+    ``nodes`` holds, in the order named, a room named twice in a row once.
+
+    >>> named_visits("Exit office 1, walk past office 2, room 3 and go into room 1. "
+    ...              "Leave room 1 and enter office 9", {"O-1", "O-2", "R-1", "R-3"})
+    ['O-1', 'R-1']
+    """
+    out: list[str] = []
+    for node, how in mentions(text):
+        if how != "passed" and node in nodes and (not out or out[-1] != node):
+            out.append(node)
+    return out
+
+
+def visits_in_order(visits: Sequence[str], path: Sequence[str]) -> bool:
+    """Whether ``path`` holds ``visits`` in their order (others may come between).
+
+    >>> visits_in_order(["O-1", "R-1"], ["O-1", "C-0", "R-1"]), visits_in_order(
+    ...     ["R-1", "O-1"], ["O-1", "C-0", "R-1"])
+    (True, False)
+    """
+    rest = iter(path)
+    return all(any(n == v for n in rest) for v in visits)
 
 
 def last_sentence(text: str) -> str:
@@ -58,43 +124,81 @@ def named_goal(instruction: str, nodes: Container[str]) -> str | None:
     return named_room(last_sentence(instruction), nodes)
 
 
-def _goal_of(job: PlanJob) -> str | None:
-    text = last_sentence(job.instruction)
-    if NAMED.search(text) is None:  # most instructions: no set of node ids to build
-        return None
-    return named_room(text, {n.id for n in job.map.nodes})
+@dataclass(frozen=True)
+class Named:
+    """What an instruction names that a plan is held to: the goal its last sentence names
+    (or None) and the rooms it names on the way, in order."""
+
+    goal: str | None
+    visits: tuple[str, ...] = ()
+
+    @classmethod
+    def of(cls, job: PlanJob) -> Named | None:
+        """What ``job``'s instruction names on its map, or None when it names nothing."""
+        if NAMED.search(job.instruction) is None:  # most instructions: no node ids to build
+            return None
+        nodes = {n.id for n in job.map.nodes}
+        named = cls(named_room(last_sentence(job.instruction), nodes),
+                    tuple(named_visits(job.instruction, nodes)))
+        return named if named.goal is not None or named.visits else None
+
+    def met_by(self, plan: PlanResult) -> bool:
+        return ((self.goal is None or plan.goal == self.goal)
+                and visits_in_order(self.visits, plan.path))
+
+    def note(self, was: PlanResult) -> str:
+        """The warning of a plan held to these names in place of ``was``."""
+        held = []
+        via = [v for v in self.visits if v not in (was.path[0], self.goal)]
+        if via and not visits_in_order(self.visits, was.path):
+            held.append(f"goes by way of {', '.join(via)}, as the instruction names")
+        if self.goal is not None and was.goal != self.goal:
+            held.append(f"ends in {self.goal}, the room the instruction's last sentence "
+                        "names")
+        return "; ".join([*held, f"the model's likeliest plan ended in {was.goal}"])
 
 
-NOTE = ("ends in {goal}, the room the instruction's last sentence names; the model's "
-        "likeliest plan ended in {was}")
-
-
-def _ending_in(goal: str, result: PlanResult) -> PlanResult | None:
-    """The likeliest of ``result`` and its alternatives that ends in ``goal``."""
-    return next((c for c in (result, *result.alternatives) if c.goal == goal), None)
+def _held(named: Named, candidates: Sequence[PlanResult]) -> tuple[Named, PlanResult] | None:
+    """The likeliest candidate that meets ``named``, else the likeliest that ends in its
+    goal (with the names it was held to), else None."""
+    for held in (named, Named(named.goal)):
+        if held.goal is None and not held.visits:
+            return None
+        best = next((c for c in candidates if held.met_by(c)), None)
+        if best is not None:
+            return held, best
+    return None
 
 
 def honour_named_goals(requests: Sequence[PlanJob], results: list[PlanResult],
                        replan: Callable[[list[PlanJob]], list[PlanResult]]
                        ) -> list[PlanResult]:
-    """``results`` with each plan that misses its instruction's named room replaced by the
-    likeliest beam plan that ends there. A request of beam 1 is planned again by
-    ``replan`` with :data:`RERANK_BEAM` (and still answers one plan); a larger beam's own
-    alternatives are searched."""
-    missed = {i: goal for i, (job, res) in enumerate(zip(requests, results, strict=True))
-              if (goal := _goal_of(job)) is not None and res.goal != goal}
-    narrow = [i for i in missed if requests[i].beam_size < RERANK_BEAM]
-    wider = dict(zip(narrow, replan([replace(requests[i], beam_size=RERANK_BEAM)
-                                     for i in narrow]) if narrow else [], strict=True))
+    """``results`` with each plan that misses what its instruction names (:class:`Named`)
+    replaced by the likeliest beam plan that meets it. The beams of :data:`RERANK_BEAMS`
+    are tried in turn, each only for the plans the narrower one could not hold to all
+    the names: a request of a narrower beam is planned again by ``replan`` with it (and
+    still answers as many plans as it asked for); a wider beam's own alternatives are
+    searched."""
+    pending = {i: named for i, (job, res) in enumerate(zip(requests, results, strict=True))
+               if (named := Named.of(job)) is not None and not named.met_by(res)}
+    found: dict[int, tuple[Named, PlanResult, PlanResult]] = {}  # held, plan, its beam
+    for beam in RERANK_BEAMS:
+        narrow = [i for i in pending if requests[i].beam_size < beam]
+        wider = dict(zip(narrow, replan([replace(requests[i], beam_size=beam)
+                                         for i in narrow]) if narrow else [], strict=True))
+        for i, named in list(pending.items()):
+            source = wider.get(i, results[i])
+            hit = _held(named, (source, *source.alternatives))
+            if hit is not None and (i not in found or hit[0] == named):
+                found[i] = (hit[0], hit[1], source)
+            if hit is not None and hit[0] == named:
+                del pending[i]
     out = list(results)
-    for i, goal in missed.items():
-        source = wider.get(i, results[i])  # the beam searched for a plan ending there
-        best = _ending_in(goal, source)
-        if best is None:
+    for i, (held, best, source) in found.items():
+        if held.met_by(results[i]):  # the model's plan already meets what could be held
             continue
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
-        out[i] = replace(best, warnings=[*source.warnings,
-                                         NOTE.format(goal=goal, was=results[i].goal)],
+        out[i] = replace(best, warnings=[*source.warnings, held.note(results[i])],
                          alternatives=others[: len(results[i].alternatives)]
                          if requests[i].beam_size > 1 else [])
     return out
