@@ -60,8 +60,9 @@ class Settings(BaseSettings):
         default=True, description="with a model for fine-grained maps: plan a place-level map "
         "drawn to scale (x and y on every node) on the fine map its layout gives")
     named_goals: bool = Field(
-        default=True, description="end a plan in the room the instruction's last sentence "
-        "names (office 5, Room-8) when a beam of 4 holds such a plan")
+        default=True, description="hold a plan to the rooms the instruction names (office 5, "
+        "Room-8): its goal in the last sentence, its stops on the way in order, when a beam "
+        "of 4 or 16 holds such a plan")
     model_store: Path = Field(default=ROOT / "model_store", description="model folders")
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",
