@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         s = score_corpus(items)
         print(f"named goals {'on ' if on else 'off'}: EM {s.em:.2f}  F1 {s.f1:.2f}  "
               f"ED {s.ed:.3f}  GM {s.gm:.2f}  ({runs[on][1]:.1f} s)")
-    named = [named_goal(e.instruction, graphs[e.map_id]) for e in examples]
+    named = [named_goal(e.instruction, {n.id for n in maps[e.map_id].nodes}) for e in examples]
     missed = sum(g is not None and r.goal != g for g, r in zip(named, runs[False][0],
                                                                strict=True))
     changed = [i for i, (a, b) in enumerate(zip(*(runs[o][0] for o in (False, True)),

@@ -23,7 +23,9 @@ NODES = {"O-1", "O-2", "O-3", "R-1", "K-1"}
 
 
 def test_only_the_last_sentence_names_the_goal() -> None:
-    assert named_goal("Walk past office 2. Enter the kitchen on your left.", NODES) is None
+    assert named_goal("Walk past office 2. Enter the lounge on your left.", NODES) is None
+    assert named_goal("Walk past office 2. Enter the kitchen on your left.", NODES) == "K-1"
+    assert named_goal("Walk past the kitchen. Enter a room on your left.", NODES) is None
     assert named_goal("Walk past office 2. Enter office 3 on your left.", NODES) == "O-3"
     assert named_goal("Leave! Room-1 is the first door", NODES) == "R-1"
     assert named_goal("Enter office 9 on the left.", NODES) is None  # not on the map
@@ -83,7 +85,8 @@ def test_the_rooms_named_on_the_way_leave_out_those_passed() -> None:
     assert named_visits("directly across from office 2 is office 3", nodes) == ["O-3"]
     assert named_visits("go straight across into room 1. Leave room 1 and enter office 9",
                         nodes) == ["R-1"]  # once for a room named twice; office 9 is not here
-    assert named_visits("go into the kitchen", nodes) == []
+    assert named_visits("go into the kitchen, then exit the room into the lab", nodes) == [
+        "K-1"]  # the map's one kitchen; "the room" is no name, and it has no lab
 
 
 def _plan(path: list[str], score: float, *alternatives: PlanResult) -> PlanResult:
@@ -131,7 +134,7 @@ def test_a_wider_beam_is_searched_only_for_the_names_a_narrower_one_could_not_me
 
 # With the tiny untrained model's weights (seed 0), from O-1: a beam of 4 has a plan that
 # ends in office 3, only a beam of 16 one that ends in office 2, neither one that ends in
-# room 1; the kitchen is not named by number.
+# room 1 or in the kitchen (the map's one kitchen, named by type alone).
 @pytest.mark.parametrize(("text", "beam"), [
     ("exit to the left. office 3 is on your right", 4),
     ("exit to the left. office 2 is on your right", 16),

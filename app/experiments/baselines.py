@@ -62,7 +62,7 @@ def shortest_plan(graph: BehavioralGraph, start: str, goal: str) -> list[Step] |
 def named_goal(instruction: str, graph: BehavioralGraph) -> str | None:
     """The last place the instruction names that the map holds
     (:func:`app.translator.goals.named_room`, over the whole instruction)."""
-    return named_room(instruction, graph)
+    return named_room(instruction, {n.id for n in graph.map.nodes})
 
 
 def score_baseline(examples: Sequence[Example], maps: Mapping[str, NavMap],

@@ -3,7 +3,8 @@
 People often name where they want to go ("... and enter office 11 on your right"), and
 on a detour the rooms they want to stop at on the way ("stop at room 0 first, then ...").
 A model that reads the words may still end in the door before it, or skip the stop. With
-*named goals*, a plan is held to what the instruction names by type and number:
+*named goals*, a plan is held to the rooms the instruction names by type and number (or
+by type alone, where the map has one room of the type: "the kitchen"):
 
 * its goal is the room the last sentence names (:func:`named_goal`);
 * it enters or leaves the rooms the instruction names on the way, in the order named,
@@ -19,7 +20,9 @@ names, never built from them.
 'R-1'
 >>> named_room("go into room 1, not room 7", {"R-1"})  # room 7 is not on the map
 'R-1'
->>> named_goal("Leave Office-2. Then enter the kitchen.", {"O-2", "K-0"})  # names no room
+>>> named_goal("Leave Office-2. Then enter the kitchen.", {"O-2", "K-0"})  # its one kitchen
+'K-0'
+>>> named_goal("Leave Office-2. Then enter a room.", {"O-2", "R-0"})  # names no room
 >>> named_goal("Leave the lab. Office-5 is the second door on the left.", {"O-5"})
 'O-5'
 """
@@ -27,17 +30,20 @@ names, never built from them.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Container, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, replace
 
 from app.translator.plans import PlanJob, PlanResult
 
 __all__ = ["RERANK_BEAMS", "Named", "honour_named_goals", "last_sentence", "named_goal",
-           "mentions", "named_room", "named_visits", "visits_in_order"]
+           "mentions", "named_room", "resolve", "named_visits", "visits_in_order"]
 
-PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "lab": "L"}
-NAMED = re.compile(r"\b(office|room|kitchen|bathroom|lab)\s*-?\s*(?:number\s*)?(\d+)\b",
-                   re.IGNORECASE)
+PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "restroom": "B",
+          "lab": "L"}
+NAMED = re.compile(r"\b(office|room|kitchen|bathroom|restroom|lab)s?"
+                   r"(?:\s*-?\s*(?:number\s*)?(\d+))?\b", re.IGNORECASE)
+BY_TYPE = ("kitchen", "bathroom", "restroom", "lab")  # a name of these without a number is
+# a room where the map has one of its type ("the kitchen"); "the room", "an office" are not
 PASSING = re.compile(r"\b(?:past|pass|passes|passed|passing|opposite|beyond|beside|by"
                      r"|across\s+from|next\s+to)\b")
 LEAVING = re.compile(r"\b(?:exit|exits|exiting|leave|leaves|leaving|out\s+of|from)\b")
@@ -48,20 +54,26 @@ RERANK_BEAMS = (4, 16)  # the beams a plan that misses the names is searched aga
 
 
 def mentions(text: str) -> list[tuple[str, str]]:
-    """Each room ``text`` names by type and number ("office 5", "Room-8"), in order, as
-    (node id, how): ``"passed"`` after a passing word ("walk past", "across from", among
-    the three words before the name, and the rest of a list that follows one), ``"left"``
+    """Each room ``text`` names, in order, as (room, how). The room is a node id for a
+    name with a number ("office 5", "Room-8" give ``O-5``, ``R-8``), else the prefix of
+    its type for a kitchen, bathroom or lab named alone ("the kitchen" gives ``K``), which
+    :func:`resolve` finds on a map. How: ``"passed"`` after a passing word ("walk past",
+    "across from", among the three words before the name, and the rest of a list that
+    follows one), ``"left"``
     after a word of leaving ("exit", "out of", "from"), else ``"entered"``; a name just
     after "into", "enter", "to", "at", "in" or "reach" is always entered.
 
     >>> mentions("Exit office 1, walk past office 2, room 3 and go into Room-1")
     [('O-1', 'left'), ('O-2', 'passed'), ('R-3', 'passed'), ('R-1', 'entered')]
-    >>> mentions("go straight across into lab 3")
-    [('L-3', 'entered')]
+    >>> mentions("go straight across into lab 3, then leave the kitchen for an office")
+    [('L-3', 'entered'), ('K', 'left')]
     """
     out: list[tuple[str, str]] = []
     how, end, low = "entered", 0, text.lower()
     for m in NAMED.finditer(text):
+        kind, number = m.group(1).lower(), m.group(2)
+        if number is None and kind not in BY_TYPE:
+            continue
         gap = low[end:m.start()]
         window = " ".join(gap.split()[-3:])
         if ENTERING.search(window):
@@ -73,17 +85,44 @@ def mentions(text: str) -> list[tuple[str, str]]:
         elif not (how == "passed" and LIST_GAP.match(gap)):
             how = "entered"
         end = m.end()
-        out.append((f"{PREFIX[m.group(1).lower()]}-{int(m.group(2))}", how))
+        out.append((PREFIX[kind] + (f"-{int(number)}" if number is not None else ""), how))
     return out
 
 
-def named_room(text: str, nodes: Container[str]) -> str | None:
-    """The last room ``text`` names as entered (:func:`mentions`) that ``nodes`` holds."""
-    return next((node for node, how in reversed(mentions(text))
-                 if how == "entered" and node in nodes), None)
+def resolve(room: str, nodes: Collection[str]) -> str | None:
+    """The node of ``nodes`` that a room of :func:`mentions` is: the id itself if the map
+    has it, for a type alone the one room of that type the map has, else None.
+
+    >>> resolve("K", {"K-1", "O-1"}), resolve("O", {"O-1"}), resolve("B", {"B-1", "B-2"})
+    ('K-1', None, None)
+    """
+    if "-" in room:
+        return room if room in nodes else None
+    if room not in {PREFIX[k] for k in BY_TYPE}:
+        return None
+    of_type = [n for n in nodes if n.startswith(room + "-")]
+    return of_type[0] if len(of_type) == 1 else None
 
 
-def named_visits(text: str, nodes: Container[str]) -> list[str]:
+def named_room(text: str, nodes: Collection[str]) -> str | None:
+    """The last room ``text`` names as entered (:func:`mentions`) that ``nodes`` holds; a
+    name by number the map lacks is skipped, but a type the map has several rooms of
+    ("the bathroom") leaves the room unknown (None).
+
+    >>> named_room("go into the kitchen, then the bathroom", {"K-1", "B-1", "B-2"})
+    """
+    for room, how in reversed(mentions(text)):
+        if how != "entered":
+            continue
+        node = resolve(room, nodes)
+        if node is not None:
+            return node
+        if "-" not in room and any(n.startswith(room + "-") for n in nodes):
+            return None
+    return None
+
+
+def named_visits(text: str, nodes: Collection[str]) -> list[str]:
     """The rooms ``text`` names as entered or left (not passed, :func:`mentions`) that
     ``nodes`` holds, in the order named, a room named twice in a row once.
 
@@ -92,8 +131,9 @@ def named_visits(text: str, nodes: Container[str]) -> list[str]:
     ['O-1', 'R-1']
     """
     out: list[str] = []
-    for node, how in mentions(text):
-        if how != "passed" and node in nodes and (not out or out[-1] != node):
+    for room, how in mentions(text):
+        node = resolve(room, nodes) if how != "passed" else None
+        if node is not None and (not out or out[-1] != node):
             out.append(node)
     return out
 
@@ -119,7 +159,7 @@ def last_sentence(text: str) -> str:
     return next((p for p in reversed(parts) if p), "")
 
 
-def named_goal(instruction: str, nodes: Container[str]) -> str | None:
+def named_goal(instruction: str, nodes: Collection[str]) -> str | None:
     """The room the instruction's last sentence names that the map holds, or None."""
     return named_room(last_sentence(instruction), nodes)
 
