@@ -1,5 +1,5 @@
-"""The detour sets (tests/detours/detours.jsonl and detours-unseen.jsonl): routes people
-describe that are not the shortest path to their goal. Checks the sets themselves; no
+"""The detour sets (tests/detours/detours.jsonl, detours-unseen.jsonl, detours-third.jsonl):
+routes people describe that are not the shortest path to their goal. Checks the sets themselves; no
 trained model is needed."""
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ from app.maps import load_map
 ROOT = Path(__file__).resolve().parent.parent
 SET = ROOT / "tests" / "detours" / "detours.jsonl"
 UNSEEN = ROOT / "tests" / "detours" / "detours-unseen.jsonl"  # written after the rules of
-# app/translator/goals.py were fixed: no rule was shaped by these
+# app/translator/goals.py for stops on the way were fixed
+THIRD = ROOT / "tests" / "detours" / "detours-third.jsonl"  # after every rule there was fixed
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan"}
 FINE_PLAN = "fine_plan"  # the same route on the map's fine-grained twin, maps/<map>-fine.json
@@ -30,7 +31,7 @@ def _items(path: Path) -> list[dict[str, str]]:
 
 
 MAIN = _items(SET)
-ITEMS = MAIN + _items(UNSEEN)
+ITEMS = MAIN + _items(UNSEEN) + _items(THIRD)
 GRAPHS: dict[str, BehavioralGraph] = {}
 
 
@@ -52,7 +53,7 @@ def _ids() -> list[str]:
 
 
 def test_set_size_and_spread() -> None:
-    assert len(MAIN) >= 40 and len(ITEMS) - len(MAIN) >= 15
+    assert len(MAIN) >= 40 and len(ITEMS) - len(MAIN) >= 21
     maps = Counter(item["map"] for item in MAIN)
     for place_level in ("lab-wing", "office-floor", "two-corridors"):
         assert maps[place_level] >= 10, maps
