@@ -1,4 +1,4 @@
-"""Rooms an instruction names, and plans that end in the room it names.
+"""Rooms an instruction names, and plans held to them.
 
 People often name where they want to go ("... and enter office 11 on your right"), and
 on a detour the rooms they want to stop at on the way ("stop at room 0 first, then ...").
@@ -59,9 +59,9 @@ def mentions(text: str) -> list[tuple[str, str]]:
     its type for a kitchen, bathroom or lab named alone ("the kitchen" gives ``K``), which
     :func:`resolve` finds on a map. How: ``"passed"`` after a passing word ("walk past",
     "across from", among the three words before the name, and the rest of a list that
-    follows one), ``"left"``
-    after a word of leaving ("exit", "out of", "from"), else ``"entered"``; a name just
-    after "into", "enter", "to", "at", "in" or "reach" is always entered.
+    follows one), ``"left"`` after a word of leaving ("exit", "out of", "from"), else
+    ``"entered"``; a name just after "into", "enter", "to", "at", "in" or "reach" is
+    always entered.
 
     >>> mentions("Exit office 1, walk past office 2, room 3 and go into Room-1")
     [('O-1', 'left'), ('O-2', 'passed'), ('R-3', 'passed'), ('R-1', 'entered')]
