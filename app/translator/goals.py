@@ -44,6 +44,7 @@ NAMED = re.compile(r"\b(office|room|kitchen|bathroom|restroom|lab)s?"
                    r"(?:\s*-?\s*(?:number\s*)?(\d+))?\b", re.IGNORECASE)
 BY_TYPE = ("kitchen", "bathroom", "restroom", "lab")  # a name of these without a number is
 # a room where the map has one of its type ("the kitchen"); "the room", "an office" are not
+TYPE_PREFIXES = frozenset(PREFIX[k] for k in BY_TYPE)
 PASSING = re.compile(r"\b(?:past|pass|passes|passed|passing|opposite|beyond|beside|by"
                      r"|across\s+from|next\s+to)\b")
 LEAVING = re.compile(r"\b(?:exit|exits|exiting|leave|leaves|leaving|out\s+of|from)\b")
@@ -98,10 +99,13 @@ def resolve(room: str, nodes: Collection[str]) -> str | None:
     """
     if "-" in room:
         return room if room in nodes else None
-    if room not in {PREFIX[k] for k in BY_TYPE}:
-        return None
-    of_type = [n for n in nodes if n.startswith(room + "-")]
+    of_type = _of_type(room, nodes)
     return of_type[0] if len(of_type) == 1 else None
+
+
+def _of_type(prefix: str, nodes: Collection[str]) -> list[str]:
+    """The rooms of ``nodes`` of the type a prefix of :data:`TYPE_PREFIXES` names."""
+    return [n for n in nodes if n.startswith(prefix + "-")] if prefix in TYPE_PREFIXES else []
 
 
 def named_room(text: str, nodes: Collection[str]) -> str | None:
@@ -117,7 +121,7 @@ def named_room(text: str, nodes: Collection[str]) -> str | None:
         node = resolve(room, nodes)
         if node is not None:
             return node
-        if "-" not in room and any(n.startswith(room + "-") for n in nodes):
+        if "-" not in room and _of_type(room, nodes):  # several rooms of the type
             return None
     return None
 
