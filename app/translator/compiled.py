@@ -105,6 +105,7 @@ class CompiledStages:
         self.sessions = sessions
         self.state_keys = list(state_keys)
         self.updated = [k for k in self.state_keys if _is_updated(k)]
+        self.step_inputs = ["prev", "allowed", *(_onnx_name(k) for k in self.state_keys)]
         self.export_seconds = seconds
 
     @staticmethod
@@ -123,8 +124,7 @@ class CompiledStages:
 
     def step(self, state: State, prev: torch.Tensor, allowed: torch.Tensor
              ) -> tuple[torch.Tensor, torch.Tensor, State]:
-        names = ["prev", "allowed", *(_onnx_name(k) for k in self.state_keys)]
-        out = self._run(self.sessions["step"], names,
+        out = self._run(self.sessions["step"], self.step_inputs,
                         [prev, allowed, *(state[k] for k in self.state_keys)])
         return out[0], out[1], dict(state, **dict(zip(self.updated, out[2:], strict=True)))
 

@@ -56,6 +56,11 @@ class Constraint(Protocol):
     def select(self, index: torch.Tensor) -> Constraint:  # keep/reorder rows
         ...
 
+    def reorder(self, index: torch.Tensor) -> Constraint:
+        """:meth:`select` where ``index`` only moves hypotheses among the rows of one map
+        and start (a beam's): what depends on the map alone is kept as it is."""
+        ...
+
 
 def apply_mask(logits: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
     """Eq. 8: add ``NEG_INF`` to every disallowed logit. The one place a mask is applied."""
@@ -95,6 +100,9 @@ class NoConstraint:
     def select(self, index: torch.Tensor) -> NoConstraint:
         return NoConstraint(self.vocab, int(index.shape[0]))
 
+    def reorder(self, index: torch.Tensor) -> NoConstraint:
+        return self
+
 
 @dataclass(frozen=True)
 class BehaviorConstraint:
@@ -118,6 +126,9 @@ class BehaviorConstraint:
         return BehaviorConstraint(self.gt.select(index),
                                   self.node_sets.index_select(0, index))
 
+    def reorder(self, index: torch.Tensor) -> BehaviorConstraint:
+        return BehaviorConstraint(self.gt, self.node_sets.index_select(0, index))
+
 
 @dataclass(frozen=True)
 class EdgeConstraint:
@@ -140,6 +151,9 @@ class EdgeConstraint:
     def select(self, index: torch.Tensor) -> EdgeConstraint:
         return EdgeConstraint(self.gt.select(index),
                               self.current.index_select(0, index))
+
+    def reorder(self, index: torch.Tensor) -> EdgeConstraint:
+        return EdgeConstraint(self.gt, self.current.index_select(0, index))
 
 
 def self_loops(gt: GraphTensors) -> tuple[torch.Tensor, torch.Tensor]:
@@ -213,3 +227,7 @@ class RunConstraint:
                              self.current.index_select(0, index),
                              self.is_loop.index_select(0, index),
                              self.loop_of.index_select(0, index))
+
+    def reorder(self, index: torch.Tensor) -> RunConstraint:
+        return RunConstraint(self.gt, self.current.index_select(0, index), self.is_loop,
+                             self.loop_of)

@@ -33,7 +33,7 @@ import torch
 from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
 
 __all__ = ["BeamSearch", "GreedySearch", "Hypothesis", "Search", "State", "StepFunction",
-           "make_search", "select_state"]
+           "make_search", "reorder_state", "select_state"]
 
 State = dict[str, torch.Tensor]
 
@@ -60,8 +60,26 @@ class StepFunction(Protocol):
                  ) -> tuple[torch.Tensor, torch.Tensor, State]: ...
 
 
+SHRINK = 4  # greedy search drops stopped rows once 1/SHRINK of its batch has stopped
+
+
 def select_state(state: State, index: torch.Tensor) -> State:
     return {k: v.index_select(0, index) for k, v in state.items()}
+
+
+def reorder_state(state: State, index: torch.Tensor, shared: State) -> State:
+    """:func:`select_state` for a beam's ``index``, which moves hypotheses only among the
+    rows of one instruction: a tensor still in ``shared`` (the state as the beams were
+    made, the same in each beam of a row) needs no moving."""
+    return {k: v if v is shared.get(k) else v.index_select(0, index)
+            for k, v in state.items()}
+
+
+def _widen(t: torch.Tensor, live: torch.Tensor | None, rows: int, fill: float) -> torch.Tensor:
+    """The ``live`` rows' values ``t (n, ...)`` as ``(rows, ...)``, ``fill`` elsewhere."""
+    if live is None:
+        return t
+    return t.new_full((rows, *t.shape[1:]), fill).index_copy_(0, live, t)
 
 
 class Search(Protocol):
@@ -79,10 +97,16 @@ def _cut(tokens: list[int], attn: list[list[float]], logp: list[list[float]], sc
 
 
 class GreedySearch:
-    """Pick the most likely allowed token at each step."""
+    """Pick the most likely allowed token at each step.
+
+    Rows that stopped leave the batch once a quarter of it has (:data:`SHRINK`), so
+    that the model steps only the rows still planning; a row's history ends at its
+    stop anyway (:func:`_cut`).
+    """
 
     def search(self, step: StepFunction, state: State, constraint: Constraint, *, rows: int,
                max_steps: int = 30, start_token: int = 0) -> list[list[Hypothesis]]:
+        live: torch.Tensor | None = None  # the batch's rows among all rows; None: all
         prev = torch.full((rows,), start_token, dtype=torch.long)
         done = torch.zeros(rows, dtype=torch.bool)
         score = torch.zeros(rows)
@@ -90,20 +114,27 @@ class GreedySearch:
         attns: list[torch.Tensor] = []
         logps: list[torch.Tensor] = []
         for _ in range(max_steps):
-            allowed = constraint.allowed()  # (R, V)
-            logits, attn, state = step(state, prev, allowed)  # (R, V), (R, M)
+            allowed = constraint.allowed()  # (n, V)
+            logits, attn, state = step(state, prev, allowed)  # (n, V), (n, M)
             logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
-            best, tok = logp.topk(1, dim=-1)  # (R, 1)
-            tok = tok.squeeze(1).masked_fill(done, STOP)  # (R,)
-            score = score + best.squeeze(1).masked_fill(done, 0.0)
-            toks.append(tok)
-            attns.append(attn)
-            logps.append(logp)
+            best, tok = logp.topk(1, dim=-1)  # (n, 1)
+            tok = tok.squeeze(1).masked_fill(done, STOP)  # (n,)
+            gain = best.squeeze(1).masked_fill(done, 0.0)
+            score = score + gain if live is None else score.index_add(0, live, gain)
+            toks.append(_widen(tok, live, rows, STOP))
+            attns.append(_widen(attn, live, rows, 0.0))
+            logps.append(_widen(logp, live, rows, NEG_INF))
             done = done | (tok == STOP)
+            stopped = int(done.sum())
+            if stopped == done.shape[0]:
+                break
             constraint = constraint.advance(tok)
             prev = tok
-            if bool(done.all()):
-                break
+            if stopped >= max(1, done.shape[0] // SHRINK):
+                keep = (~done).nonzero().flatten()
+                live = keep if live is None else live.index_select(0, keep)
+                state, constraint = select_state(state, keep), constraint.select(keep)
+                prev, done = prev.index_select(0, keep), done.index_select(0, keep)
         tok_hist = torch.stack(toks, 1).tolist()  # (R, S)
         att_hist = torch.stack(attns, 1).tolist()  # (R, S, M)
         lp_hist = torch.stack(logps, 1).tolist()  # (R, S, V)
@@ -124,6 +155,7 @@ class BeamSearch:
         k = self.beam_size
         index = torch.arange(rows).repeat_interleave(k)  # (R*k,)
         state = select_state(state, index)
+        shared = dict(state)
         constraint = constraint.select(index)
         scores = torch.full((rows, k), NEG_INF * 1e3)
         scores[:, 0] = 0.0  # only the first beam is live at the first step
@@ -144,8 +176,8 @@ class BeamSearch:
             scores, top = cand.topk(k, dim=1)  # (R, k)
             src = (torch.arange(rows)[:, None] * k + top // v).reshape(-1)  # (R*k,)
             tok = (top % v).reshape(-1)  # (R*k,)
-            state = select_state(state, src)
-            constraint = constraint.select(src).advance(tok)
+            state = reorder_state(state, src, shared)
+            constraint = constraint.reorder(src).advance(tok)
             toks = torch.cat([toks.index_select(0, src), tok[:, None]], 1)  # (R*k, t)
             a, lp = attn.index_select(0, src)[:, None], logp.index_select(0, src)[:, None]
             attns = a if attns is None else torch.cat([attns.index_select(0, src), a], 1)

@@ -265,7 +265,9 @@ class EdgePointerModel(nn.Module):
         """The first decoding state from :meth:`word_states` and :meth:`edge_states`;
         ``keep`` (training) says which rows read the route memory; ``known`` is its
         look-up when another model with the same memory made it (an ensemble's)."""
-        edges, edge_keys, edge_cands, *run_e = encoded.split(self.config.hidden, -1)
+        # Contiguous parts: a strided view costs the compiled step a copy at every step.
+        edges, edge_keys, edge_cands, *run_e = (
+            part.contiguous() for part in encoded.split(self.config.hidden, -1))
         state = dict(zip(WORD_STATES, words, strict=True))
         state.update(edges=edges, edge_keys=edge_keys, edge_cands=edge_cands,
                      emask=batch.gt.beh >= 0)  # (B, L, H) each; (B, L)

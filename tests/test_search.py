@@ -1,0 +1,97 @@
+"""The searches' own bookkeeping: stopped rows leaving a greedy batch, beams reordering
+only the state a step replaced. Both must leave every plan as it was."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from translator_fixture import fixture_data, save_tiny
+
+from app.translator.api import Translator
+from app.translator.decoding.constraints import STOP, EdgeConstraint, NoConstraint
+from app.translator.decoding.search import (
+    BeamSearch,
+    GreedySearch,
+    Hypothesis,
+    State,
+    reorder_state,
+)
+
+V = 4
+
+
+class CountingStep:
+    """A toy model: row ``r`` says token 1 + (t % 3) until step ``length[r]``, then stops.
+    Its attention is the step count; it records how many rows each call got."""
+
+    def __init__(self) -> None:
+        self.rows: list[int] = []
+
+    def __call__(self, state: State, prev: torch.Tensor, allowed: torch.Tensor
+                 ) -> tuple[torch.Tensor, torch.Tensor, State]:
+        self.rows.append(prev.shape[0])
+        t, length = state["t"], state["length"]
+        logits = torch.zeros(prev.shape[0], V)
+        logits[torch.arange(prev.shape[0]), 1 + t % 3] = 2.0 + 0.1 * length.float()
+        logits[:, STOP] = torch.where(t >= length, 5.0, -1.0)
+        attention = torch.stack([t.float(), length.float()], 1)  # (R, 2)
+        return logits, attention, dict(state, t=t + 1)
+
+
+def _greedy(lengths: list[int]) -> tuple[list[Hypothesis], list[int]]:
+    step = CountingStep()
+    state = {"t": torch.zeros(len(lengths), dtype=torch.long),
+             "length": torch.tensor(lengths)}
+    hyps = GreedySearch().search(step, state, NoConstraint(V, len(lengths)),
+                                 rows=len(lengths), max_steps=12)
+    return [h[0] for h in hyps], step.rows
+
+
+def test_greedy_batch_drops_stopped_rows_and_plans_each_row_as_alone() -> None:
+    lengths = [1, 6, 2, 9, 2, 3, 15, 4]  # 15: runs out of steps without a stop
+    batch, rows_seen = _greedy(lengths)
+    alone = [_greedy([n])[0][0] for n in lengths]
+    for b, a in zip(batch, alone, strict=True):
+        assert (b.tokens, b.stopped, b.attention, b.log_probs) == (
+            a.tokens, a.stopped, a.attention, a.log_probs)
+        assert b.score == a.score
+    assert [len(h.tokens) for h in batch] == [min(n, 12) for n in lengths]
+    assert rows_seen[0] == len(lengths)
+    assert rows_seen[-1] < len(lengths)  # stopped rows left the batch
+    assert rows_seen == sorted(rows_seen, reverse=True)
+
+
+def test_reorder_state_moves_only_what_the_step_replaced() -> None:
+    shared = {"enc": torch.arange(6.0).reshape(3, 2), "h": torch.zeros(3, 1)}
+    state = dict(shared, h=torch.tensor([[1.0], [2.0], [3.0]]))
+    index = torch.tensor([2, 2, 0])
+    out = reorder_state(state, index, shared)
+    assert out["enc"] is shared["enc"]
+    assert out["h"].flatten().tolist() == [3.0, 3.0, 1.0]
+
+
+def test_beam_search_on_a_real_model_plans_as_when_every_tensor_is_moved(
+        tmp_path: Path) -> None:
+    """A step that returns fresh copies of every tensor makes the beam move them all: the
+    hypotheses must be the same as when the unchanged ones stay in place."""
+    translator = Translator.load(save_tiny(tmp_path, "edge-pointer", cf_runs=False))
+    examples, maps = fixture_data()
+    model = translator.edge_model
+    assert model is not None
+    batch = translator.featurizer.batch([(maps[e.map_id], e.start, e.instruction)
+                                         for e in examples])
+    def fresh(state: State, prev: torch.Tensor, allowed: torch.Tensor
+              ) -> tuple[torch.Tensor, torch.Tensor, State]:
+        logits, attention, new = model.step(state, prev, allowed)
+        return logits, attention, {k: v.clone() for k, v in new.items()}
+
+    with torch.inference_mode():
+        found = {}
+        for name, step in (("kept", model.step), ("moved", fresh)):
+            found[name] = BeamSearch(3).search(
+                step, model.initial_state(batch),
+                EdgeConstraint.start(batch.gt, batch.starts), rows=batch.size,
+                max_steps=12, start_token=STOP)
+    assert found["kept"] == found["moved"]
+    assert any(len(hyps) > 1 for hyps in found["kept"])
