@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from translator_fixture import fixture_map, save_tiny
 
+from app.maps import NavMap
 from app.translator.api import PlanJob, Translator
 from app.translator.goals import (
     RERANK_BEAMS,
@@ -163,3 +164,30 @@ def test_the_translator_ends_where_its_beams_can_reach_the_named_room(
     else:
         assert (got.behaviors, got.path, got.warnings) == (
             greedy.behaviors, greedy.path, greedy.warnings)
+
+
+def _two_bathrooms() -> NavMap:
+    rooms = [("O-1", "office"), ("B-1", "bathroom"), ("B-2", "bathroom"), ("O-2", "office")]
+    return NavMap.model_validate({
+        "id": "baths", "nodes": [{"id": "C-1", "type": "corridor"},
+                                 *({"id": r, "type": t} for r, t in rooms)],
+        "edges": [e for r, _ in rooms for e in (
+            {"source": r, "behavior": "oor", "target": "C-1"},
+            {"source": "C-1", "behavior": "iol", "target": r})]})
+
+
+def test_a_type_the_map_has_several_rooms_of_holds_the_plan_to_one_of_them() -> None:
+    navmap = _two_bathrooms()
+    named = Named.of(PlanJob(navmap, "O-1", "Leave the office. Enter the bathroom."))
+    assert named == Named(None, (), "B")
+    assert named_goal("Leave the office. Enter the bathroom.",
+                      {n.id for n in navmap.nodes}) is None  # the goal itself stays unknown
+    model = _result("O-2", -0.1, _result("O-2", -0.5), _result("B-2", -1.5),
+                    _result("B-1", -2.0))
+    out = honour_named_goals([PlanJob(navmap, "O-1", "Enter the bathroom.", 4)], [model],
+                             lambda jobs: [])
+    assert out[0].goal == "B-2" and out[0].score == -1.5
+    assert "ends in a bathroom" in out[0].warnings[-1]
+    either = [_result("B-1", -0.1)]
+    assert honour_named_goals([PlanJob(navmap, "O-1", "Enter the bathroom.")], either,
+                              lambda jobs: []) == either  # already in one of them

@@ -6,7 +6,8 @@ A model that reads the words may still end in the door before it, or skip the st
 *named goals*, a plan is held to the rooms the instruction names by type and number (or
 by type alone, where the map has one room of the type: "the kitchen"):
 
-* its goal is the room the last sentence names (:func:`named_goal`);
+* its goal is the room the last sentence names (:func:`named_goal`), or one of the rooms
+  of the type it names where the map has several ("the bathroom": :func:`named_type`);
 * it enters or leaves the rooms the instruction names on the way, in the order named,
   leaving out those it names as passed ("walk past office 5", "across from room 2")
   (:func:`named_visits`).
@@ -36,7 +37,8 @@ from dataclasses import dataclass, replace
 from app.translator.plans import PlanJob, PlanResult
 
 __all__ = ["RERANK_BEAMS", "Named", "honour_named_goals", "last_sentence", "named_goal",
-           "mentions", "named_room", "resolve", "named_visits", "visits_in_order"]
+           "mentions", "named_room", "named_type", "named_visits", "resolve",
+           "visits_in_order"]
 
 PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "restroom": "B",
           "lab": "L"}
@@ -45,6 +47,7 @@ NAMED = re.compile(r"\b(office|room|kitchen|bathroom|restroom|lab)s?"
 BY_TYPE = ("kitchen", "bathroom", "restroom", "lab")  # a name of these without a number is
 # a room where the map has one of its type ("the kitchen"); "the room", "an office" are not
 TYPE_PREFIXES = frozenset(PREFIX[k] for k in BY_TYPE)
+TYPE_NAMES = {"K": "kitchen", "B": "bathroom", "L": "lab"}  # a type prefix, as a plan's note
 PASSING = re.compile(r"\b(?:past|pass|passes|passed|passing|opposite|beyond|beside|by"
                      r"|across\s+from|next\s+to)\b")
 LEAVING = re.compile(r"\b(?:exit|exits|exiting|leave|leaves|leaving|out\s+of|from)\b")
@@ -115,14 +118,34 @@ def named_room(text: str, nodes: Collection[str]) -> str | None:
 
     >>> named_room("go into the kitchen, then the bathroom", {"K-1", "B-1", "B-2"})
     """
+    hit = _goal_mention(text, nodes)
+    return hit[1] if hit is not None else None
+
+
+def named_type(text: str, nodes: Collection[str]) -> str | None:
+    """The type prefix of the last room ``text`` names as entered, where that is a type
+    alone the map has several rooms of: a plan can still be held to end in one of them.
+
+    >>> named_type("go into the kitchen, then the bathroom", {"K-1", "B-1", "B-2"})
+    'B'
+    >>> named_type("go into the bathroom", {"B-1"}) is None  # one: named_room's
+    True
+    """
+    hit = _goal_mention(text, nodes)
+    return hit[0] if hit is not None and hit[1] is None else None
+
+
+def _goal_mention(text: str, nodes: Collection[str]) -> tuple[str, str | None] | None:
+    """The last room ``text`` names as entered that the map holds, as (the mention, its
+    node); the node is None for a type the map has several rooms of."""
     for room, how in reversed(mentions(text)):
         if how != "entered":
             continue
         node = resolve(room, nodes)
         if node is not None:
-            return node
+            return room, node
         if "-" not in room and _of_type(room, nodes):  # several rooms of the type
-            return None
+            return room, None
     return None
 
 
@@ -171,10 +194,12 @@ def named_goal(instruction: str, nodes: Collection[str]) -> str | None:
 @dataclass(frozen=True)
 class Named:
     """What an instruction names that a plan is held to: the goal its last sentence names
-    (or None) and the rooms it names on the way, in order."""
+    (or None), else the type of room it names there where the map has several (``kind``,
+    a prefix: ``"B"``), and the rooms it names on the way, in order."""
 
     goal: str | None
     visits: tuple[str, ...] = ()
+    kind: str | None = None
 
     @classmethod
     def of(cls, job: PlanJob) -> Named | None:
@@ -182,13 +207,20 @@ class Named:
         if NAMED.search(job.instruction) is None:  # most instructions: no node ids to build
             return None
         nodes = {n.id for n in job.map.nodes}
-        named = cls(named_room(last_sentence(job.instruction), nodes),
-                    tuple(named_visits(job.instruction, nodes)))
-        return named if named.goal is not None or named.visits else None
+        hit = _goal_mention(last_sentence(job.instruction), nodes)
+        goal, kind = (None, None) if hit is None else (hit[1], hit[0] if hit[1] is None
+                                                        else None)
+        named = cls(goal, tuple(named_visits(job.instruction, nodes)), kind)
+        return named if named.goal is not None or named.kind or named.visits else None
+
+    def ends_as_named(self, plan: PlanResult) -> bool:
+        """Whether ``plan`` ends in the named goal, or in a room of the named type."""
+        if self.goal is not None:
+            return plan.goal == self.goal
+        return self.kind is None or plan.goal.startswith(self.kind + "-")
 
     def met_by(self, plan: PlanResult) -> bool:
-        return ((self.goal is None or plan.goal == self.goal)
-                and visits_in_order(self.visits, plan.path))
+        return self.ends_as_named(plan) and visits_in_order(self.visits, plan.path)
 
     def note(self, was: PlanResult) -> str:
         """The warning of a plan held to these names in place of ``was``."""
@@ -196,17 +228,17 @@ class Named:
         via = [v for v in self.visits if v not in (was.path[0], self.goal)]
         if via and not visits_in_order(self.visits, was.path):
             held.append(f"goes by way of {', '.join(via)}, as the instruction names")
-        if self.goal is not None and was.goal != self.goal:
-            held.append(f"ends in {self.goal}, the room the instruction's last sentence "
-                        "names")
+        if not self.ends_as_named(was):
+            room = self.goal or f"a {TYPE_NAMES[self.kind or '']}"
+            held.append(f"ends in {room}, the room the instruction's last sentence names")
         return "; ".join([*held, f"the model's likeliest plan ended in {was.goal}"])
 
 
 def _held(named: Named, candidates: Sequence[PlanResult]) -> tuple[Named, PlanResult] | None:
-    """The likeliest candidate that meets ``named``, else the likeliest that ends in its
-    goal (with the names it was held to), else None."""
-    for held in (named, Named(named.goal)):
-        if held.goal is None and not held.visits:
+    """The likeliest candidate that meets ``named``, else the likeliest that ends as it
+    names (with the names it was held to), else None."""
+    for held in (named, Named(named.goal, kind=named.kind)):
+        if held.goal is None and held.kind is None and not held.visits:
             return None
         best = next((c for c in candidates if held.met_by(c)), None)
         if best is not None:
