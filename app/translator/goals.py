@@ -31,7 +31,7 @@ names, never built from them.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 from app.translator.plans import PlanJob, PlanResult
@@ -47,7 +47,8 @@ NAMED = re.compile(r"\b(office|room|kitchen|bathroom|restroom|lab)s?"
 BY_TYPE = ("kitchen", "bathroom", "restroom", "lab")  # a name of these without a number is
 # a room where the map has one of its type ("the kitchen"); "the room", "an office" are not
 TYPE_PREFIXES = frozenset(PREFIX[k] for k in BY_TYPE)
-TYPE_NAMES = {"K": "kitchen", "B": "bathroom", "L": "lab"}  # a type prefix, as a plan's note
+TYPE_NAMES = {p: next(k for k in BY_TYPE if PREFIX[k] == p) for p in TYPE_PREFIXES}  # "B":
+# "bathroom", as a plan's note says it
 PASSING = re.compile(r"\b(?:past|pass|passes|passed|passing|opposite|beyond|beside|by"
                      r"|across\s+from|next\s+to)\b")
 LEAVING = re.compile(r"\b(?:exit|exits|exiting|leave|leaves|leaving|out\s+of|from)\b")
@@ -55,6 +56,12 @@ ENTERING = re.compile(r"\b(?:into|enter|in|to|at|reach)\s*$")
 LIST_GAP = re.compile(r"^[\s,]*(?:(?:and|or)\s+)?(?:the\s+)?$")  # "office 2, office 9 and"
 SENTENCE_END = re.compile(r"[.!?;]+(?:\s+|$)")
 RERANK_BEAMS = (4, 16)  # the beams a plan that misses the names is searched again with
+
+
+def _names(text: str) -> Iterator[re.Match[str]]:
+    """The names in ``text`` that can be a room: with a number, or a type of
+    :data:`BY_TYPE` alone ("the room", "an office" are not)."""
+    return (m for m in NAMED.finditer(text) if m.group(2) or m.group(1).lower() in BY_TYPE)
 
 
 def mentions(text: str) -> list[tuple[str, str]]:
@@ -74,10 +81,8 @@ def mentions(text: str) -> list[tuple[str, str]]:
     """
     out: list[tuple[str, str]] = []
     how, end, low = "entered", 0, text.lower()
-    for m in NAMED.finditer(text):
+    for m in _names(text):
         kind, number = m.group(1).lower(), m.group(2)
-        if number is None and kind not in BY_TYPE:
-            continue
         gap = low[end:m.start()]
         window = " ".join(gap.split()[-3:])
         if ENTERING.search(window):
@@ -204,13 +209,12 @@ class Named:
     @classmethod
     def of(cls, job: PlanJob) -> Named | None:
         """What ``job``'s instruction names on its map, or None when it names nothing."""
-        if NAMED.search(job.instruction) is None:  # most instructions: no node ids to build
+        if next(_names(job.instruction), None) is None:  # most: no node ids to build
             return None
         nodes = {n.id for n in job.map.nodes}
-        hit = _goal_mention(last_sentence(job.instruction), nodes)
-        goal, kind = (None, None) if hit is None else (hit[1], hit[0] if hit[1] is None
-                                                        else None)
-        named = cls(goal, tuple(named_visits(job.instruction, nodes)), kind)
+        room, node = _goal_mention(last_sentence(job.instruction), nodes) or (None, None)
+        named = cls(node, tuple(named_visits(job.instruction, nodes)),
+                    room if node is None else None)
         return named if named.goal is not None or named.kind or named.visits else None
 
     def ends_as_named(self, plan: PlanResult) -> bool:
