@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import pytest
+import torch
 from translator_fixture import fixture_data, same_plans, save_tiny
 
 from app.translator.api import Translator
+from app.translator.compiled import CompiledStages
+from app.translator.decoding.constraints import STOP, EdgeConstraint, RunConstraint
+from app.translator.decoding.search import greedy_pick
 from app.translator.errors import ModelStoreError
 from app.translator.plans import PlanJob
 
@@ -45,3 +51,62 @@ def test_a_behavior_decoder_is_not_compiled(tmp_path: Path) -> None:
     folder = save_tiny(tmp_path, "ours-mask")
     with pytest.raises(ModelStoreError, match="only edge pointers run compiled"):
         Translator.load(folder, compiled=True)
+
+
+class _Counting:
+    """An ONNX Runtime session that counts its runs."""
+
+    def __init__(self, session: Any, name: str, calls: Counter[str]):
+        self.session, self.name, self.calls = session, name, calls
+
+    def run(self, outputs: Any, feeds: dict[str, Any]) -> Any:
+        self.calls[self.name] += 1
+        return self.session.run(outputs, feeds)
+
+
+def test_greedy_search_runs_one_compiled_pick_a_step(tmp_path: Path) -> None:
+    folder = save_tiny(tmp_path, "edge-pointer", cf_runs=False)  # (with runs it stops at once)
+    compiled = Translator.load(folder, compiled=True, named_goals=False)
+    stages = compiled.stages
+    assert isinstance(stages, CompiledStages)
+    calls: Counter[str] = Counter()
+    stages.sessions = {n: _Counting(s, n, calls) for n, s in stages.sessions.items()}
+    examples, maps = fixture_data()
+    steps = [compiled.plan(maps[e.map_id], e.start, e.instruction).decode_steps
+             for e in examples]
+    assert max(steps) > 1
+    assert calls["pick"] == sum(steps) and calls["step"] == 0
+    ex = examples[0]
+    compiled.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=3)
+    assert calls["step"] > 0  # beam search steps the model itself
+
+
+@pytest.mark.parametrize("cf_runs", [False, True])
+def test_the_compiled_pick_is_the_eager_pick(tmp_path: Path, cf_runs: bool) -> None:
+    translator = Translator.load(save_tiny(tmp_path, "edge-pointer", cf_runs=cf_runs),
+                                 compiled=True, named_goals=False)
+    stages, model = translator.stages, translator.edge_model
+    assert isinstance(stages, CompiledStages) and model is not None
+    examples, maps = fixture_data()
+    batch = translator.featurizer.batch([(maps[e.map_id], e.start, e.instruction)
+                                         for e in examples[:3]])
+    encoded = stages.edge_states(*model.edge_inputs(batch, model.keep_memory(batch)))
+    state = model.decoding_state(batch, stages.word_states(batch.words, batch.word_lengths),
+                                 encoded, None)
+    start = RunConstraint.start if cf_runs else EdgeConstraint.start
+    constraint = start(batch.gt, batch.starts)
+    prev = torch.zeros(3, dtype=torch.long)
+    done = torch.tensor([False, True, False])  # a row already stopped picks stop again
+    for _ in range(3):
+        fused = stages.greedy_pick(stages.step, state, constraint, prev, done)
+        eager = greedy_pick(stages.step, state, constraint, prev, done)
+        tok, gain, logp, attn, done, state, constraint = fused
+        assert tok.tolist() == eager[0].tolist() and done.tolist() == eager[4].tolist()
+        assert tok[1] == STOP and gain[1] == 0.0
+        allowed = eager[6].allowed()
+        for a, b in ((gain, eager[1]), (attn, eager[3]), (state["h"], eager[5]["h"])):
+            torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)
+        torch.testing.assert_close(logp[allowed], eager[2][allowed], atol=1e-4, rtol=1e-4)
+        assert constraint.current.tolist() == eager[6].current.tolist()
+        assert constraint.gt is eager[6].gt  # the map's tensors are kept, not copied
+        prev = tok

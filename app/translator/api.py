@@ -91,6 +91,19 @@ EXPORT_REQUESTS = [(_EXPORT_MAP, "O-1", "go out and turn right then enter the ro
                    (_EXPORT_MAP, "R-1", "leave the room")]
 
 
+def _stacked(rows: Sequence[torch.Tensor], length: int) -> torch.Tensor:
+    """Cached graph encodings of rows, triplets on their next-to-last axis (``(P, l, H)``
+    an edge pointer's, ``(l, D)`` a behavior decoder's), as one batch padded with zeros to
+    ``length`` triplets; a lone full-length row is a view, not a copy."""
+    first = rows[0]
+    if len(rows) == 1 and first.shape[-2] == length:
+        return first[None]
+    out = first.new_zeros((len(rows), *first.shape[:-2], length, first.shape[-1]))
+    for row, h in enumerate(rows):
+        out[row, ..., : h.shape[-2], :] = h
+    return out
+
+
 def _new_graph_cache() -> _LRU:
     """Keyed by (map contents, start, ...); a hit is one row's encoding tensor."""
     return graph_cache(lambda t: t.element_size() * t.nelement())
@@ -175,16 +188,13 @@ class Translator:
                 for g, s in zip(batch.graphs, batch.starts, strict=True)]
         hits = [self._graph_cache.get(k) for k in keys]
         if any(h is None for h in hits):
-            fresh = (model.encode_graph(batch) if edge is None or stages is None  # (B, L, D)
+            fresh = (model.encode_graph(batch) if edge is None or stages is None  # (B, P, L, H)
                      else stages.edge_states(*edge.edge_inputs(batch, edge.keep_memory(batch))))
             for row, k in enumerate(keys):
                 if hits[row] is None:
-                    hits[row] = fresh[row, : int(batch.triplet_lengths[row])].clone()
+                    hits[row] = fresh[row, ..., : int(batch.triplet_lengths[row]), :].clone()
                     self._graph_cache.put(k, hits[row])
-        length = batch.triplets.shape[1]
-        enc = torch.zeros(batch.size, length, hits[0].shape[-1])  # (B, L, D)
-        for row, h in enumerate(hits):
-            enc[row, : h.shape[0]] = h
+        enc = _stacked(hits, batch.triplets.shape[1])
         if edge is None or stages is None:
             decoded = model.decode(batch, beam_size=beam, graph_encoding=enc)
             return decoded

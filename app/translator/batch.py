@@ -91,7 +91,7 @@ class GraphTensors:
     def follow(self, current: torch.Tensor, edge_choice: torch.Tensor) -> torch.Tensor:
         """Target node index ``(B,)`` of the chosen edge column (1-based; 0 is stop)."""
         col = (edge_choice - 1).clamp(min=0)
-        nxt = torch.gather(self.dst, 1, col[:, None]).squeeze(1)
+        nxt = torch.gather(self.dst, 1, col[:, None])[:, 0]
         return torch.where(edge_choice > 0, nxt, current)
 
     def select(self, index: torch.Tensor) -> GraphTensors:

@@ -50,7 +50,7 @@ def edge_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
         behaviors, path = edge_plan(start, [encoding.edges[i] for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
         attention = [row[:memory] for row in h.attention]
-        choices = [edge_choices(row, memory, runs=False) for row in h.log_probs]
+        choices = edge_choices(h.log_probs, memory, runs=False)
         out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
                            choices=choices))
     if not out:
@@ -67,8 +67,7 @@ def runs_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
         behaviors, path = edge_plan(start, [encoding.edges[i] for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
         attention = step_rows([row[:memory] for row in h.attention], h.tokens, runs=True)
-        choices = step_rows([edge_choices(row, memory, runs=True) for row in h.log_probs],
-                            h.tokens, runs=True)
+        choices = step_rows(edge_choices(h.log_probs, memory, runs=True), h.tokens, runs=True)
         out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
                            choices=choices))
     if not out:

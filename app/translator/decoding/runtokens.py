@@ -35,21 +35,22 @@ def split_token(tok: int) -> tuple[int, int]:
     return (tok - 1) // RUN_CHOICES, (tok - 1) % RUN_CHOICES
 
 
-def edge_choices(log_probs: Sequence[float] | np.ndarray, triplets: int, *, runs: bool
-                 ) -> list[float]:
-    """The probability that a step takes each of a row's ``triplets`` edges, from that
-    step's masked log-probabilities over tokens (stop first, then ``1 + e * RUN_CHOICES +
-    k`` with runs, ``1 + e`` without): a run's mass goes to the edge that ends it, and
-    stop's to none.
+def edge_choices(log_probs: Sequence[Sequence[float]] | np.ndarray, triplets: int, *,
+                 runs: bool) -> list[list[float]]:
+    """The probability that each step takes each of a row's ``triplets`` edges, from the
+    steps' masked log-probabilities over tokens ``(S, V)`` (stop first, then ``1 + e *
+    RUN_CHOICES + k`` with runs, ``1 + e`` without): a run's mass goes to the edge that
+    ends it, and stop's to none.
 
     >>> import math
     >>> row = [math.log(0.1)] + [math.log(0.3), math.log(0.1)] + [-1e9] * 4 + [math.log(0.5)]
-    >>> [round(p, 3) for p in edge_choices(row + [-1e9] * 5, 2, runs=True)]
-    [0.4, 0.5]
+    >>> [[round(p, 3) for p in step] for step in edge_choices([row + [-1e9] * 5], 2, runs=True)]
+    [[0.4, 0.5]]
     """
     width = RUN_CHOICES if runs else 1
-    p = np.exp(np.asarray(log_probs, dtype=np.float64)[1: 1 + triplets * width])
-    out: list[float] = p.reshape(triplets, width).sum(1).tolist()
+    steps = np.asarray(log_probs, dtype=np.float64).reshape(len(log_probs), -1)
+    p = np.exp(steps[:, 1: 1 + triplets * width])
+    out: list[list[float]] = p.reshape(len(steps), triplets, width).sum(2).tolist()
     return out
 
 

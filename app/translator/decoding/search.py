@@ -32,8 +32,8 @@ import torch
 
 from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
 
-__all__ = ["BeamSearch", "GreedySearch", "Hypothesis", "Search", "State", "StepFunction",
-           "make_search", "reorder_state", "select_state"]
+__all__ = ["BeamSearch", "GreedySearch", "Hypothesis", "PickFunction", "Search", "State",
+           "StepFunction", "greedy_pick", "make_search", "reorder_state", "select_state"]
 
 State = dict[str, torch.Tensor]
 
@@ -58,6 +58,36 @@ class StepFunction(Protocol):
 
     def __call__(self, state: State, prev: torch.Tensor, allowed: torch.Tensor
                  ) -> tuple[torch.Tensor, torch.Tensor, State]: ...
+
+
+Picked = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, State,
+               Constraint]
+
+
+def greedy_pick(step: StepFunction, state: State, constraint: Constraint, prev: torch.Tensor,
+                done: torch.Tensor) -> Picked:
+    """One step of greedy search for rows ``(n,)``: each row's most likely allowed token
+    (stop once the row is ``done``), the log-probability it adds, the masked
+    log-probabilities ``(n, V)``, the attention ``(n, M)``, the rows done after it, the new
+    state and the constraint advanced by the token.
+
+    Tensor math only, so that a compiled engine can export it whole around its own step
+    (:class:`app.translator.compiled.CompiledStages.greedy_pick`).
+    """
+    allowed = constraint.allowed()  # (n, V)
+    logits, attn, state = step(state, prev, allowed)  # (n, V), (n, M)
+    logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
+    best, tok = logp.topk(1, dim=-1)  # (n, 1)
+    tok = tok[:, 0].masked_fill(done, STOP)  # (n,); [:, 0], not squeeze: no If exported
+    gain = best[:, 0].masked_fill(done, 0.0)
+    return tok, gain, logp, attn, done | (tok == STOP), state, constraint.advance(tok)
+
+
+class PickFunction(Protocol):
+    """:func:`greedy_pick`, or the same step compiled around ``step``."""
+
+    def __call__(self, step: StepFunction, state: State, constraint: Constraint,
+                 prev: torch.Tensor, done: torch.Tensor) -> Picked: ...
 
 
 SHRINK = 4  # greedy search drops stopped rows once 1/SHRINK of its batch has stopped
@@ -104,6 +134,9 @@ class GreedySearch:
     stop anyway (:func:`_cut`).
     """
 
+    def __init__(self, pick: PickFunction = greedy_pick):
+        self.pick = pick
+
     def search(self, step: StepFunction, state: State, constraint: Constraint, *, rows: int,
                max_steps: int = 30, start_token: int = 0) -> list[list[Hypothesis]]:
         live: torch.Tensor | None = None  # the batch's rows among all rows; None: all
@@ -114,21 +147,15 @@ class GreedySearch:
         attns: list[torch.Tensor] = []
         logps: list[torch.Tensor] = []
         for _ in range(max_steps):
-            allowed = constraint.allowed()  # (n, V)
-            logits, attn, state = step(state, prev, allowed)  # (n, V), (n, M)
-            logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
-            best, tok = logp.topk(1, dim=-1)  # (n, 1)
-            tok = tok.squeeze(1).masked_fill(done, STOP)  # (n,)
-            gain = best.squeeze(1).masked_fill(done, 0.0)
+            tok, gain, logp, attn, done, state, constraint = self.pick(
+                step, state, constraint, prev, done)
             score = score + gain if live is None else score.index_add(0, live, gain)
             toks.append(_widen(tok, live, rows, STOP))
             attns.append(_widen(attn, live, rows, 0.0))
             logps.append(_widen(logp, live, rows, NEG_INF))
-            done = done | (tok == STOP)
             stopped = int(done.sum())
             if stopped == done.shape[0]:
                 break
-            constraint = constraint.advance(tok)
             prev = tok
             if stopped >= max(1, done.shape[0] // SHRINK):
                 keep = (~done).nonzero().flatten()
@@ -197,6 +224,9 @@ class BeamSearch:
         return out
 
 
-def make_search(beam_size: int) -> Search:
-    """Greedy for beam 1 is the same search as a beam of one; keep the cheaper one."""
-    return GreedySearch() if beam_size == 1 else BeamSearch(beam_size)
+def make_search(beam_size: int, pick: PickFunction | None = None) -> Search:
+    """Greedy for beam 1 is the same search as a beam of one; keep the cheaper one.
+    ``pick`` is the greedy step to use (:func:`greedy_pick` unless a compiled one)."""
+    if beam_size == 1:
+        return GreedySearch(pick or greedy_pick)
+    return BeamSearch(beam_size)

@@ -50,7 +50,7 @@ from app.translator.decoding.constraints import (
 )
 from app.translator.decoding.decoded import Decoded, edge_decoded, runs_decoded
 from app.translator.decoding.runtokens import RUN_CHOICES
-from app.translator.decoding.search import State, StepFunction, make_search
+from app.translator.decoding.search import PickFunction, State, StepFunction, make_search
 from app.translator.featurizer import Featurizer
 from app.translator.models.edge_encoder import EdgeEncoder, NodeFeatures
 from app.translator.models.mapkeys import map_key
@@ -65,14 +65,21 @@ WORD_STATES = ("h", "ctx", "enc", "enc_keys", "wmask")
 
 
 def search_edges(step: StepFunction, state: State, batch: Batch, *, runs: bool,
-                 beam_size: int, max_steps: int) -> list[Decoded]:
-    """Search plans of edges (or cf-run tokens) under the mask, one per row of ``batch``."""
+                 beam_size: int, max_steps: int, pick: PickFunction | None = None
+                 ) -> list[Decoded]:
+    """Search plans of edges (or cf-run tokens) under the mask, one per row of ``batch``;
+    ``pick`` is a greedy step compiled around ``step``, if the stages have one."""
     start = RunConstraint.start if runs else EdgeConstraint.start
-    hyps = make_search(beam_size).search(step, state, start(batch.gt, batch.starts),
-                                         rows=batch.size, max_steps=max_steps,
-                                         start_token=STOP)
+    hyps = make_search(beam_size, pick).search(step, state, start(batch.gt, batch.starts),
+                                               rows=batch.size, max_steps=max_steps,
+                                               start_token=STOP)
     to_plan = runs_decoded if runs else edge_decoded
     return [to_plan(h, batch.encodings[r], batch.starts[r]) for r, h in enumerate(hyps)]
+
+
+def _columns(t: torch.Tensor, dim: int, cols: torch.Tensor | None) -> torch.Tensor:
+    """The edge columns ``cols`` of ``t`` along ``dim``; every one when ``cols`` is None."""
+    return t if cols is None else t.index_select(dim, cols)
 
 
 class DecodingStages(Protocol):
@@ -175,14 +182,14 @@ class EdgePointerModel(nn.Module):
     def edge_states(self, type: torch.Tensor, number: torch.Tensor, memory: torch.Tensor,
                     start: torch.Tensor, src: torch.Tensor, beh: torch.Tensor,
                     dst: torch.Tensor) -> torch.Tensor:
-        """Edge encodings and what the decoder projects them to, side by side
-        ``(B, L, P * H)``: they depend on the map and start, not the words, so a cache
-        can keep them."""
+        """Edge encodings and what the decoder projects them to, stacked ``(B, P, L, H)``:
+        they depend on the map and start, not the words, so a cache can keep them. Parts
+        first, so that each part of one row is contiguous as it is."""
         edges = self.graph(type, number, memory, start, src, beh, dst)  # (B, L, H)
         parts = [edges, self.graph_att.key(edges), self.candidate(edges)]
         if self.runs:
             parts.append(self.run_e(edges))
-        return torch.cat(parts, -1)
+        return torch.stack(parts, 1)
 
     def word_states(self, words: torch.Tensor, lengths: torch.Tensor
                     ) -> tuple[torch.Tensor, ...]:
@@ -215,27 +222,29 @@ class EdgePointerModel(nn.Module):
         gctx, gatt = self.graph_att(h, state["edge_keys"], edges, state["emask"])  # (R, H)
         z = torch.cat([h, ctx, gctx], -1)  # (R, 4H)
         length = edges.shape[1]
-        cols = self._scored(allowed, length)  # (C,) the edges worth scoring
-        cands = state["edge_cands"].index_select(1, cols)  # (R, C, H)
+        cols = self._scored(allowed, length)  # (C,) the edges worth scoring; None: all
+        cands = _columns(state["edge_cands"], 1, cols)  # (R, C, H)
         known = None
         if self.routes is not None:  # counts known from routes, from the entry edge
             entry = torch.where(prev > 0, 1 + col, torch.zeros_like(col))  # (R,)
-            known_all = state["known"].index_select(2, cols)  # (R, L + 1, C)
+            known_all = _columns(state["known"], 2, cols)  # (R, L + 1, C)
             known = known_all.gather(1, entry[:, None, None].expand(-1, 1, known_all.shape[2])
                                      ).squeeze(1)  # (R, C): 0 unknown, 1 + k
             cands = cands + F.embedding(known, self.known_embed.weight)  # (R, C, H)
         scores = torch.bmm(cands, self.query(z)[:, :, None]).squeeze(-1)[..., None]  # (R, C, 1)
         if self.runs:
-            scores = self._run_scores(z, scores, state["run_e"].index_select(1, cols), known)
-        full = torch.full((scores.shape[0], length, scores.shape[2]), NEG_INF)  # (R, L, K)
-        full = full.scatter(1, cols[None, :, None].expand_as(scores), scores)
+            scores = self._run_scores(z, scores, _columns(state["run_e"], 1, cols), known)
+        full = scores if cols is None else torch.full(  # (R, L, K)
+            (scores.shape[0], length, scores.shape[2]), NEG_INF).scatter(
+                1, cols[None, :, None].expand_as(scores), scores)
         logits = torch.cat([self.stop(z), full.flatten(1)], -1)  # (R, 1 + L) or (R, 1 + L*K)
         return logits, gatt, dict(state, h=h, ctx=ctx)
 
-    def _scored(self, allowed: torch.Tensor | None, length: int) -> torch.Tensor:
-        """The edge columns some row may take under ``allowed (R, V)``; every one without."""
+    def _scored(self, allowed: torch.Tensor | None, length: int) -> torch.Tensor | None:
+        """The edge columns some row may take under ``allowed (R, V)``; None (every one)
+        without."""
         if allowed is None:
-            return torch.arange(length)
+            return None
         per_edge = allowed[:, 1:].reshape(allowed.shape[0], length, -1)  # (R, L, K)
         return per_edge.any(2).any(0).nonzero().flatten()  # (C,)
 
@@ -265,9 +274,9 @@ class EdgePointerModel(nn.Module):
         """The first decoding state from :meth:`word_states` and :meth:`edge_states`;
         ``keep`` (training) says which rows read the route memory; ``known`` is its
         look-up when another model with the same memory made it (an ensemble's)."""
-        # Contiguous parts: a strided view costs the compiled step a copy at every step.
-        edges, edge_keys, edge_cands, *run_e = (
-            part.contiguous() for part in encoded.split(self.config.hidden, -1))
+        # Contiguous parts (a strided view costs the compiled step a copy at every step);
+        # those of one row already are.
+        edges, edge_keys, edge_cands, *run_e = (part.contiguous() for part in encoded.unbind(1))
         state = dict(zip(WORD_STATES, words, strict=True))
         state.update(edges=edges, edge_keys=edge_keys, edge_cands=edge_cands,
                      emask=batch.gt.beh >= 0)  # (B, L, H) each; (B, L)
@@ -294,7 +303,7 @@ class EdgePointerModel(nn.Module):
 
     def encode_graph(self, batch: Batch) -> torch.Tensor:
         """:meth:`edge_states` of the batch, each row reading the map memory if it knows the
-        map: ``(B, L, P * H)``."""
+        map: ``(B, P, L, H)``."""
         return self.edge_states(*self.edge_inputs(batch, self.keep_memory(batch)))
 
     def forward(self, batch: Batch, *, sampling_prob: float = 0.0,
@@ -348,7 +357,8 @@ def plan_edges(model: EdgePointerModel | EnsembleLike, stages: DecodingStages, b
     words = stages.word_states(batch.words, batch.word_lengths)
     state = model.decoding_state(batch, words, graph_encoding, None)
     return search_edges(stages.step, state, batch, runs=model.config.cf_runs,
-                        beam_size=beam_size, max_steps=model.config.max_decode_steps)
+                        beam_size=beam_size, max_steps=model.config.max_decode_steps,
+                        pick=getattr(stages, "greedy_pick", None))  # compiled stages
 
 
 class EnsembleLike(Protocol):

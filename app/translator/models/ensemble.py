@@ -95,8 +95,8 @@ class EnsembleModel(nn.Module):
         return self.each[0].edge_inputs(batch, keep)
 
     def edge_states(self, *inputs: torch.Tensor) -> torch.Tensor:
-        """The members' edge states side by side ``(B, L, n * D)``."""
-        return torch.cat([m.edge_states(*inputs) for m in self.each], -1)
+        """The members' edge states one after another ``(B, n * P, L, H)``."""
+        return torch.cat([m.edge_states(*inputs) for m in self.each], 1)
 
     def word_states(self, words: torch.Tensor, lengths: torch.Tensor
                     ) -> tuple[torch.Tensor, ...]:
@@ -110,7 +110,7 @@ class EnsembleModel(nn.Module):
         n = len(self.members)
         per = len(words) // n
         states: list[State] = []
-        for i, (m, enc) in enumerate(zip(self.each, encoded.chunk(n, dim=-1), strict=True)):
+        for i, (m, enc) in enumerate(zip(self.each, encoded.chunk(n, dim=1), strict=True)):
             states.append(m.decoding_state(batch, words[i * per:(i + 1) * per], enc, keep,
                                            states[0].get("known") if states else None))
         return _merge(states)
