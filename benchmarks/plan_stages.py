@@ -47,6 +47,7 @@ STAGES: list[tuple[Any, str, str]] = [
     (edge_pointer, "search_edges", "    search and its plans"),
     (search.GreedySearch, "search", "      greedy search"),
     (search.BeamSearch, "search", "      beam search (named goals)"),
+    (compiled.CompiledStages, "greedy_pick", "        compiled greedy steps"),
     (compiled.CompiledStages, "step", "        model steps"),
     (api, "honour_named_goals", "named goals (with their searches)"),
 ]
@@ -110,13 +111,18 @@ def main(argv: list[str] | None = None) -> int:
     for _, _, label in STAGES:
         if calls[label]:
             print(f"{label:40s} {1e3 * spent[label] / n:6.2f} ms a plan ({calls[label]} calls)")
-    model_steps = "        model steps"
-    if calls[model_steps]:
-        per_step = spent[model_steps] / calls[model_steps]
-        searches = sum(spent[k] for k in ("      greedy search", "      beam search (named goals)"))
-        around = (searches - spent[model_steps]) / calls[model_steps]
-        print(f"one step (greedy and beam alike): {1e6 * per_step:.0f} us in the model, "
-              f"{1e6 * around:.0f} us of search around it (mask, pick, follow, history)")
+    greedy, beam = "      greedy search", "      beam search (named goals)"
+    fused, model = "        compiled greedy steps", "        model steps"
+    if calls[fused]:  # compiled: greedy search runs its steps whole, beam search the model's
+        print(f"greedy search, a step: {1e6 * spent[fused] / calls[fused]:.0f} us in one ONNX "
+              f"run (mask, step, pick, follow), "
+              f"{1e6 * (spent[greedy] - spent[fused]) / calls[fused]:.0f} us around it")
+    if calls[model]:
+        searches = spent[beam] + (0.0 if calls[fused] else spent[greedy])
+        print(f"{'beam' if calls[fused] else 'greedy and beam'} search, a step: "
+              f"{1e6 * spent[model] / calls[model]:.0f} us in the model, "
+              f"{1e6 * (searches - spent[model]) / calls[model]:.0f} us of search around it "
+              "(mask, pick, follow, history)")
     return 0
 
 
