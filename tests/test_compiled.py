@@ -13,7 +13,7 @@ from translator_fixture import fixture_data, same_plans, save_tiny
 from app.translator.api import Translator
 from app.translator.compiled import CompiledStages
 from app.translator.decoding.constraints import STOP, EdgeConstraint, RunConstraint
-from app.translator.decoding.search import greedy_pick
+from app.translator.decoding.search import State, beam_pick, greedy_pick, select_state
 from app.translator.errors import ModelStoreError
 from app.translator.plans import PlanJob
 
@@ -71,6 +71,8 @@ def test_greedy_search_runs_one_compiled_pick_a_step(tmp_path: Path) -> None:
     assert isinstance(stages, CompiledStages)
     calls: Counter[str] = Counter()
     stages.sessions = {n: _Counting(s, n, calls) for n, s in stages.sessions.items()}
+    for pick in (stages.greedy_pick, stages.beam_pick):
+        pick.session = stages.sessions[pick.kind.name]
     examples, maps = fixture_data()
     steps = [compiled.plan(maps[e.map_id], e.start, e.instruction).decode_steps
              for e in examples]
@@ -78,23 +80,30 @@ def test_greedy_search_runs_one_compiled_pick_a_step(tmp_path: Path) -> None:
     assert calls["pick"] == sum(steps) and calls["step"] == 0
     ex = examples[0]
     compiled.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=3)
-    assert calls["step"] > 0  # beam search steps the model itself
+    assert calls["beam_pick"] > 0 and calls["step"] == 0  # beams have their own whole step
 
 
-@pytest.mark.parametrize("cf_runs", [False, True])
-def test_the_compiled_pick_is_the_eager_pick(tmp_path: Path, cf_runs: bool) -> None:
+def _first_step(tmp_path: Path, cf_runs: bool, rows: int
+                ) -> tuple[CompiledStages, State, Any]:
+    """A tiny compiled edge pointer's stages, and the first decoding state and constraint
+    of ``rows`` fixture requests."""
     translator = Translator.load(save_tiny(tmp_path, "edge-pointer", cf_runs=cf_runs),
                                  compiled=True, named_goals=False)
     stages, model = translator.stages, translator.edge_model
     assert isinstance(stages, CompiledStages) and model is not None
     examples, maps = fixture_data()
     batch = translator.featurizer.batch([(maps[e.map_id], e.start, e.instruction)
-                                         for e in examples[:3]])
+                                         for e in examples[:rows]])
     encoded = stages.edge_states(*model.edge_inputs(batch, model.keep_memory(batch)))
     state = model.decoding_state(batch, stages.word_states(batch.words, batch.word_lengths),
                                  encoded, None)
     start = RunConstraint.start if cf_runs else EdgeConstraint.start
-    constraint = start(batch.gt, batch.starts)
+    return stages, state, start(batch.gt, batch.starts)
+
+
+@pytest.mark.parametrize("cf_runs", [False, True])
+def test_the_compiled_pick_is_the_eager_pick(tmp_path: Path, cf_runs: bool) -> None:
+    stages, state, constraint = _first_step(tmp_path, cf_runs, 3)
     prev = torch.zeros(3, dtype=torch.long)
     done = torch.tensor([False, True, False])  # a row already stopped picks stop again
     for _ in range(3):
@@ -110,3 +119,26 @@ def test_the_compiled_pick_is_the_eager_pick(tmp_path: Path, cf_runs: bool) -> N
         assert constraint.current.tolist() == eager[6].current.tolist()
         assert constraint.gt is eager[6].gt  # the map's tensors are kept, not copied
         prev = tok
+
+
+@pytest.mark.parametrize("cf_runs", [False, True])
+def test_the_compiled_beam_step_is_the_eager_one(tmp_path: Path, cf_runs: bool) -> None:
+    stages, first, first_constraint = _first_step(tmp_path, cf_runs, 2)
+    k = 3
+    index = torch.arange(2).repeat_interleave(k)
+    state = select_state(first, index)
+    constraint = first_constraint.select(index)
+    scores = torch.tensor([[0.0, -1e12, -1e12]] * 2)
+    prev = torch.zeros(2 * k, dtype=torch.long)
+    done = torch.zeros(2 * k, dtype=torch.bool)
+    for _ in range(3):
+        fused = stages.beam_pick(stages.step, state, constraint, prev, done, scores)
+        eager = beam_pick(stages.step, state, constraint, prev, done, scores)
+        for i in (1, 2, 5):  # src, tok, done
+            assert fused[i].tolist() == eager[i].tolist()
+        torch.testing.assert_close(fused[0], eager[0], atol=1e-3, rtol=1e-4)
+        torch.testing.assert_close(fused[4], eager[4], atol=1e-4, rtol=1e-4)
+        torch.testing.assert_close(fused[6]["h"], eager[6]["h"], atol=1e-4, rtol=1e-4)
+        assert fused[6]["edges"] is state["edges"]  # read-only state stays where it is
+        assert fused[7].current.tolist() == eager[7].current.tolist()
+        scores, _, prev, _, _, done, state, constraint = fused

@@ -32,8 +32,9 @@ import torch
 
 from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
 
-__all__ = ["BeamSearch", "GreedySearch", "Hypothesis", "PickFunction", "Search", "State",
-           "StepFunction", "greedy_pick", "make_search", "reorder_state", "select_state"]
+__all__ = ["BeamPickFunction", "BeamSearch", "GreedySearch", "Hypothesis", "PickFunction",
+           "Search", "State", "StepFunction", "beam_pick", "greedy_pick", "make_search",
+           "reorder_state", "select_state"]
 
 State = dict[str, torch.Tensor]
 
@@ -83,6 +84,45 @@ def greedy_pick(step: StepFunction, state: State, constraint: Constraint, prev: 
     return tok, gain, logp, attn, done | (tok == STOP), state, constraint.advance(tok)
 
 
+BeamPicked = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor,
+                   torch.Tensor, State, Constraint]
+
+
+def beam_pick(step: StepFunction, state: State, constraint: Constraint, prev: torch.Tensor,
+              done: torch.Tensor, scores: torch.Tensor) -> BeamPicked:
+    """One step of beam search over ``rows * k`` hypotheses with ``scores (rows, k)``:
+    the new ``scores``, each new hypothesis's source ``src (rows * k,)`` and token, the
+    masked log-probabilities ``(rows * k, V)`` and attention of the sources, the rows done,
+    the state the step replaced moved to the new hypotheses (the state it left as it was
+    stays: it is the same in each beam of a row) and the constraint moved and advanced.
+
+    A finished hypothesis only extends with stop, at no cost. Tensor math only, as
+    :func:`greedy_pick`.
+    """
+    allowed = constraint.allowed()  # (R*k, V)
+    logits, attn, new = step(state, prev, allowed)  # (R*k, V), (R*k, M)
+    logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
+    v = logp.shape[1]
+    forced = torch.where(torch.arange(v) == STOP, 0.0, NEG_INF)  # (V,) stop only
+    logp = torch.where(done[:, None], forced[None], logp)  # (R*k, V)
+    rows, k = scores.shape
+    cand = (scores.reshape(-1, 1) + logp).reshape(rows, k * v)  # (R, k*V)
+    scores, top = cand.topk(k, dim=1)  # (R, k)
+    src = (torch.arange(rows)[:, None] * k + top // v).reshape(-1)  # (R*k,)
+    tok = (top % v).reshape(-1)  # (R*k,)
+    return (scores, src, tok, logp.index_select(0, src), attn.index_select(0, src),
+            done.index_select(0, src) | (tok == STOP), reorder_state(new, src, state),
+            constraint.reorder(src).advance(tok))
+
+
+class BeamPickFunction(Protocol):
+    """:func:`beam_pick`, or the same step compiled around ``step``."""
+
+    def __call__(self, step: StepFunction, state: State, constraint: Constraint,
+                 prev: torch.Tensor, done: torch.Tensor, scores: torch.Tensor
+                 ) -> BeamPicked: ...
+
+
 class PickFunction(Protocol):
     """:func:`greedy_pick`, or the same step compiled around ``step``."""
 
@@ -99,8 +139,8 @@ def select_state(state: State, index: torch.Tensor) -> State:
 
 def reorder_state(state: State, index: torch.Tensor, shared: State) -> State:
     """:func:`select_state` for a beam's ``index``, which moves hypotheses only among the
-    rows of one instruction: a tensor still in ``shared`` (the state as the beams were
-    made, the same in each beam of a row) needs no moving."""
+    rows of one instruction: a tensor still in ``shared`` (the state before the step, whose
+    read-only part is the same in each beam of a row) needs no moving."""
     return {k: v if v is shared.get(k) else v.index_select(0, index)
             for k, v in state.items()}
 
@@ -172,48 +212,31 @@ class GreedySearch:
 class BeamSearch:
     """Keep the ``beam_size`` best partial plans; finished ones only extend with stop (cost 0)."""
 
-    def __init__(self, beam_size: int):
+    def __init__(self, beam_size: int, pick: BeamPickFunction = beam_pick):
         if beam_size < 1:
             raise ValueError(f"beam_size must be >= 1, got {beam_size}")
         self.beam_size = beam_size
+        self.pick = pick
 
     def search(self, step: StepFunction, state: State, constraint: Constraint, *, rows: int,
                max_steps: int = 30, start_token: int = 0) -> list[list[Hypothesis]]:
         k = self.beam_size
         index = torch.arange(rows).repeat_interleave(k)  # (R*k,)
         state = select_state(state, index)
-        shared = dict(state)
         constraint = constraint.select(index)
         scores = torch.full((rows, k), NEG_INF * 1e3)
         scores[:, 0] = 0.0  # only the first beam is live at the first step
         done = torch.zeros(rows * k, dtype=torch.bool)
         prev = torch.full((rows * k,), start_token, dtype=torch.long)
-        toks = torch.zeros(rows * k, 0, dtype=torch.long)
-        attns: torch.Tensor | None = None
-        logps: torch.Tensor | None = None
+        steps: list[tuple[torch.Tensor, ...]] = []  # (src, tok, attention, log-probs) a step
         for _ in range(max_steps):
-            allowed = constraint.allowed()  # (R*k, V)
-            logits, attn, state = step(state, prev, allowed)  # (R*k, V), (R*k, M)
-            logp = torch.log_softmax(apply_mask(logits, allowed), dim=-1)
-            forced = torch.full_like(logp, NEG_INF)
-            forced[:, STOP] = 0.0
-            logp = torch.where(done[:, None], forced, logp)  # (R*k, V)
-            v = logp.shape[1]
-            cand = (scores.reshape(-1, 1) + logp).reshape(rows, k * v)  # (R, k*V)
-            scores, top = cand.topk(k, dim=1)  # (R, k)
-            src = (torch.arange(rows)[:, None] * k + top // v).reshape(-1)  # (R*k,)
-            tok = (top % v).reshape(-1)  # (R*k,)
-            state = reorder_state(state, src, shared)
-            constraint = constraint.reorder(src).advance(tok)
-            toks = torch.cat([toks.index_select(0, src), tok[:, None]], 1)  # (R*k, t)
-            a, lp = attn.index_select(0, src)[:, None], logp.index_select(0, src)[:, None]
-            attns = a if attns is None else torch.cat([attns.index_select(0, src), a], 1)
-            logps = lp if logps is None else torch.cat([logps.index_select(0, src), lp], 1)
-            done = done.index_select(0, src) | (tok == STOP)
+            scores, src, tok, lp, a, done, state, constraint = self.pick(
+                step, state, constraint, prev, done, scores)
+            steps.append((src, tok, a, lp))
             prev = tok
             if bool(done.all()):
                 break
-        assert attns is not None and logps is not None
+        toks, attns, logps = _histories(steps)
         tok_l, att_l, lp_l = toks.tolist(), attns.tolist(), logps.tolist()
         flat_scores = scores.reshape(-1).tolist()
         out: list[list[Hypothesis]] = []
@@ -224,9 +247,23 @@ class BeamSearch:
         return out
 
 
-def make_search(beam_size: int, pick: PickFunction | None = None) -> Search:
+def _histories(steps: list[tuple[torch.Tensor, ...]]) -> tuple[torch.Tensor, ...]:
+    """Each final hypothesis's tokens ``(R*k, S)``, attention ``(R*k, S, M)`` and
+    log-probabilities ``(R*k, S, V)``, followed back through the steps' sources (once at
+    the end, rather than moving every history at every step)."""
+    here = torch.arange(steps[-1][0].shape[0])
+    back: list[tuple[torch.Tensor, ...]] = []
+    for src, *values in reversed(steps):
+        back.append(tuple(v.index_select(0, here) for v in values))
+        here = src.index_select(0, here)
+    return tuple(torch.stack(column[::-1], 1) for column in zip(*back, strict=True))
+
+
+def make_search(beam_size: int, pick: PickFunction | None = None,
+                beam: BeamPickFunction | None = None) -> Search:
     """Greedy for beam 1 is the same search as a beam of one; keep the cheaper one.
-    ``pick`` is the greedy step to use (:func:`greedy_pick` unless a compiled one)."""
+    ``pick`` and ``beam`` are the steps to use (:func:`greedy_pick` and :func:`beam_pick`
+    unless compiled ones)."""
     if beam_size == 1:
         return GreedySearch(pick or greedy_pick)
-    return BeamSearch(beam_size)
+    return BeamSearch(beam_size, beam or beam_pick)

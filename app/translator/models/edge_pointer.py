@@ -50,7 +50,13 @@ from app.translator.decoding.constraints import (
 )
 from app.translator.decoding.decoded import Decoded, edge_decoded, runs_decoded
 from app.translator.decoding.runtokens import RUN_CHOICES
-from app.translator.decoding.search import PickFunction, State, StepFunction, make_search
+from app.translator.decoding.search import (
+    BeamPickFunction,
+    PickFunction,
+    State,
+    StepFunction,
+    make_search,
+)
 from app.translator.featurizer import Featurizer
 from app.translator.models.edge_encoder import EdgeEncoder, NodeFeatures
 from app.translator.models.mapkeys import map_key
@@ -65,12 +71,13 @@ WORD_STATES = ("h", "ctx", "enc", "enc_keys", "wmask")
 
 
 def search_edges(step: StepFunction, state: State, batch: Batch, *, runs: bool,
-                 beam_size: int, max_steps: int, pick: PickFunction | None = None
-                 ) -> list[Decoded]:
+                 beam_size: int, max_steps: int, pick: PickFunction | None = None,
+                 beam: BeamPickFunction | None = None) -> list[Decoded]:
     """Search plans of edges (or cf-run tokens) under the mask, one per row of ``batch``;
-    ``pick`` is a greedy step compiled around ``step``, if the stages have one."""
+    ``pick`` and ``beam`` are greedy and beam steps compiled around ``step``, if the
+    stages have them."""
     start = RunConstraint.start if runs else EdgeConstraint.start
-    hyps = make_search(beam_size, pick).search(step, state, start(batch.gt, batch.starts),
+    hyps = make_search(beam_size, pick, beam).search(step, state, start(batch.gt, batch.starts),
                                                rows=batch.size, max_steps=max_steps,
                                                start_token=STOP)
     to_plan = runs_decoded if runs else edge_decoded
@@ -358,7 +365,8 @@ def plan_edges(model: EdgePointerModel | EnsembleLike, stages: DecodingStages, b
     state = model.decoding_state(batch, words, graph_encoding, None)
     return search_edges(stages.step, state, batch, runs=model.config.cf_runs,
                         beam_size=beam_size, max_steps=model.config.max_decode_steps,
-                        pick=getattr(stages, "greedy_pick", None))  # compiled stages
+                        pick=getattr(stages, "greedy_pick", None),  # compiled stages
+                        beam=getattr(stages, "beam_pick", None))
 
 
 class EnsembleLike(Protocol):
