@@ -131,7 +131,8 @@ def test_the_page_offers_refine_on_a_place_level_map_with_routes(
                                  ).status == 201
         page.reload()
         page.click('#map-list button[data-map-id="test-floor"]')  # bundled, no routes
-        page.wait_for_selector("#driven:not([hidden])")
+        # the map shown before may still be drawn: wait for this one's read-only hint
+        page.wait_for_selector("#driven-hint:has-text('read-only')")
         assert page.is_hidden("#refine")
         page.click('#map-list button[data-map-id="clash"]')
         page.wait_for_selector("#refine:not([hidden])")
