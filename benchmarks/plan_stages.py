@@ -47,10 +47,14 @@ STAGES: list[tuple[Any, str, str]] = [
     (edge_pointer, "search_edges", "    search and its plans"),
     (search.GreedySearch, "search", "      greedy search"),
     (search.BeamSearch, "search", "      beam search (named goals)"),
-    (compiled.CompiledStages, "greedy_pick", "        compiled greedy steps"),
     (compiled.CompiledStages, "step", "        model steps"),
     (api, "honour_named_goals", "named goals (with their searches)"),
 ]
+
+
+# the compiled engine's whole search steps (app.translator.compiled_picks), on its stages
+COMPILED = [("greedy_pick", "        compiled greedy steps"),
+            ("beam_pick", "        compiled beam steps")]
 
 
 def timed(owner: Any, name: str, label: str, spent: Counter[str], calls: Counter[str]
@@ -89,7 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         translator.plan(navmap, start, text)
     spent: Counter[str] = Counter()
     calls: Counter[str] = Counter()
-    undo = [timed(o, n, label, spent, calls) for o, n, label in STAGES]
+    stages = [*STAGES, *((translator.stages, name, label) for name, label in COMPILED
+                         if hasattr(translator.stages, name))]  # the compiled engine's own
+    undo = [timed(o, n, label, spent, calls) for o, n, label in stages]
     latencies, steps = [], []
     try:
         for _ in range(args.rounds):
@@ -108,21 +114,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"plan: mean {1e3 * sum(latencies) / n:.2f} ms, p50 "
           f"{1e3 * statistics.median(latencies):.2f} ms; decoding steps a plan: mean "
           f"{sum(steps) / n:.1f}, median {statistics.median(steps):g}")
-    for _, _, label in STAGES:
+    for _, _, label in stages:
         if calls[label]:
             print(f"{label:40s} {1e3 * spent[label] / n:6.2f} ms a plan ({calls[label]} calls)")
-    greedy, beam = "      greedy search", "      beam search (named goals)"
-    fused, model = "        compiled greedy steps", "        model steps"
-    if calls[fused]:  # compiled: greedy search runs its steps whole, beam search the model's
-        print(f"greedy search, a step: {1e6 * spent[fused] / calls[fused]:.0f} us in one ONNX "
-              f"run (mask, step, pick, follow), "
-              f"{1e6 * (spent[greedy] - spent[fused]) / calls[fused]:.0f} us around it")
-    if calls[model]:
-        searches = spent[beam] + (0.0 if calls[fused] else spent[greedy])
-        print(f"{'beam' if calls[fused] else 'greedy and beam'} search, a step: "
-              f"{1e6 * spent[model] / calls[model]:.0f} us in the model, "
-              f"{1e6 * (searches - spent[model]) / calls[model]:.0f} us of search around it "
-              "(mask, pick, follow, history)")
+    for outer, (_, inner) in zip(("      greedy search", "      beam search (named goals)"),
+                                 COMPILED, strict=True):
+        if calls[inner]:  # compiled: each search step is one run (mask, step, pick, follow)
+            print(f"{outer.strip()}, a step: {1e6 * spent[inner] / calls[inner]:.0f} us in one "
+                  f"ONNX run, {1e6 * (spent[outer] - spent[inner]) / calls[inner]:.0f} us "
+                  "around it (history)")
+    model = "        model steps"
+    if calls[model]:  # eager torch
+        searches = spent["      greedy search"] + spent["      beam search (named goals)"]
+        print(f"one step (greedy and beam alike): {1e6 * spent[model] / calls[model]:.0f} us "
+              f"in the model, {1e6 * (searches - spent[model]) / calls[model]:.0f} us of "
+              "search around it (mask, pick, follow, history)")
     return 0
 
 
