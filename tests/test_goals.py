@@ -6,17 +6,20 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from map_factory import fine_grained_doc
 from translator_fixture import fixture_map, save_tiny
 
 from app.maps import NavMap
 from app.translator.api import PlanJob, Translator
 from app.translator.goals import (
+    FINE_RERANK_BEAMS,
     RERANK_BEAMS,
     Named,
     honour_named_goals,
     last_sentence,
     named_goal,
     named_visits,
+    rerank_beams,
 )
 from app.translator.plans import PlanResult
 
@@ -123,6 +126,7 @@ def test_a_wider_beam_is_searched_only_for_the_names_a_narrower_one_could_not_me
 
     out = honour_named_goals([_job(text)], [_plan(["O-1", "C-1", "O-2"], -0.1)], replan)
     assert widths == list(RERANK_BEAMS) and out[0].path[2] == "R-1"
+    assert rerank_beams(fixture_map()) == RERANK_BEAMS  # a place-level map
     # no beam makes the stop: the plan that at least ends in the named goal stands
     out = honour_named_goals([_job(text)], [_plan(["O-1", "C-1", "O-2"], -0.1)],
                              lambda jobs: [_plan(["O-1", "C-1", "O-2"], -0.1,
@@ -191,3 +195,20 @@ def test_a_type_the_map_has_several_rooms_of_holds_the_plan_to_one_of_them() -> 
     either = [_result("B-1", -0.1)]
     assert honour_named_goals([PlanJob(navmap, "O-1", "Enter the bathroom.")], either,
                               lambda jobs: []) == either  # already in one of them
+
+
+def test_a_fine_map_is_searched_again_with_its_own_beams() -> None:
+    fine = NavMap.model_validate(fine_grained_doc())
+    assert rerank_beams(fine) == FINE_RERANK_BEAMS != RERANK_BEAMS
+    widths: list[int] = []
+    start = "C-1:0:E"
+    missed = PlanResult(behaviors=[], path=[start], goal=start, score=-0.1, triplets=[],
+                        attention=[])
+
+    def replan(jobs: list[PlanJob]) -> list[PlanResult]:
+        widths.append(jobs[0].beam_size)
+        return [missed]  # no beam reaches room 1
+
+    job = PlanJob(fine, start, "walk on and enter room 1 on your left")
+    assert honour_named_goals([job], [missed], replan) == [missed]
+    assert widths == list(FINE_RERANK_BEAMS)

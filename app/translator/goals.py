@@ -34,11 +34,12 @@ import re
 from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass, replace
 
+from app.maps.schema import NavMap
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["RERANK_BEAMS", "Named", "honour_named_goals", "last_sentence", "named_goal",
-           "mentions", "named_room", "named_type", "named_visits", "resolve",
-           "visits_in_order"]
+__all__ = ["FINE_RERANK_BEAMS", "RERANK_BEAMS", "Named", "honour_named_goals", "last_sentence",
+           "mentions", "named_goal", "named_room", "named_type", "named_visits",
+           "rerank_beams", "resolve", "visits_in_order"]
 
 PREFIX = {"office": "O", "room": "R", "kitchen": "K", "bathroom": "B", "restroom": "B",
           "lab": "L"}
@@ -56,6 +57,8 @@ ENTERING = re.compile(r"\b(?:into|enter|in|to|at|reach)\s*$")
 LIST_GAP = re.compile(r"^[\s,]*(?:(?:and|or)\s+)?(?:the\s+)?$")  # "office 2, office 9 and"
 SENTENCE_END = re.compile(r"[.!?;]+(?:\s+|$)")
 RERANK_BEAMS = (4, 16)  # the beams a plan that misses the names is searched again with
+FINE_RERANK_BEAMS = (4, 8)  # on a fine-grained map: dev and held-out maps score as high or
+# higher with 8 than with 16 (benchmarks/named_goals.py), at half the widest search's cost
 
 
 def _names(text: str) -> Iterator[re.Match[str]]:
@@ -250,11 +253,17 @@ def _held(named: Named, candidates: Sequence[PlanResult]) -> tuple[Named, PlanRe
     return None
 
 
+def rerank_beams(navmap: NavMap) -> tuple[int, ...]:
+    """The beams :func:`honour_named_goals` tries on ``navmap``: :data:`FINE_RERANK_BEAMS`
+    on a fine-grained map (its nodes name their places), else :data:`RERANK_BEAMS`."""
+    return FINE_RERANK_BEAMS if navmap.declares_places else RERANK_BEAMS
+
+
 def honour_named_goals(requests: Sequence[PlanJob], results: list[PlanResult],
                        replan: Callable[[list[PlanJob]], list[PlanResult]]
                        ) -> list[PlanResult]:
     """``results`` with each plan that misses what its instruction names (:class:`Named`)
-    replaced by the likeliest beam plan that meets it. The beams of :data:`RERANK_BEAMS`
+    replaced by the likeliest beam plan that meets it. The beams of :func:`rerank_beams`
     are tried in turn, each only for the plans the narrower one could not hold to all
     the names: a request of a narrower beam is planned again by ``replan`` with it (and
     still answers as many plans as it asked for); a wider beam's own alternatives are
@@ -262,11 +271,15 @@ def honour_named_goals(requests: Sequence[PlanJob], results: list[PlanResult],
     pending = {i: named for i, (job, res) in enumerate(zip(requests, results, strict=True))
                if (named := Named.of(job)) is not None and not named.met_by(res)}
     found: dict[int, tuple[Named, PlanResult, PlanResult]] = {}  # held, plan, its beam
-    for beam in RERANK_BEAMS:
-        narrow = [i for i in pending if requests[i].beam_size < beam]
-        wider = dict(zip(narrow, replan([replace(requests[i], beam_size=beam)
+    beams = {i: rerank_beams(requests[i].map) for i in pending}
+    for stage in range(max(map(len, beams.values()), default=0)):
+        width = {i: beams[i][stage] for i in pending if stage < len(beams[i])}
+        narrow = [i for i in width if requests[i].beam_size < width[i]]
+        wider = dict(zip(narrow, replan([replace(requests[i], beam_size=width[i])
                                          for i in narrow]) if narrow else [], strict=True))
         for i, named in list(pending.items()):
+            if i not in width:
+                continue
             source = wider.get(i, results[i])
             hit = _held(named, (source, *source.alternatives))
             if hit is not None and (i not in found or hit[0] == named):
