@@ -188,7 +188,7 @@ class Translator:
                 for g, s in zip(batch.graphs, batch.starts, strict=True)]
         hits = [self._graph_cache.get(k) for k in keys]
         if any(h is None for h in hits):
-            fresh = (model.encode_graph(batch) if edge is None or stages is None  # (B, P, L, H)
+            fresh = (model.encode_graph(batch) if edge is None or stages is None  # (B, ..., L, D)
                      else stages.edge_states(*edge.edge_inputs(batch, edge.keep_memory(batch))))
             for row, k in enumerate(keys):
                 if hits[row] is None:

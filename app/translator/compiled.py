@@ -9,11 +9,12 @@ is the torch module's, traced; nothing is written a second time. Everything else
 node ids, the memories, the mask and the search, is the same Python that eager
 decoding runs (:func:`app.translator.models.edge_pointer.plan_edges`).
 
-Greedy search, what a lone request runs, gets a fourth graph: its whole step,
-:func:`app.translator.decoding.search.greedy_pick` (the mask, the model's step,
-the pick and the constraint's advance), exported around the model's step, so
-that a decoding step is one session run and no torch operations around it.
-Every exported step scores every edge
+Greedy and beam search get a graph each for their whole step,
+:func:`~app.translator.decoding.search.greedy_pick` and
+:func:`~app.translator.decoding.search.beam_pick` (the mask, the model's step, the
+pick and the constraint's advance), exported around the model's step
+(:mod:`app.translator.compiled_picks`), so that a decoding step is one session run
+and no torch operations around it. Every exported step scores every edge
 (:func:`app.translator.compiled_picks.every_edge`).
 
 Sessions take torch tensors in and give torch tensors back (``numpy()`` and
@@ -66,7 +67,7 @@ class _Step(nn.Module):
 
     def forward(self, prev: torch.Tensor, *values: torch.Tensor) -> tuple[torch.Tensor, ...]:
         state = dict(zip(self.keys, values, strict=True))
-        logits, attention, new = self.model.step(state, prev, None)  # as every_edge
+        logits, attention, new = self.model.step(state, prev, None)  # every edge scored
         return (logits, attention, *(new[k] for k in self.keys if _is_updated(k)))
 
 

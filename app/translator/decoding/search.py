@@ -73,7 +73,7 @@ def greedy_pick(step: StepFunction, state: State, constraint: Constraint, prev: 
     state and the constraint advanced by the token.
 
     Tensor math only, so that a compiled engine can export it whole around its own step
-    (:class:`app.translator.compiled.CompiledStages.greedy_pick`).
+    (:mod:`app.translator.compiled_picks`).
     """
     allowed = constraint.allowed()  # (n, V)
     logits, attn, state = step(state, prev, allowed)  # (n, V), (n, M)
