@@ -15,7 +15,9 @@ It uploads the dataset's largest map (map20: 132 triplets) with PUT, sends
 at concurrency 1, 8 and 32 (async httpx; each level bounded in requests and
 seconds), and sets the latencies beside the in-process ``translator.plan``
 latency on the same requests, so that the HTTP overhead shows as a ratio.
-The client shares the machine's cores with the server.
+The client shares the machine's cores with the server; the report gives the CPU
+milliseconds each spent a request (the server's whole process tree, from /proc), so
+that what a request costs shows apart from how the machine's load drifted.
 """
 
 from __future__ import annotations
@@ -56,6 +58,13 @@ class Level:
     seconds: float
     latencies_ms: list[float]
     errors: int
+    client_cpu_s: float  # this process's CPU seconds over the level
+    server_cpu_s: float | None  # the service's process tree's; None for --url
+
+    def cpu_ms(self, seconds: float | None) -> str:
+        """CPU milliseconds a request, or a dash."""
+        sent = len(self.latencies_ms) + self.errors
+        return "-" if seconds is None or not sent else f"{1e3 * seconds / sent:.2f}"
 
     @property
     def throughput(self) -> float:
@@ -84,6 +93,22 @@ def workload(data_dir: Path, limit: int) -> list[tuple[str, str]]:
     if not pairs:
         raise SystemExit(f"no examples for {MAP_ID} in {data_dir}")
     return pairs[:limit]
+
+
+def cpu_seconds(pid: int) -> float:
+    """User and system CPU seconds of ``pid`` and its live descendants, from /proc."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    total, todo = 0.0, [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rpartition(")")[2].split()
+            total += (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
+            for task in Path(f"/proc/{p}/task").iterdir():
+                todo.extend(int(c) for c in (task / "children").read_text().split())
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+    return total
 
 
 def free_port() -> int:
@@ -120,9 +145,10 @@ def _wait_ready(url: str, proc: subprocess.Popen[bytes], log: Path, workers: int
 
 
 @contextmanager
-def service(setup: Setup, model_dir: Path) -> Iterator[str]:
+def service(setup: Setup, model_dir: Path) -> Iterator[tuple[str, int | None]]:
     """``navplan serve`` on a free loopback port with a throwaway SQLite file (unless the
-    setup names a database URL); its JSON logs go to a file, read for readiness."""
+    setup names a database URL); its JSON logs go to a file, read for readiness. Yields
+    the URL and the server's process id."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if not k.startswith("NAVPLAN_")}
@@ -137,7 +163,7 @@ def service(setup: Setup, model_dir: Path) -> Iterator[str]:
         url = f"http://127.0.0.1:{port}"
         try:
             _wait_ready(url, proc, log, setup.workers)
-            yield url
+            yield url, proc.pid
         finally:
             proc.send_signal(signal.SIGTERM)
             try:
@@ -147,7 +173,7 @@ def service(setup: Setup, model_dir: Path) -> Iterator[str]:
 
 
 async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
-                    max_requests: int, max_seconds: float) -> Level:
+                    max_requests: int, max_seconds: float, server: int | None) -> Level:
     """``concurrency`` workers, each with its own keep-alive connection (one client each:
     a shared httpx pool spends more CPU than the server at 32 connections)."""
     latencies: list[float] = []
@@ -181,11 +207,15 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
     ready = asyncio.Event()
     tasks = [asyncio.create_task(worker()) for _ in range(concurrency)]
     await asyncio.sleep(2.0)  # every client connected and warm
-    t0 = time.perf_counter()
+    t0, client0 = time.perf_counter(), time.process_time()
+    server0 = cpu_seconds(server) if server is not None else None
     ready.set()
     await asyncio.gather(*tasks)
     elapsed = time.perf_counter() - t0
-    return Level(concurrency, sent, elapsed, latencies, errors)
+    server_cpu = cpu_seconds(server) - server0 if server is not None and server0 is not None \
+        else None
+    return Level(concurrency, sent, elapsed, latencies, errors, time.process_time() - client0,
+                 server_cpu)
 
 
 def model_folder(given: Path | None) -> Path:
@@ -247,12 +277,14 @@ def upload(url: str, token: str | None, maps_dir: Path) -> None:
 def report(title: str, levels: list[Level], base_p50: float) -> None:
     print(f"\n{title}")
     print(f"{'concurrency':>11} {'requests':>8} {'errors':>6} {'plans/s':>8} "
-          f"{'p50 ms':>7} {'p99 ms':>7} {'p50 / in-process':>17}")
+          f"{'p50 ms':>7} {'p99 ms':>7} {'p50 / in-process':>17} "
+          f"{'CPU ms a request: server':>25} {'client':>6}")
     for lv in levels:
         p50 = pct(lv.latencies_ms, 50)
         print(f"{lv.concurrency:>11} {len(lv.latencies_ms):>8} {lv.errors:>6} "
               f"{lv.throughput:>8.1f} {p50:>7.2f} {pct(lv.latencies_ms, 99):>7.2f} "
-              f"{p50 / base_p50:>16.2f}x")
+              f"{p50 / base_p50:>16.2f}x {lv.cpu_ms(lv.server_cpu_s):>25} "
+              f"{lv.cpu_ms(lv.client_cpu_s):>6}")
 
 
 def _arguments() -> argparse.Namespace:
@@ -335,10 +367,10 @@ def main() -> None:
     for round_ in range(args.repeat):  # rounds take turns, so that load drifts hit every setup
         for label, setup in targets:
             ctx = service(setup, directory) if setup is not None else _given(label)
-            with ctx as live:
+            with ctx as (live, pid):
                 upload(live, token, maps_dir)
-                results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds))
-                           for c in levels]
+                results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds,
+                                                 pid)) for c in levels]
             report(f"HTTP /plan, {label}" + (f" (round {round_ + 1})" if args.repeat > 1
                                               else ""), results, base)
             for lv in results:
@@ -352,8 +384,8 @@ def main() -> None:
 
 
 @contextmanager
-def _given(url: str) -> Iterator[str]:
-    yield url.rstrip("/")
+def _given(url: str) -> Iterator[tuple[str, int | None]]:
+    yield url.rstrip("/"), None
 
 
 if __name__ == "__main__":

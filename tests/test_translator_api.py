@@ -126,3 +126,23 @@ def test_the_graph_cache_keeps_within_its_byte_budget(tmp_path: Path,
     got = [tight.plan(r.map, r.start, r.instruction) for r in reqs]
     assert len(tight._graph_cache._data) == 2 and tight._graph_cache.nbytes <= 2 * one
     assert [g.behaviors for g in got] == [e.behaviors for e in expected]
+
+
+def test_a_large_batch_is_searched_a_few_rows_at_a_time(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    pointer = _translator(tmp_path, "edge-pointer-routes")
+    navmap = fixture_map()
+    jobs = [PlanJob(navmap, s, t) for s in ("O-1", "K-1", "R-1")
+            for t in (TEXT, "turn left and enter")] + [PlanJob(navmap, "O-1", TEXT, beam_size=2)]
+    whole = pointer.plan_batch(jobs)
+    row_bytes = 4 * len(navmap.edges) * pointer.model.config.hidden  # one row's step tensor
+    monkeypatch.setattr("app.translator.api.STEP_BYTES", 2 * row_bytes)
+    sizes: list[tuple[int, int]] = []
+    decode = pointer._decode
+    monkeypatch.setattr(pointer, "_decode",
+                        lambda batch, beam: sizes.append((batch.size, beam)) or decode(batch, beam))
+    parts = pointer.plan_batch(jobs)
+    assert sizes == [(2, 1), (2, 1), (2, 1), (1, 2)]  # two rows a search; a beam of 2, one
+    for a, b in zip(parts, whole, strict=True):
+        assert a.behaviors == b.behaviors and a.path == b.path
+        assert a.score == pytest.approx(b.score, abs=1e-4)

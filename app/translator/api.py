@@ -104,6 +104,24 @@ def _stacked(rows: Sequence[torch.Tensor], length: int) -> torch.Tensor:
     return out
 
 
+STEP_BYTES = 5 << 18  # 1.25 MiB: the most a decoding step's (rows, edges, hidden) tensors
+# may weigh. Past it the step's attention over the edges costs more a row: plan_batch of 96
+# requests on fine map20 (314 edges) gave 204 plans/s searched 8 rows at a time, 152 at 32
+# (benchmarks/batch_rows.py). An ensemble's members step one after another, each within it.
+
+
+def rows_at_once(edges: int, hidden: int, beam: int) -> int:
+    """How many requests one search takes at once, so that a step's tensors of
+    ``rows * beam`` rows over ``edges`` edges stay within :data:`STEP_BYTES`.
+
+    >>> rows_at_once(314, 128, 1), rows_at_once(314, 128, 4), rows_at_once(132, 128, 1)
+    (8, 2, 19)
+    >>> rows_at_once(5000, 128, 16)
+    1
+    """
+    return max(1, STEP_BYTES // (4 * max(edges, 1) * hidden * beam))
+
+
 def _new_graph_cache() -> _LRU:
     """Keyed by (map contents, start, ...); a hit is one row's encoding tensor."""
     return graph_cache(lambda t: t.element_size() * t.nelement())
@@ -168,14 +186,24 @@ class Translator:
     def _searched(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         out: list[PlanResult | None] = [None] * len(requests)
         for beam in sorted({r.beam_size for r in requests}):
-            idx = [i for i, r in enumerate(requests) if r.beam_size == beam]
-            batch = self.featurizer.batch([(requests[i].map, requests[i].start,
-                                            requests[i].instruction) for i in idx])
-            with torch.inference_mode():
-                decoded = self._decode(batch, beam)
-            for row, (i, d) in enumerate(zip(idx, decoded, strict=True)):
-                out[i] = self._result(batch, row, d)
+            same = [i for i, r in enumerate(requests) if r.beam_size == beam]
+            n = self._rows_at_once([requests[i] for i in same], beam)
+            for idx in (same[k:k + n] for k in range(0, len(same), n)):
+                batch = self.featurizer.batch([(requests[i].map, requests[i].start,
+                                                requests[i].instruction) for i in idx])
+                with torch.inference_mode():
+                    decoded = self._decode(batch, beam)
+                for row, (i, d) in enumerate(zip(idx, decoded, strict=True)):
+                    out[i] = self._result(batch, row, d)
         return [r for r in out if r is not None]
+
+    def _rows_at_once(self, requests: Sequence[PlanJob], beam: int) -> int:
+        """An edge pointer searches a large batch in parts (:func:`rows_at_once`); other
+        decoders take it whole."""
+        if self.edge_model is None:
+            return max(len(requests), 1)
+        edges = min(max(len(r.map.edges) for r in requests), self.featurizer.max_triplets)
+        return rows_at_once(edges, self.edge_model.config.hidden, beam)
 
     def _decode(self, batch: Batch, beam: int) -> list[Decoded]:
         model: Any = self.model
