@@ -25,11 +25,13 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import torch  # noqa: E402
+from plan_stages import with_run_steps  # noqa: E402
 from service_bench import workload  # noqa: E402
 
 from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
 from app.maps.validate import load_map  # noqa: E402
 from app.translator.api import PlanJob, Translator  # noqa: E402
+from app.translator.compiled_picks import RUN_STEPS  # noqa: E402
 from app.translator.store.files import resolve_model_dir  # noqa: E402
 
 
@@ -43,10 +45,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--requests", type=int, default=96)
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--named-goals", action=argparse.BooleanOptionalAction, default=True)
+    parser.add_argument("--run-steps", type=int, default=RUN_STEPS,
+                        help="greedy steps a compiled run takes")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     translator = Translator.load(resolve_model_dir(args.model), compiled=True,
                                  named_goals=args.named_goals)
+    with_run_steps(translator, args.run_steps)
     navmap = load_map((args.maps or args.data / "maps-fine") / "map20.json")
     jobs = [PlanJob(navmap, s, t) for s, t in (workload(args.data, 2000) * args.requests)
             [: args.requests]]
@@ -65,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
             began = time.perf_counter()
             translator.plan_batch(jobs)
             rates[rows].append(len(jobs) / (time.perf_counter() - began))
-    print(f"model {translator.name}@{translator.version}, named goals "
+    print(f"model {translator.name}@{translator.version}, greedy runs of {args.run_steps} "
+          f"steps, named goals "
           f"{'on' if args.named_goals else 'off'}; plan_batch of {len(jobs)} requests on map20 "
           f"({len(navmap.edges)} edges), warm, {args.rounds} rounds taking turns; auto takes "
           f"{own(jobs, 1)} requests at once")

@@ -33,7 +33,7 @@ from service_bench import workload  # noqa: E402
 
 from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
 from app.maps.validate import load_map  # noqa: E402
-from app.translator import api, compiled, featurizer  # noqa: E402
+from app.translator import api, compiled, compiled_picks, featurizer  # noqa: E402
 from app.translator.decoding import search  # noqa: E402
 from app.translator.models import edge_pointer  # noqa: E402
 from app.translator.store.files import resolve_model_dir  # noqa: E402
@@ -53,7 +53,7 @@ STAGES: list[tuple[Any, str, str]] = [
 
 
 # the compiled engine's whole search steps (app.translator.compiled_picks), on its stages
-COMPILED = [("greedy_pick", "        compiled greedy steps"),
+COMPILED = [("greedy_pick", "        compiled greedy runs"),
             ("beam_pick", "        compiled beam steps")]
 
 
@@ -75,6 +75,16 @@ def timed(owner: Any, name: str, label: str, spent: Counter[str], calls: Counter
     return lambda: setattr(owner, name, original)
 
 
+def with_run_steps(translator: api.Translator, steps: int) -> None:
+    """Export ``translator``'s stages again with greedy runs of ``steps`` steps, unless
+    that is what they have."""
+    if steps != compiled_picks.RUN_STEPS:
+        assert translator.edge_model is not None
+        translator.stages = compiled.compile_stages(
+            translator.edge_model, translator.featurizer.batch(api.EXPORT_REQUESTS),
+            run_steps=steps)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", type=Path, default=ROOT / "model_store" / "default-fine")
@@ -82,11 +92,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--engine", choices=("onnx", "torch"), default="onnx")
     parser.add_argument("--named-goals", action=argparse.BooleanOptionalAction, default=True)
     parser.add_argument("--rounds", type=int, default=2, help="passes over the workload")
+    parser.add_argument("--run-steps", type=int, default=compiled_picks.RUN_STEPS,
+                        help="greedy steps a compiled run takes")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     translator = api.Translator.load(resolve_model_dir(args.model),
                                      compiled=args.engine == "onnx",
                                      named_goals=args.named_goals)
+    if args.engine == "onnx":
+        with_run_steps(translator, args.run_steps)
     navmap = load_map(args.data / "maps-fine" / "map20.json")
     pairs = workload(args.data, 118)
     for start, text in pairs:  # warm: every start's graph encoding cached
@@ -117,10 +131,12 @@ def main(argv: list[str] | None = None) -> int:
     for _, _, label in stages:
         if calls[label]:
             print(f"{label:40s} {1e3 * spent[label] / n:6.2f} ms a plan ({calls[label]} calls)")
-    for outer, (_, inner) in zip(("      greedy search", "      beam search (named goals)"),
-                                 COMPILED, strict=True):
-        if calls[inner]:  # compiled: each search step is one run (mask, step, pick, follow)
-            print(f"{outer.strip()}, a step: {1e6 * spent[inner] / calls[inner]:.0f} us in one "
+    runs = (getattr(translator.stages, "greedy_pick", None), None)
+    for outer, (_, inner), run in zip(("      greedy search", "      beam search (named goals)"),
+                                      COMPILED, runs, strict=True):
+        if calls[inner]:  # compiled: a run of steps is one session run (mask, step, pick, follow)
+            what = f"a run of {run.steps} steps" if run is not None else "a step"
+            print(f"{outer.strip()}, {what}: {1e6 * spent[inner] / calls[inner]:.0f} us in one "
                   f"ONNX run, {1e6 * (spent[outer] - spent[inner]) / calls[inner]:.0f} us "
                   "around it (history)")
     model = "        model steps"

@@ -13,7 +13,7 @@ from translator_fixture import fixture_data, same_plans, save_tiny
 from app.translator.api import Translator
 from app.translator.compiled import CompiledStages
 from app.translator.decoding.constraints import STOP, EdgeConstraint, RunConstraint
-from app.translator.decoding.search import State, beam_pick, greedy_pick, select_state
+from app.translator.decoding.search import GreedyRun, State, beam_pick, select_state
 from app.translator.errors import ModelStoreError
 from app.translator.plans import PlanJob
 
@@ -64,7 +64,7 @@ class _Counting:
         return self.session.run(outputs, feeds)
 
 
-def test_greedy_search_runs_one_compiled_pick_a_step(tmp_path: Path) -> None:
+def test_greedy_search_runs_one_compiled_run_for_a_few_steps(tmp_path: Path) -> None:
     folder = save_tiny(tmp_path, "edge-pointer", cf_runs=False)  # (with runs it stops at once)
     compiled = Translator.load(folder, compiled=True, named_goals=False)
     stages = compiled.stages
@@ -76,8 +76,9 @@ def test_greedy_search_runs_one_compiled_pick_a_step(tmp_path: Path) -> None:
     examples, maps = fixture_data()
     steps = [compiled.plan(maps[e.map_id], e.start, e.instruction).decode_steps
              for e in examples]
-    assert max(steps) > 1
-    assert calls["pick"] == sum(steps) and calls["step"] == 0
+    k = stages.greedy_pick.steps
+    assert k > 1 and max(steps) > k
+    assert calls["pick"] == sum(-(-s // k) for s in steps) and calls["step"] == 0
     ex = examples[0]
     compiled.plan(maps[ex.map_id], ex.start, ex.instruction, beam_size=3)
     assert calls["beam_pick"] > 0 and calls["step"] == 0  # beams have their own whole step
@@ -102,23 +103,26 @@ def _first_step(tmp_path: Path, cf_runs: bool, rows: int
 
 
 @pytest.mark.parametrize("cf_runs", [False, True])
-def test_the_compiled_pick_is_the_eager_pick(tmp_path: Path, cf_runs: bool) -> None:
+def test_the_compiled_run_is_the_eager_run(tmp_path: Path, cf_runs: bool) -> None:
     stages, state, constraint = _first_step(tmp_path, cf_runs, 3)
     prev = torch.zeros(3, dtype=torch.long)
     done = torch.tensor([False, True, False])  # a row already stopped picks stop again
-    for _ in range(3):
+    k = stages.greedy_pick.steps
+    for _ in range(2):
         fused = stages.greedy_pick(stages.step, state, constraint, prev, done)
-        eager = greedy_pick(stages.step, state, constraint, prev, done)
+        eager = GreedyRun(k)(stages.step, state, constraint, prev, done)
         tok, gain, logp, attn, done, state, constraint = fused
+        assert tok.shape == (3, k) and logp.shape[:2] == attn.shape[:2] == (3, k)
         assert tok.tolist() == eager[0].tolist() and done.tolist() == eager[4].tolist()
-        assert tok[1] == STOP and gain[1] == 0.0
-        allowed = eager[6].allowed()
+        assert tok[1].tolist() == [STOP] * k and gain[1] == 0.0
         for a, b in ((gain, eager[1]), (attn, eager[3]), (state["h"], eager[5]["h"])):
             torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)
+        allowed = logp > -1e8  # what the mask allowed at each step of the run
+        assert torch.equal(allowed, eager[2] > -1e8)
         torch.testing.assert_close(logp[allowed], eager[2][allowed], atol=1e-4, rtol=1e-4)
         assert constraint.current.tolist() == eager[6].current.tolist()
         assert constraint.gt is eager[6].gt  # the map's tensors are kept, not copied
-        prev = tok
+        prev = tok[:, -1]
 
 
 @pytest.mark.parametrize("cf_runs", [False, True])

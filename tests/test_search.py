@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import torch
 from translator_fixture import fixture_data, save_tiny
 
@@ -12,6 +13,7 @@ from app.translator.api import Translator
 from app.translator.decoding.constraints import STOP, EdgeConstraint, NoConstraint
 from app.translator.decoding.search import (
     BeamSearch,
+    GreedyRun,
     GreedySearch,
     Hypothesis,
     State,
@@ -39,12 +41,12 @@ class CountingStep:
         return logits, attention, dict(state, t=t + 1)
 
 
-def _greedy(lengths: list[int]) -> tuple[list[Hypothesis], list[int]]:
+def _greedy(lengths: list[int], steps: int = 1) -> tuple[list[Hypothesis], list[int]]:
     step = CountingStep()
     state = {"t": torch.zeros(len(lengths), dtype=torch.long),
              "length": torch.tensor(lengths)}
-    hyps = GreedySearch().search(step, state, NoConstraint(V, len(lengths)),
-                                 rows=len(lengths), max_steps=12)
+    hyps = GreedySearch(GreedyRun(steps)).search(step, state, NoConstraint(V, len(lengths)),
+                                                 rows=len(lengths), max_steps=12)
     return [h[0] for h in hyps], step.rows
 
 
@@ -58,6 +60,18 @@ def test_greedy_batch_drops_stopped_rows_and_plans_each_row_as_alone() -> None:
         assert b.score == a.score
     assert [len(h.tokens) for h in batch] == [min(n, 12) for n in lengths]
     assert rows_seen[0] == len(lengths)
+
+
+def test_runs_of_steps_plan_as_single_steps_and_end_alone_before_max_steps() -> None:
+    lengths = [1, 6, 2, 9, 2, 3, 15, 4]
+    single, _ = _greedy(lengths)
+    runs, rows_seen = _greedy(lengths, steps=5)
+    for r, s in zip(runs, single, strict=True):
+        assert (r.tokens, r.stopped, r.attention, r.log_probs) == (
+            s.tokens, s.stopped, s.attention, s.log_probs)
+        assert r.score == pytest.approx(s.score)
+    assert len(rows_seen) == 12  # 5 + 5, then 1 + 1: no run passes max_steps
+    assert rows_seen[:5] == [len(lengths)] * 5  # a row stopped within a run steps to its end
     assert rows_seen[-1] < len(lengths)  # stopped rows left the batch
     assert rows_seen == sorted(rows_seen, reverse=True)
 

@@ -24,6 +24,7 @@ Sessions take torch tensors in and give torch tensors back (``numpy()`` and
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import time
 import warnings
@@ -37,6 +38,7 @@ from torch import nn
 from app.translator.compiled_picks import (
     BEAM,
     GREEDY,
+    RUN_STEPS,
     CompiledPick,
     PickModule,
     example_inputs,
@@ -44,7 +46,7 @@ from app.translator.compiled_picks import (
     leaves,
 )
 from app.translator.decoding.constraints import EdgeConstraint, RunConstraint
-from app.translator.decoding.search import State
+from app.translator.decoding.search import GreedyRun, State
 from app.translator.models.edge_pointer import EDGE_INPUTS
 
 __all__ = ["CompiledStages", "OPSET", "compile_stages"]
@@ -149,9 +151,11 @@ class CompiledStages:
         return out[0], out[1], dict(state, **dict(zip(self.updated, out[2:], strict=True)))
 
 
-def compile_stages(model: Any, batch: Any, *, threads: int = 1) -> CompiledStages:
+def compile_stages(model: Any, batch: Any, *, threads: int = 1,
+                   run_steps: int = RUN_STEPS) -> CompiledStages:
     """Export ``model``'s stages (traced on ``batch``, an inference batch of two rows or
-    more) and open them in ONNX Runtime."""
+    more) and open them in ONNX Runtime; greedy search's graph takes ``run_steps`` steps
+    a run."""
     t0 = time.perf_counter()
     model.eval()
     with torch.no_grad():
@@ -166,7 +170,7 @@ def compile_stages(model: Any, batch: Any, *, threads: int = 1) -> CompiledStage
         word_names = [f"w{i}" for i in range(len(words))]
         updated = [k for k in keys if _is_updated(k)]
         picks = []
-        for kind in (GREEDY, BEAM):
+        for kind in (dataclasses.replace(GREEDY, fn=GreedyRun(run_steps)), BEAM):
             example, kind_constraint = example_inputs(kind, state, constraint, keys, batch.size)
             module = PickModule(kind, model, keys, updated, kind_constraint, example)
             parts = leaves(kind_constraint)

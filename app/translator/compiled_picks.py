@@ -4,7 +4,9 @@ A search step is tensor math from end to end: the constraint's mask, the model's
 step, the pick and the constraint's advance (:func:`greedy_pick`,
 :func:`beam_pick`). Exported as one graph (:class:`PickModule`, traced from those
 very functions), a decoding step is one ONNX Runtime run with no torch operations
-around it. :class:`CompiledPick` runs it with the same arguments and results as the
+around it. Greedy search's graph holds a run of :data:`RUN_STEPS` steps
+(:class:`GreedyRun`), so that the steps of a run pay one call's cost between them.
+:class:`CompiledPick` runs a graph with the same arguments and results as the
 function it was traced from, so a search cannot tell them apart.
 
 A constraint enters the graph as its tensors (:func:`leaves`: ``gt.src``,
@@ -22,10 +24,10 @@ from typing import Any
 import torch
 from torch import nn
 
-from app.translator.decoding.search import State, StepFunction, beam_pick, greedy_pick
+from app.translator.decoding.search import GreedyRun, State, StepFunction, beam_pick
 
-__all__ = ["BEAM", "GREEDY", "CompiledPick", "PickKind", "PickModule", "every_edge",
-           "example_inputs", "input_name", "leaves", "with_leaves"]
+__all__ = ["BEAM", "GREEDY", "RUN_STEPS", "CompiledPick", "PickKind", "PickModule",
+           "every_edge", "example_inputs", "input_name", "leaves", "with_leaves"]
 
 Run = Callable[[Any, Sequence[str], Sequence[torch.Tensor]], list[torch.Tensor]]
 
@@ -41,7 +43,9 @@ class PickKind:
     outputs: tuple[str, ...]
 
 
-GREEDY = PickKind("pick", greedy_pick, (), ("tok", "gain", "logp", "attention", "new_done"))
+RUN_STEPS = 4  # greedy steps one compiled run takes; see docs/speed.md for the measure
+GREEDY = PickKind("pick", GreedyRun(RUN_STEPS), (),
+                  ("tok", "gain", "logp", "attention", "new_done"))
 BEAM = PickKind("beam_pick", beam_pick, ("scores",),
                 ("new_scores", "src", "tok", "logp", "attention", "new_done"))
 
@@ -144,6 +148,7 @@ class CompiledPick:
 
     def __init__(self, module: PickModule, session: Any, run: Run):
         self.kind, self.session, self.run = module.kind, session, run
+        self.steps = getattr(module.kind.fn, "steps", 1)  # a greedy run's; a beam's is 1
         self.keys, self.updated, self.advanced = module.keys, module.updated, module.advanced
         self.constraint_type = type(module.template)
         self._parts = [operator.attrgetter(name) for name in module.parts]

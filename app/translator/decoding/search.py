@@ -32,9 +32,9 @@ import torch
 
 from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
 
-__all__ = ["BeamPickFunction", "BeamSearch", "GreedySearch", "Hypothesis", "PickFunction",
-           "Search", "State", "StepFunction", "beam_pick", "greedy_pick", "make_search",
-           "reorder_state", "select_state"]
+__all__ = ["BeamPickFunction", "BeamSearch", "GreedyRun", "GreedySearch", "Hypothesis",
+           "PickFunction", "Search", "State", "StepFunction", "beam_pick", "greedy_pick",
+           "make_search", "reorder_state", "select_state"]
 
 State = dict[str, torch.Tensor]
 
@@ -84,6 +84,34 @@ def greedy_pick(step: StepFunction, state: State, constraint: Constraint, prev: 
     return tok, gain, logp, attn, done | (tok == STOP), state, constraint.advance(tok)
 
 
+@dataclass(frozen=True)
+class GreedyRun:
+    """``steps`` greedy steps one after another (:func:`greedy_pick`) in one call: the tokens
+    ``(n, steps)``, the log-probability they add ``(n,)``, the masked log-probabilities
+    ``(n, steps, V)`` and attention ``(n, steps, M)``, the rows done after the last step,
+    the state and the constraint. A row done within the run picks stop for the rest of it.
+
+    A compiled engine exports a run of a few steps whole
+    (:mod:`app.translator.compiled_picks`), so that they are one session run.
+    """
+
+    steps: int = 1
+
+    def __call__(self, step: StepFunction, state: State, constraint: Constraint,
+                 prev: torch.Tensor, done: torch.Tensor) -> Picked:
+        toks, gains, logps, attns = [], [], [], []
+        for _ in range(self.steps):
+            tok, gain, logp, attn, done, state, constraint = greedy_pick(
+                step, state, constraint, prev, done)
+            toks.append(tok)
+            gains.append(gain)
+            logps.append(logp)
+            attns.append(attn)
+            prev = tok
+        return (torch.stack(toks, 1), torch.stack(gains, 1).sum(1), torch.stack(logps, 1),
+                torch.stack(attns, 1), done, state, constraint)
+
+
 BeamPicked = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor,
                    torch.Tensor, State, Constraint]
 
@@ -124,7 +152,10 @@ class BeamPickFunction(Protocol):
 
 
 class PickFunction(Protocol):
-    """:func:`greedy_pick`, or the same step compiled around ``step``."""
+    """A :class:`GreedyRun`, or the same run compiled around ``step``."""
+
+    @property
+    def steps(self) -> int: ...
 
     def __call__(self, step: StepFunction, state: State, constraint: Constraint,
                  prev: torch.Tensor, done: torch.Tensor) -> Picked: ...
@@ -167,14 +198,15 @@ def _cut(tokens: list[int], attn: list[list[float]], logp: list[list[float]], sc
 
 
 class GreedySearch:
-    """Pick the most likely allowed token at each step.
+    """Pick the most likely allowed token at each step, ``pick.steps`` steps a call.
 
     Rows that stopped leave the batch once a quarter of it has (:data:`SHRINK`), so
     that the model steps only the rows still planning; a row's history ends at its
-    stop anyway (:func:`_cut`).
+    stop anyway (:func:`_cut`). Where a run would pass ``max_steps``, the last steps
+    go one at a time.
     """
 
-    def __init__(self, pick: PickFunction = greedy_pick):
+    def __init__(self, pick: PickFunction = GreedyRun()):
         self.pick = pick
 
     def search(self, step: StepFunction, state: State, constraint: Constraint, *, rows: int,
@@ -186,9 +218,12 @@ class GreedySearch:
         toks: list[torch.Tensor] = []
         attns: list[torch.Tensor] = []
         logps: list[torch.Tensor] = []
-        for _ in range(max_steps):
-            tok, gain, logp, attn, done, state, constraint = self.pick(
-                step, state, constraint, prev, done)
+        taken = 0
+        while taken < max_steps:
+            pick = self.pick if taken + self.pick.steps <= max_steps else GreedyRun()
+            tok, gain, logp, attn, done, state, constraint = pick(
+                step, state, constraint, prev, done)  # (n, s) tokens, (n, s, ...) the rest
+            taken += tok.shape[1]
             score = score + gain if live is None else score.index_add(0, live, gain)
             toks.append(_widen(tok, live, rows, STOP))
             attns.append(_widen(attn, live, rows, 0.0))
@@ -196,15 +231,15 @@ class GreedySearch:
             stopped = int(done.sum())
             if stopped == done.shape[0]:
                 break
-            prev = tok
+            prev = tok[:, -1]
             if stopped >= max(1, done.shape[0] // SHRINK):
                 keep = (~done).nonzero().flatten()
                 live = keep if live is None else live.index_select(0, keep)
                 state, constraint = select_state(state, keep), constraint.select(keep)
                 prev, done = prev.index_select(0, keep), done.index_select(0, keep)
-        tok_hist = torch.stack(toks, 1).tolist()  # (R, S)
-        att_hist = torch.stack(attns, 1).tolist()  # (R, S, M)
-        lp_hist = torch.stack(logps, 1).tolist()  # (R, S, V)
+        tok_hist = torch.cat(toks, 1).tolist()  # (R, S)
+        att_hist = torch.cat(attns, 1).tolist()  # (R, S, M)
+        lp_hist = torch.cat(logps, 1).tolist()  # (R, S, V)
         return [[_cut(tok_hist[r], att_hist[r], lp_hist[r], float(score[r]))]
                 for r in range(rows)]
 
@@ -262,8 +297,8 @@ def _histories(steps: list[tuple[torch.Tensor, ...]]) -> tuple[torch.Tensor, ...
 def make_search(beam_size: int, pick: PickFunction | None = None,
                 beam: BeamPickFunction | None = None) -> Search:
     """Greedy for beam 1 is the same search as a beam of one; keep the cheaper one.
-    ``pick`` and ``beam`` are the steps to use (:func:`greedy_pick` and :func:`beam_pick`
+    ``pick`` and ``beam`` are the steps to use (:class:`GreedyRun` and :func:`beam_pick`
     unless compiled ones)."""
     if beam_size == 1:
-        return GreedySearch(pick or greedy_pick)
+        return GreedySearch(pick or GreedyRun())
     return BeamSearch(beam_size, beam or beam_pick)

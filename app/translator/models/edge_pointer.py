@@ -104,6 +104,17 @@ class DecodingStages(Protocol):
              ) -> tuple[torch.Tensor, torch.Tensor, State]: ...
 
 
+def gru_cell(cell: nn.GRUCell, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+    """``cell(x, h)``, written out on its weights: the gates split at fixed sizes, so that a
+    run of steps traced whole (:class:`~app.translator.decoding.search.GreedyRun`) exports
+    (``nn.GRUCell``'s own chunk needs a size the exporter loses after the first step)."""
+    i_r, i_z, i_n = F.linear(x, cell.weight_ih, cell.bias_ih).split(cell.hidden_size, 1)
+    h_r, h_z, h_n = F.linear(h, cell.weight_hh, cell.bias_hh).split(cell.hidden_size, 1)
+    r, z = torch.sigmoid(i_r + h_r), torch.sigmoid(i_z + h_z)
+    n = torch.tanh(i_n + r * h_n)
+    return n + z * (h - n)  # (1 - z) * n + z * h
+
+
 class WordAttention(nn.Module):
     """Additive attention of the decoder state over the encoded instruction."""
 
@@ -224,7 +235,7 @@ class EdgePointerModel(nn.Module):
         x = torch.where((prev > 0)[:, None], picked, self.go.expand_as(picked))  # (R, H)
         if self.runs:
             x = x + self.run_embed(run) * (prev > 0)[:, None]
-        h = self.cell(torch.cat([x, state["ctx"]], -1), state["h"])  # (R, H)
+        h = gru_cell(self.cell, torch.cat([x, state["ctx"]], -1), state["h"])  # (R, H)
         ctx, _ = self.words_att(h, state["enc_keys"], state["enc"], state["wmask"])  # (R, 2H)
         gctx, gatt = self.graph_att(h, state["edge_keys"], edges, state["emask"])  # (R, H)
         z = torch.cat([h, ctx, gctx], -1)  # (R, 4H)
