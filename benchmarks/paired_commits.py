@@ -60,7 +60,7 @@ def measure(root: Path, model: str, map_path: Path, texts: list[str], repeats: i
     for start, text in jobs:  # warm every (start, instruction) once
         translator.plan(navmap, start, text)
     out: dict[str, list[float]] = {"cold": [], "warm": []}
-    for cache in ("cold", "warm"):
+    for cache in ("warm", "cold"):  # warm first: a cold pass leaves the cache empty
         for start, text in jobs:
             if cache == "cold":
                 translator.clear_cache()

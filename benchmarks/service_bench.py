@@ -16,8 +16,9 @@ at concurrency 1, 8 and 32 (async httpx; each level bounded in requests and
 seconds), and sets the latencies beside the in-process ``translator.plan``
 latency on the same requests, so that the HTTP overhead shows as a ratio.
 The client shares the machine's cores with the server; the report gives the CPU
-milliseconds each spent a request (the server's whole process tree, from /proc), so
-that what a request costs shows apart from how the machine's load drifted.
+milliseconds each spent a request, from /proc: the server's event loop (each
+process's main thread), its other threads (the plans) and the client, so that what a
+request costs shows apart from how the machine's load drifted.
 """
 
 from __future__ import annotations
@@ -59,12 +60,20 @@ class Level:
     latencies_ms: list[float]
     errors: int
     client_cpu_s: float  # this process's CPU seconds over the level
-    server_cpu_s: float | None  # the service's process tree's; None for --url
+    server_cpu_s: tuple[float, float] | None  # the service's (event loops, other threads)
 
     def cpu_ms(self, seconds: float | None) -> str:
         """CPU milliseconds a request, or a dash."""
         sent = len(self.latencies_ms) + self.errors
         return "-" if seconds is None or not sent else f"{1e3 * seconds / sent:.2f}"
+
+    @property
+    def server_loop_s(self) -> float | None:
+        return None if self.server_cpu_s is None else self.server_cpu_s[0]
+
+    @property
+    def server_threads_s(self) -> float | None:
+        return None if self.server_cpu_s is None else self.server_cpu_s[1]
 
     @property
     def throughput(self) -> float:
@@ -95,20 +104,25 @@ def workload(data_dir: Path, limit: int) -> list[tuple[str, str]]:
     return pairs[:limit]
 
 
-def cpu_seconds(pid: int) -> float:
-    """User and system CPU seconds of ``pid`` and its live descendants, from /proc."""
+def cpu_seconds(pid: int) -> tuple[float, float]:
+    """User and system CPU seconds of ``pid`` and its live descendants, from /proc: those of
+    each process's main thread (a server's event loop) and those of the other threads."""
     ticks = os.sysconf("SC_CLK_TCK")
-    total, todo = 0.0, [pid]
+    main, rest, todo = 0.0, 0.0, [pid]
     while todo:
         p = todo.pop()
         try:
-            fields = Path(f"/proc/{p}/stat").read_text().rpartition(")")[2].split()
-            total += (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
-            for task in Path(f"/proc/{p}/task").iterdir():
+            for task in Path(f"/proc/{p}").joinpath("task").iterdir():
+                fields = (task / "stat").read_text().rpartition(")")[2].split()
+                seconds = (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
+                if task.name == str(p):
+                    main += seconds
+                else:
+                    rest += seconds
                 todo.extend(int(c) for c in (task / "children").read_text().split())
         except (FileNotFoundError, ProcessLookupError):
             continue
-    return total
+    return main, rest
 
 
 def free_port() -> int:
@@ -212,8 +226,10 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
     ready.set()
     await asyncio.gather(*tasks)
     elapsed = time.perf_counter() - t0
-    server_cpu = cpu_seconds(server) - server0 if server is not None and server0 is not None \
-        else None
+    server_cpu = None
+    if server is not None and server0 is not None:
+        (loop0, rest0), (loop1, rest1) = server0, cpu_seconds(server)
+        server_cpu = (loop1 - loop0, rest1 - rest0)
     return Level(concurrency, sent, elapsed, latencies, errors, time.process_time() - client0,
                  server_cpu)
 
@@ -278,13 +294,13 @@ def report(title: str, levels: list[Level], base_p50: float) -> None:
     print(f"\n{title}")
     print(f"{'concurrency':>11} {'requests':>8} {'errors':>6} {'plans/s':>8} "
           f"{'p50 ms':>7} {'p99 ms':>7} {'p50 / in-process':>17} "
-          f"{'CPU ms a request: server':>25} {'client':>6}")
+          f"{'CPU ms a request: event loop':>29} {'plans':>6} {'client':>6}")
     for lv in levels:
         p50 = pct(lv.latencies_ms, 50)
         print(f"{lv.concurrency:>11} {len(lv.latencies_ms):>8} {lv.errors:>6} "
               f"{lv.throughput:>8.1f} {p50:>7.2f} {pct(lv.latencies_ms, 99):>7.2f} "
-              f"{p50 / base_p50:>16.2f}x {lv.cpu_ms(lv.server_cpu_s):>25} "
-              f"{lv.cpu_ms(lv.client_cpu_s):>6}")
+              f"{p50 / base_p50:>16.2f}x {lv.cpu_ms(lv.server_loop_s):>29} "
+              f"{lv.cpu_ms(lv.server_threads_s):>6} {lv.cpu_ms(lv.client_cpu_s):>6}")
 
 
 def _arguments() -> argparse.Namespace:
