@@ -6,6 +6,7 @@
     .venv/bin/python benchmarks/service_bench.py --stores sqlite,postgres \
         --database-url postgresql://postgres@127.0.0.1:5432/postgres
     .venv/bin/python benchmarks/service_bench.py --url http://127.0.0.1:8000
+    .venv/bin/python benchmarks/service_bench.py --clients httpx,raw   # two load generators
 
 The service runs on its own defaults (:class:`Settings`: one worker process,
 the SQLite store, ...) except for what ``--workers``, ``--stores`` and
@@ -39,6 +40,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import httpx
 
@@ -186,8 +188,69 @@ def service(setup: Setup, model_dir: Path) -> Iterator[tuple[str, int | None]]:
                 proc.kill()
 
 
+class RawConnection:
+    """One keep-alive HTTP/1.1 connection that posts JSON and reads each whole response
+    (``--clients raw``): a load generator that spends less of the shared cores than httpx.
+    It needs a Content-Length on every response, which the service always sends."""
+
+    def __init__(self, url: str):
+        parts = urlsplit(url)
+        self.host, self.port = parts.hostname or "127.0.0.1", parts.port or 80
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def __aenter__(self) -> RawConnection:
+        self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            await self.writer.wait_closed()
+
+    async def post(self, path: str, body: dict[str, str]) -> int:
+        """POST ``body`` as JSON; the response's status, its body read and dropped."""
+        assert self.reader is not None and self.writer is not None
+        data = json.dumps(body).encode()
+        self.writer.write(f"POST {path} HTTP/1.1\r\nHost: {self.host}\r\nContent-Type: "
+                          f"application/json\r\nContent-Length: {len(data)}\r\n\r\n"
+                          .encode() + data)
+        status = int((await self.reader.readline()).split()[1])
+        length = None
+        while (line := await self.reader.readline()) not in (b"\r\n", b""):
+            name, _, value = line.partition(b":")
+            if name.strip().lower() == b"content-length":
+                length = int(value)
+        if length is None:
+            raise SystemExit("service_bench --clients raw: a response had no Content-Length")
+        await self.reader.readexactly(length)
+        return status
+
+
+class HttpxConnection:
+    """One keep-alive httpx connection (``--clients httpx``, the default)."""
+
+    def __init__(self, url: str):
+        limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
+        self.client = httpx.AsyncClient(base_url=url, limits=limits, timeout=30)
+
+    async def __aenter__(self) -> HttpxConnection:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.client.aclose()
+
+    async def post(self, path: str, body: dict[str, str]) -> int:
+        return (await self.client.post(path, json=body)).status_code
+
+
+CLIENTS: dict[str, type[HttpxConnection] | type[RawConnection]] = {
+    "httpx": HttpxConnection, "raw": RawConnection}
+
+
 async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
-                    max_requests: int, max_seconds: float, server: int | None) -> Level:
+                    max_requests: int, max_seconds: float, server: int | None,
+                    client_kind: str = "httpx") -> Level:
     """``concurrency`` workers, each with its own keep-alive connection (one client each:
     a shared httpx pool spends more CPU than the server at 32 connections)."""
     latencies: list[float] = []
@@ -201,19 +264,17 @@ async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
 
     async def worker() -> None:
         nonlocal sent, errors
-        limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
-        async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30) as client:
+        async with CLIENTS[client_kind](url) as client:
             start, text = pairs[0]  # warms the worker this connection landed on
-            await client.post("/plan", json={"map_id": MAP_ID, "start": start,
-                                             "instruction": text})
+            await client.post("/plan", {"map_id": MAP_ID, "start": start, "instruction": text})
             await ready.wait()
             while sent < max_requests and time.perf_counter() < t_end:
                 start, text = pairs[sent % len(pairs)]
                 sent += 1
                 t0 = time.perf_counter()
-                r = await client.post("/plan", json={"map_id": MAP_ID, "start": start,
+                status = await client.post("/plan", {"map_id": MAP_ID, "start": start,
                                                      "instruction": text})
-                if r.status_code == 200:
+                if status == 200:
                     latencies.append((time.perf_counter() - t0) * 1000)
                 else:
                     errors += 1
@@ -315,6 +376,9 @@ def _arguments() -> argparse.Namespace:
                     help="a service setting to compare, by its Settings name (repeatable): "
                     "inference=threads,batch")
     ap.add_argument("--concurrency", default="1,8,32")
+    ap.add_argument("--clients", default="httpx",
+                    help="load generators to compare (comma-separated: httpx,raw); raw is a "
+                    "bare asyncio HTTP/1.1 client that leaves more of the cores to the server")
     ap.add_argument("--requests", type=int, default=400, help="most requests per level")
     ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
     ap.add_argument("--repeat", type=int, default=1,
@@ -326,6 +390,9 @@ def _arguments() -> argparse.Namespace:
     args = ap.parse_args()
     if "postgres" in args.stores.split(",") and not args.database_url:
         ap.error("--stores postgres needs --database-url postgresql://...")
+    unknown = set(args.clients.split(",")) - set(CLIENTS)
+    if unknown:
+        ap.error(f"--clients: {', '.join(sorted(unknown))}; want some of {', '.join(CLIENTS)}")
     args.compared = {}
     for item in args.compare:
         name, _, values = item.partition("=")
@@ -385,13 +452,16 @@ def main() -> None:
             ctx = service(setup, directory) if setup is not None else _given(label)
             with ctx as (live, pid):
                 upload(live, token, maps_dir)
-                results = [asyncio.run(run_level(live, pairs, c, args.requests, args.seconds,
-                                                 pid)) for c in levels]
-            report(f"HTTP /plan, {label}" + (f" (round {round_ + 1})" if args.repeat > 1
-                                              else ""), results, base)
-            for lv in results:
-                rates.setdefault(f"concurrency {lv.concurrency:>2}, {label}", []).append(
-                    lv.throughput)
+                for kind in args.clients.split(","):
+                    results = [asyncio.run(run_level(live, pairs, c, args.requests,
+                                                     args.seconds, pid, kind)) for c in levels]
+                    title = f"{label}, {kind} client"
+                    report(f"HTTP /plan, {title}" + (f" (round {round_ + 1})"
+                                                      if args.repeat > 1 else ""),
+                           results, base)
+                    for lv in results:
+                        rates.setdefault(f"concurrency {lv.concurrency:>2}, {title}",
+                                         []).append(lv.throughput)
     if args.repeat > 1:
         print(f"\nplans/s over {args.repeat} rounds (median first)")
         for key, values in rates.items():
