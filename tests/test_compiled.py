@@ -146,3 +146,11 @@ def test_the_compiled_beam_step_is_the_eager_one(tmp_path: Path, cf_runs: bool) 
         assert fused[6]["edges"] is state["edges"]  # read-only state stays where it is
         assert fused[7].current.tolist() == eager[7].current.tolist()
         scores, _, prev, _, _, done, state, constraint = fused
+
+
+def test_a_compiled_run_refuses_a_constraint_of_another_kind(tmp_path: Path) -> None:
+    stages, state, constraint = _first_step(tmp_path, False, 2)  # traced on EdgeConstraint
+    runs = RunConstraint.start(constraint.gt, ["O-1", "O-1"])
+    with pytest.raises(TypeError, match="traced on EdgeConstraint, not RunConstraint"):
+        stages.greedy_pick(stages.step, state, runs, torch.zeros(2, dtype=torch.long),
+                           torch.zeros(2, dtype=torch.bool))

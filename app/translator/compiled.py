@@ -86,11 +86,12 @@ class _Call(nn.Module):
 
 
 def _export(module: nn.Module, inputs: Sequence[torch.Tensor], names: Sequence[str],
-            outputs: Sequence[str]) -> bytes:
+            outputs: Sequence[str], *, free: Sequence[str] = ()) -> bytes:
     """ONNX bytes of ``module(*inputs)``; every input axis is dynamic but the feature axis
-    (the last one of a float tensor, which the weights fix; a beam's scores have none)."""
+    (the last one of a float tensor, which the weights fix), and every axis of the inputs
+    named in ``free`` (a beam's scores, ``(rows, k)``)."""
     axes = {n: {d: f"{n}_{d}" for d in range(t.dim() - (t.is_floating_point()
-                                                        and n != "scores"))}
+                                                        and n not in free))}
             for n, t in zip(names, inputs, strict=True)}
     module.eval()  # the exporter puts the module back in the mode it found it in
     buf = io.BytesIO()
@@ -186,6 +187,7 @@ def compile_stages(model: Any, batch: Any, *, threads: int = 1,
                             ["logits", "attention", *(f"new_{input_name(k)}" for k in updated)]),
         }
         for module, inputs in picks:
-            onnx[module.kind.name] = _export(module, inputs, module.inputs(), module.outputs())
+            onnx[module.kind.name] = _export(module, inputs, module.inputs(), module.outputs(),
+                                             free=module.kind.extra)
     sessions = {name: _session(data, threads) for name, data in onnx.items()}
     return CompiledStages(sessions, keys, time.perf_counter() - t0, [m for m, _ in picks])

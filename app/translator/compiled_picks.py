@@ -34,8 +34,9 @@ Run = Callable[[Any, Sequence[str], Sequence[torch.Tensor]], list[torch.Tensor]]
 
 @dataclasses.dataclass(frozen=True)
 class PickKind:
-    """A search step: the function, its inputs after ``prev`` and ``done``, and the
-    tensors it returns before the state and the constraint."""
+    """A search step: the function, its inputs after ``prev`` and ``done`` (exported with
+    every axis dynamic), and the tensors it returns before the state and the
+    constraint."""
 
     name: str
     fn: Callable[..., Any]
@@ -143,8 +144,8 @@ def example_inputs(kind: PickKind, state: State, constraint: Any, keys: Sequence
 
 class CompiledPick:
     """``module.kind.fn`` in one session run, called as that function is; ``step`` must be
-    the one the module was traced around. A constraint of another kind than it was traced
-    on steps eagerly."""
+    the one the module was traced around, and the constraint of the kind it was traced
+    on (its tensors are the graph's inputs)."""
 
     def __init__(self, module: PickModule, session: Any, run: Run):
         self.kind, self.session, self.run = module.kind, session, run
@@ -157,7 +158,9 @@ class CompiledPick:
     def __call__(self, step: StepFunction, state: State, constraint: Any,
                  prev: torch.Tensor, done: torch.Tensor, *extras: torch.Tensor) -> Any:
         if type(constraint) is not self.constraint_type:
-            return self.kind.fn(step, state, constraint, prev, done, *extras)
+            raise TypeError(f"the compiled {self.kind.name} was traced on "
+                            f"{self.constraint_type.__name__}, not "
+                            f"{type(constraint).__name__}")
         out = self.run(self.session, self.names,
                        [prev, done, *extras, *(state[k] for k in self.keys),
                         *(part(constraint) for part in self._parts)])

@@ -46,7 +46,11 @@ def edge_choices(log_probs: Sequence[Sequence[float]] | np.ndarray, triplets: in
     >>> row = [math.log(0.1)] + [math.log(0.3), math.log(0.1)] + [-1e9] * 4 + [math.log(0.5)]
     >>> [[round(p, 3) for p in step] for step in edge_choices([row + [-1e9] * 5], 2, runs=True)]
     [[0.4, 0.5]]
+    >>> edge_choices([], 2, runs=False)
+    []
     """
+    if not len(log_probs):  # no steps (a reshape of nothing cannot find its width)
+        return []
     width = RUN_CHOICES if runs else 1
     steps = np.asarray(log_probs, dtype=np.float64).reshape(len(log_probs), -1)
     p = np.exp(steps[:, 1: 1 + triplets * width])
