@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
 import torch
 
 from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
@@ -39,15 +40,23 @@ __all__ = ["BeamPickFunction", "BeamSearch", "GreedyRun", "GreedySearch", "Hypot
 State = dict[str, torch.Tensor]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Hypothesis:
     """What a search found for one row: tokens without the stop symbol."""
 
     tokens: list[int]
     score: float
     attention: list[list[float]]  # (steps, M), steps including the stop step if any
-    log_probs: list[list[float]]  # (steps, V) the masked log-probabilities at each step
+    log_probs: np.ndarray  # (steps, V) the masked log-probabilities at each step; only
+    # read in bulk (edge choices), so it stays an array rather than lists of floats
     stopped: bool  # False when max_steps ran out before a stop
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Hypothesis):
+            return NotImplemented
+        return ((self.tokens, self.score, self.attention, self.stopped)
+                == (other.tokens, other.score, other.attention, other.stopped)
+                and np.array_equal(self.log_probs, other.log_probs))
 
 
 class StepFunction(Protocol):
@@ -188,7 +197,7 @@ class Search(Protocol):
                max_steps: int = 30, start_token: int = 0) -> list[list[Hypothesis]]: ...
 
 
-def _cut(tokens: list[int], attn: list[list[float]], logp: list[list[float]], score: float
+def _cut(tokens: list[int], attn: list[list[float]], logp: np.ndarray, score: float
          ) -> Hypothesis:
     """Cut a token history at its first stop symbol (kept in attention, dropped in tokens)."""
     if STOP in tokens:
@@ -239,7 +248,7 @@ class GreedySearch:
                 prev, done = prev.index_select(0, keep), done.index_select(0, keep)
         tok_hist = torch.cat(toks, 1).tolist()  # (R, S)
         att_hist = torch.cat(attns, 1).tolist()  # (R, S, M)
-        lp_hist = torch.cat(logps, 1).tolist()  # (R, S, V)
+        lp_hist = torch.cat(logps, 1).numpy()  # (R, S, V)
         return [[_cut(tok_hist[r], att_hist[r], lp_hist[r], float(score[r]))]
                 for r in range(rows)]
 
@@ -272,7 +281,7 @@ class BeamSearch:
             if bool(done.all()):
                 break
         toks, attns, logps = _histories(steps)
-        tok_l, att_l, lp_l = toks.tolist(), attns.tolist(), logps.tolist()
+        tok_l, att_l, lp_l = toks.tolist(), attns.tolist(), logps.numpy()
         flat_scores = scores.reshape(-1).tolist()
         out: list[list[Hypothesis]] = []
         for r in range(rows):

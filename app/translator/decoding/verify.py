@@ -30,6 +30,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from app.graph.behavioral import BehavioralGraph
 from app.translator.decoding.constraints import BEHAVIOR_INDEX
 
@@ -48,7 +50,7 @@ def _step(graph: BehavioralGraph, nodes: frozenset[str], behavior: str) -> froze
 
 
 def verify_plan(graph: BehavioralGraph, start: str, behaviors: Sequence[str], *,
-                log_probs: Sequence[Sequence[float]] | None = None,
+                log_probs: Sequence[Sequence[float]] | np.ndarray | None = None,
                 max_changes: int = 3) -> Verified:
     """The executable plan closest to ``behaviors``, or ``behaviors`` unchanged if none."""
     graph.require(start)
