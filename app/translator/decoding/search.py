@@ -248,7 +248,7 @@ class GreedySearch:
                 prev, done = prev.index_select(0, keep), done.index_select(0, keep)
         tok_hist = torch.cat(toks, 1).tolist()  # (R, S)
         att_hist = torch.cat(attns, 1).tolist()  # (R, S, M)
-        lp_hist = torch.cat(logps, 1).numpy()  # (R, S, V)
+        lp_hist = torch.cat(logps, 1).detach().numpy()  # (R, S, V)
         return [[_cut(tok_hist[r], att_hist[r], lp_hist[r], float(score[r]))]
                 for r in range(rows)]
 
@@ -281,7 +281,7 @@ class BeamSearch:
             if bool(done.all()):
                 break
         toks, attns, logps = _histories(steps)
-        tok_l, att_l, lp_l = toks.tolist(), attns.tolist(), logps.numpy()
+        tok_l, att_l, lp_l = toks.tolist(), attns.tolist(), logps.detach().numpy()
         flat_scores = scores.reshape(-1).tolist()
         out: list[list[Hypothesis]] = []
         for r in range(rows):
