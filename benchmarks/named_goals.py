@@ -12,7 +12,8 @@ Each example of the split is planned through ``Translator.plan_batch`` twice, wi
 service's default, app/translator/goals.py), and scored as Table 3 scores (EM on
 behaviors; GM on the goal's place). The report gives both, how many instructions name a
 room in their last sentence, how many plans missed it and were searched again, how many
-plans changed, and which of those became right or wrong. A finished training run's
+plans changed, which of those became right or wrong, and how many plans are still wrong
+and how many of those only in their cf counts. A finished training run's
 folder is first saved as a model folder (its averaged weights where averaging kept them,
 else its best epoch's; float16, as the model store keeps them) in a temporary folder.
 """
@@ -33,7 +34,7 @@ from app.graph.behavioral import BehavioralGraph  # noqa: E402
 from app.maps import NavMap  # noqa: E402
 from app.translator.api import Translator  # noqa: E402
 from app.translator.goals import named_goal  # noqa: E402
-from app.translator.metrics import CorpusItem, score_corpus  # noqa: E402
+from app.translator.metrics import CorpusItem, only_cf_counts_differ, score_corpus  # noqa: E402
 from app.translator.plans import PlanJob, PlanResult  # noqa: E402
 from app.translator.store.files import is_model_folder, resolve_model_dir  # noqa: E402
 from app.translator.store.folder import save_model  # noqa: E402
@@ -100,6 +101,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"last sentence names a room on the map: {sum(g is not None for g in named)}; "
           f"the model's plan missed it: {missed}; plans changed: {len(changed)} "
           f"({fixed} became right, {broken} were right before)")
+    wrong = [(r.pred, r.gold) for r in rows[True] if r.pred != r.gold]
+    by_cf = sum(only_cf_counts_differ(p, g) for p, g in wrong)
+    print(f"wrong with named goals: {len(wrong)}; of them wrong only in their cf counts: "
+          f"{by_cf}")
     return 0
 
 
