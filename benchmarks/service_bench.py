@@ -40,12 +40,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from urllib.parse import urlsplit
 
 import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from loadgen import CLIENTS, cpu_seconds  # noqa: E402
 
 from app.data.dataset import DEFAULT_DATA_DIR  # noqa: E402
 from app.maps.validate import load_map  # noqa: E402
@@ -104,27 +105,6 @@ def workload(data_dir: Path, limit: int) -> list[tuple[str, str]]:
     if not pairs:
         raise SystemExit(f"no examples for {MAP_ID} in {data_dir}")
     return pairs[:limit]
-
-
-def cpu_seconds(pid: int) -> tuple[float, float]:
-    """User and system CPU seconds of ``pid`` and its live descendants, from /proc: those of
-    each process's main thread (a server's event loop) and those of the other threads."""
-    ticks = os.sysconf("SC_CLK_TCK")
-    main, rest, todo = 0.0, 0.0, [pid]
-    while todo:
-        p = todo.pop()
-        try:
-            for task in Path(f"/proc/{p}").joinpath("task").iterdir():
-                fields = (task / "stat").read_text().rpartition(")")[2].split()
-                seconds = (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
-                if task.name == str(p):
-                    main += seconds
-                else:
-                    rest += seconds
-                todo.extend(int(c) for c in (task / "children").read_text().split())
-        except (FileNotFoundError, ProcessLookupError):
-            continue
-    return main, rest
 
 
 def free_port() -> int:
@@ -186,66 +166,6 @@ def service(setup: Setup, model_dir: Path) -> Iterator[tuple[str, int | None]]:
                 proc.wait(60)
             except subprocess.TimeoutExpired:
                 proc.kill()
-
-
-class RawConnection:
-    """One keep-alive HTTP/1.1 connection that posts JSON and reads each whole response
-    (``--clients raw``): a load generator that spends less of the shared cores than httpx.
-    It needs a Content-Length on every response, which the service always sends."""
-
-    def __init__(self, url: str):
-        parts = urlsplit(url)
-        self.host, self.port = parts.hostname or "127.0.0.1", parts.port or 80
-        self.reader: asyncio.StreamReader | None = None
-        self.writer: asyncio.StreamWriter | None = None
-
-    async def __aenter__(self) -> RawConnection:
-        self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        if self.writer is not None:
-            self.writer.close()
-            await self.writer.wait_closed()
-
-    async def post(self, path: str, body: dict[str, str]) -> int:
-        """POST ``body`` as JSON; the response's status, its body read and dropped."""
-        assert self.reader is not None and self.writer is not None
-        data = json.dumps(body).encode()
-        self.writer.write(f"POST {path} HTTP/1.1\r\nHost: {self.host}\r\nContent-Type: "
-                          f"application/json\r\nContent-Length: {len(data)}\r\n\r\n"
-                          .encode() + data)
-        status = int((await self.reader.readline()).split()[1])
-        length = None
-        while (line := await self.reader.readline()) not in (b"\r\n", b""):
-            name, _, value = line.partition(b":")
-            if name.strip().lower() == b"content-length":
-                length = int(value)
-        if length is None:
-            raise SystemExit("service_bench --clients raw: a response had no Content-Length")
-        await self.reader.readexactly(length)
-        return status
-
-
-class HttpxConnection:
-    """One keep-alive httpx connection (``--clients httpx``, the default)."""
-
-    def __init__(self, url: str):
-        limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
-        self.client = httpx.AsyncClient(base_url=url, limits=limits, timeout=30)
-
-    async def __aenter__(self) -> HttpxConnection:
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        await self.client.aclose()
-
-    async def post(self, path: str, body: dict[str, str]) -> int:
-        return (await self.client.post(path, json=body)).status_code
-
-
-CLIENTS: dict[str, type[HttpxConnection] | type[RawConnection]] = {
-    "httpx": HttpxConnection, "raw": RawConnection}
 
 
 async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
