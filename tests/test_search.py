@@ -55,8 +55,8 @@ def test_greedy_batch_drops_stopped_rows_and_plans_each_row_as_alone() -> None:
     batch, rows_seen = _greedy(lengths)
     alone = [_greedy([n])[0][0] for n in lengths]
     for b, a in zip(batch, alone, strict=True):
-        assert (b.tokens, b.stopped, b.attention, b.log_probs.tolist()) == (
-            a.tokens, a.stopped, a.attention, a.log_probs.tolist())
+        assert (b.tokens, b.stopped, b.attention.tolist(), b.log_probs.tolist()) == (
+            a.tokens, a.stopped, a.attention.tolist(), a.log_probs.tolist())
         assert b.score == a.score
     assert [len(h.tokens) for h in batch] == [min(n, 12) for n in lengths]
     assert rows_seen[0] == len(lengths)
@@ -67,8 +67,8 @@ def test_runs_of_steps_plan_as_single_steps_and_end_alone_before_max_steps() -> 
     single, _ = _greedy(lengths)
     runs, rows_seen = _greedy(lengths, steps=5)
     for r, s in zip(runs, single, strict=True):
-        assert (r.tokens, r.stopped, r.attention, r.log_probs.tolist()) == (
-            s.tokens, s.stopped, s.attention, s.log_probs.tolist())
+        assert (r.tokens, r.stopped, r.attention.tolist(), r.log_probs.tolist()) == (
+            s.tokens, s.stopped, s.attention.tolist(), s.log_probs.tolist())
         assert r.score == pytest.approx(s.score)
     assert len(rows_seen) == 12  # 5 + 5, then 1 + 1: no run passes max_steps
     assert rows_seen[:5] == [len(lengths)] * 5  # a row stopped within a run steps to its end

@@ -205,7 +205,7 @@ def plan(
         fail(str(err))
     typer.echo(f"plan: {' '.join(result.behaviors) or '(empty)'}   (log-prob {result.score:.3f})")
     typer.echo(f"path: {' -> '.join(result.path)}   goal: {result.goal}")
-    if result.choices:
+    if len(result.choices):
         typer.echo("per step: the most attended triplets, then (chose) the likeliest edges "
                    "to take")
     for t, row in enumerate(result.attention):

@@ -202,7 +202,7 @@ def _heatmap(plan: Table3, full: dict[str, Data], out_png: Path) -> str | None:
     d, it = decoded[pick], items[pick]
     triplets = [str(t) for t in it.encoding.triplets]
     labels = [*d.behaviors, "<stop>"][: len(d.attention)]
-    attention_heatmap(triplets, labels, d.attention, out_png,
+    attention_heatmap(triplets, labels, [list(row) for row in d.attention], out_png,
                       title=f"{row}: decoder attention, dev line {pool[pick].line + 1} "
                             f"({pool[pick].map_id}, {len(triplets)} triplets)")
     return (f"![decoder attention]({out_png.name})\n\nDecoder attention (Eq. 6) of "

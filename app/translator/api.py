@@ -72,7 +72,7 @@ def _node_path(graph: BehavioralGraph, start: str, d: Decoded, triplets: list[tu
                         f"({d.behaviors[runnable]!r}) is not possible from {here}; the path "
                         "stops before it")
     if len(graph.paths(start, behaviors, limit=2)) > 1:
-        how = ("the one whose edges the decoder attended to most" if attention
+        how = ("the one whose edges the decoder attended to most" if len(attention)
                else "the first in alphabetical order")
         warnings.append("the behaviors fit several node paths on this place-level map; "
                         f"the path shown is {how}")

@@ -5,14 +5,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from app.maps.schema import Edge, NavMap
 from app.translator.config import ModelConfig
 from app.translator.errors import EmptyInstruction, TranslatorInputError, UnknownStart
 
-__all__ = ["MAX_BEAM", "PlanJob", "PlanResult", "check_requests", "edge_plan",
+__all__ = ["MAX_BEAM", "PlanJob", "PlanResult", "Rows", "check_requests", "edge_plan",
            "reads_driven_routes", "route_warnings"]
 
 MAX_BEAM = 16
+Rows = np.ndarray | list[list[float]]  # one row of floats per decoding step: an array
+# ``(steps, triplets)`` from a search, or lists where nothing was decoded
 
 
 @dataclass(frozen=True)
@@ -56,13 +60,13 @@ class PlanResult:
     goal: str
     score: float  # log-probability of the plan under the model
     triplets: list[str]  # the triplets the model saw, in its input order ("O-3 oor C-0")
-    attention: list[list[float]]  # one row per decoding step over ``triplets``
+    attention: Rows  # one row per decoding step over ``triplets``
     alternatives: list[PlanResult] = field(default_factory=list)  # n-best, best first
     warnings: list[str] = field(default_factory=list)  # e.g. truncated instruction or map
     decode_steps: int = 0
     # Edge pointers: per step (rows as in ``attention``), the probability that the step
     # takes each triplet (a cf run's mass on the edge that ends it); empty for the others.
-    choices: list[list[float]] = field(default_factory=list)
+    choices: Rows = field(default_factory=list)
 
 
 def edge_plan(start: str, edges: Sequence[Edge]) -> tuple[list[str], list[str] | None]:

@@ -26,6 +26,7 @@ from app.service.schemas import (
     PlanResponse,
 )
 from app.translator.api import PlanResult
+from app.translator.plans import Rows
 
 ERRORS: dict[int | str, dict[str, Any]] = {
     400: {"model": ErrorResponse, "description": "the body is not UTF-8 text"},
@@ -41,7 +42,7 @@ ATTENTION_DECIMALS = 5  # attention rows go out rounded: on a fine map with 314 
 # plan's full-precision rows were 173 kB of JSON, twice what they are rounded
 
 
-def _rounded(rows: list[list[float]]) -> list[list[float]]:
+def _rounded(rows: Rows) -> list[list[float]]:
     """``rows`` rounded to :data:`ATTENTION_DECIMALS` places (each row's sum moves by at
     most ``len(row) * 5e-6``).
 
@@ -84,7 +85,7 @@ def to_response(result: PlanResult, record: MapRecord, model: str, *, attention:
         behaviors=result.behaviors, path=result.path, goal=result.goal, places=places,
         goal_place=places[-1], score=result.score,
         attention=Attention(triplets=result.triplets, weights=_rounded(result.attention),
-                            choices=_rounded(result.choices) if result.choices else None)
+                            choices=_rounded(result.choices) if len(result.choices) else None)
         if attention else None,
         alternatives=[Alternative(behaviors=a.behaviors, path=a.path, goal=a.goal, score=a.score)
                       for a in result.alternatives],

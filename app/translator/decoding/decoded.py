@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 from app.graph.triplets import TripletEncoding
 from app.translator.decoding.runtokens import edge_choices, expand, step_rows
 from app.translator.decoding.search import Hypothesis
-from app.translator.plans import edge_plan
+from app.translator.plans import Rows, edge_plan
 
 __all__ = ["Decoded", "edge_decoded", "runs_decoded"]
 
@@ -25,13 +25,13 @@ class Decoded:
     path: list[str] | None  # start first, one node per behavior; None unless unique
     end_nodes: frozenset[str]  # where the plan may end; empty when it cannot run
     score: float  # log-probability under the (masked) model
-    attention: list[list[float]]  # one row per decoding step (stop step included)
+    attention: Rows  # one row per decoding step (stop step included)
     attends_to: str = "triplets"  # "triplets" (the row's, in input order) or "words"
     alternatives: list[Decoded] = field(default_factory=list)  # n-best after this one
     edges: list[int] | None = None  # edge decoders: the row's triplet index of each step
     changed: int = 0  # behaviors changed by the baseline's path verification
     # edge decoders: per step (as attention), the probability of each triplet being taken
-    choices: list[list[float]] = field(default_factory=list)
+    choices: Rows = field(default_factory=list)
 
     @property
     def valid(self) -> bool:
@@ -49,7 +49,7 @@ def edge_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
         idx = [t - 1 for t in h.tokens if 0 < t <= memory]
         behaviors, path = edge_plan(start, [encoding.edges[i] for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
-        attention = [row[:memory] for row in h.attention]
+        attention = h.attention[:, :memory]
         choices = edge_choices(h.log_probs, memory, runs=False)
         out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
                            choices=choices))
@@ -66,8 +66,9 @@ def runs_decoded(hyps: Sequence[Hypothesis], encoding: TripletEncoding, start: s
         idx = expand(h.tokens, encoding, start)
         behaviors, path = edge_plan(start, [encoding.edges[i] for i in idx])
         end = frozenset([path[-1]]) if path is not None else frozenset()
-        attention = step_rows([row[:memory] for row in h.attention], h.tokens, runs=True)
-        choices = step_rows(edge_choices(h.log_probs, memory, runs=True), h.tokens, runs=True)
+        per_step = step_rows(range(len(h.attention)), h.tokens, runs=True)  # row of each step
+        attention = h.attention[per_step, :memory]
+        choices = edge_choices(h.log_probs, memory, runs=True)[per_step]
         out.append(Decoded(behaviors, path, end, h.score, attention, "triplets", edges=idx,
                            choices=choices))
     if not out:

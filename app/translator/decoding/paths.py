@@ -31,6 +31,7 @@ from app.translator.decoding.constraints import OUTPUT_VOCAB
 from app.translator.decoding.decoded import Decoded
 from app.translator.decoding.search import Hypothesis
 from app.translator.decoding.verify import verify_plan
+from app.translator.plans import Rows
 
 __all__ = ["behavior_decoded", "most_likely_path", "plan_nodes"]
 
@@ -48,7 +49,7 @@ def plan_nodes(graph: BehavioralGraph, start: str, behaviors: Sequence[str]
 
 
 def most_likely_path(graph: BehavioralGraph, start: str, behaviors: Sequence[str],
-                     attention: Sequence[Sequence[float]],
+                     attention: Rows,
                      triplets: Sequence[tuple[str, str, str]]) -> list[str] | None:
     """The consistent path maximising the summed log attention on its edges.
 
@@ -106,7 +107,7 @@ def behavior_decoded(hyps: Sequence[Hypothesis], graph: BehavioralGraph, start: 
                                 max_changes=verify_changes)
             behaviors, changed = fixed.behaviors, fixed.changed
         path, end = plan_nodes(graph, start, behaviors)
-        attention = [row[:memory] for row in h.attention]
+        attention = h.attention[:, :memory]
         out.append(Decoded(behaviors, path, end, h.score, attention, attends_to, changed=changed))
     if not out:
         return Decoded([], [start], frozenset([start]), 0.0, [], attends_to)

@@ -36,26 +36,26 @@ def split_token(tok: int) -> tuple[int, int]:
 
 
 def edge_choices(log_probs: Sequence[Sequence[float]] | np.ndarray, triplets: int, *,
-                 runs: bool) -> list[list[float]]:
-    """The probability that each step takes each of a row's ``triplets`` edges, from the
+                 runs: bool) -> np.ndarray:
+    """The probability that each step takes each of a row's ``triplets`` edges ``(S,
+    triplets)``, from the
     steps' masked log-probabilities over tokens ``(S, V)`` (stop first, then ``1 + e *
     RUN_CHOICES + k`` with runs, ``1 + e`` without): a run's mass goes to the edge that
     ends it, and stop's to none.
 
     >>> import math
     >>> row = [math.log(0.1)] + [math.log(0.3), math.log(0.1)] + [-1e9] * 4 + [math.log(0.5)]
-    >>> [[round(p, 3) for p in step] for step in edge_choices([row + [-1e9] * 5], 2, runs=True)]
+    >>> edge_choices([row + [-1e9] * 5], 2, runs=True).round(3).tolist()
     [[0.4, 0.5]]
-    >>> edge_choices([], 2, runs=False)
-    []
+    >>> edge_choices([], 2, runs=False).shape
+    (0, 2)
     """
     if not len(log_probs):  # no steps (a reshape of nothing cannot find its width)
-        return []
+        return np.zeros((0, triplets))
     width = RUN_CHOICES if runs else 1
     steps = np.asarray(log_probs, dtype=np.float64).reshape(len(log_probs), -1)
     p = np.exp(steps[:, 1: 1 + triplets * width])
-    out: list[list[float]] = p.reshape(len(steps), triplets, width).sum(2).tolist()
-    return out
+    return p.reshape(len(steps), triplets, width).sum(2)  # (S, triplets)
 
 
 def step_rows(rows: Sequence[T], tokens: Sequence[int], *, runs: bool) -> list[T]:

@@ -46,16 +46,18 @@ class Hypothesis:
 
     tokens: list[int]
     score: float
-    attention: list[list[float]]  # (steps, M), steps including the stop step if any
-    log_probs: np.ndarray  # (steps, V) the masked log-probabilities at each step; only
-    # read in bulk (edge choices), so it stays an array rather than lists of floats
+    attention: np.ndarray  # (steps, M), steps including the stop step if any
+    log_probs: np.ndarray  # (steps, V) the masked log-probabilities at each step
     stopped: bool  # False when max_steps ran out before a stop
+    # The two step histories stay arrays (views of the search's): they are read in bulk,
+    # and a response rounds them as arrays rather than as lists of floats.
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Hypothesis):
             return NotImplemented
-        return ((self.tokens, self.score, self.attention, self.stopped)
-                == (other.tokens, other.score, other.attention, other.stopped)
+        return ((self.tokens, self.score, self.stopped)
+                == (other.tokens, other.score, other.stopped)
+                and np.array_equal(self.attention, other.attention)
                 and np.array_equal(self.log_probs, other.log_probs))
 
 
@@ -197,7 +199,7 @@ class Search(Protocol):
                max_steps: int = 30, start_token: int = 0) -> list[list[Hypothesis]]: ...
 
 
-def _cut(tokens: list[int], attn: list[list[float]], logp: np.ndarray, score: float
+def _cut(tokens: list[int], attn: np.ndarray, logp: np.ndarray, score: float
          ) -> Hypothesis:
     """Cut a token history at its first stop symbol (kept in attention, dropped in tokens)."""
     if STOP in tokens:
@@ -247,7 +249,7 @@ class GreedySearch:
                 state, constraint = select_state(state, keep), constraint.select(keep)
                 prev, done = prev.index_select(0, keep), done.index_select(0, keep)
         tok_hist = torch.cat(toks, 1).tolist()  # (R, S)
-        att_hist = torch.cat(attns, 1).tolist()  # (R, S, M)
+        att_hist = torch.cat(attns, 1).detach().numpy()  # (R, S, M)
         lp_hist = torch.cat(logps, 1).detach().numpy()  # (R, S, V)
         return [[_cut(tok_hist[r], att_hist[r], lp_hist[r], float(score[r]))]
                 for r in range(rows)]
@@ -281,7 +283,7 @@ class BeamSearch:
             if bool(done.all()):
                 break
         toks, attns, logps = _histories(steps)
-        tok_l, att_l, lp_l = toks.tolist(), attns.tolist(), logps.detach().numpy()
+        tok_l, att_l, lp_l = toks.tolist(), attns.detach().numpy(), logps.detach().numpy()
         flat_scores = scores.reshape(-1).tolist()
         out: list[list[Hypothesis]] = []
         for r in range(rows):
