@@ -16,7 +16,7 @@ __all__ = ["MAX_BEAM", "PlanJob", "PlanResult", "Rows", "check_requests", "edge_
 
 MAX_BEAM = 16
 Rows = np.ndarray | list[list[float]]  # one row of floats per decoding step: an array
-# ``(steps, triplets)`` from a search, or lists where nothing was decoded
+# ``(steps, triplets)`` from a search, or lists (empty for a model that attends to words)
 
 
 @dataclass(frozen=True)
