@@ -28,19 +28,34 @@ from app.translator.item import Item
 from app.translator.training.train import RunMismatch, RunResult, load_run
 
 __all__ = ["AVERAGED", "RECORD", "average_run", "averaged_weights", "finish_run",
-           "load_averaged_run", "mean_state"]
+           "load_averaged_run", "mean_state", "tail_mean"]
 
 AVERAGED = "averaged.pt"
 RECORD = "averaged.json"
 
 
-def mean_state(a: Mapping[str, torch.Tensor], b: Mapping[str, torch.Tensor]
-               ) -> dict[str, torch.Tensor]:
-    """The mean of two state dicts of one model; integer buffers (keys, counts) from ``a``."""
-    if a.keys() != b.keys():
-        raise RunMismatch(f"the two weight sets differ in {sorted(set(a) ^ set(b))[:5]}")
-    return {k: ((v.float() + b[k].float()) / 2).to(v.dtype) if v.is_floating_point() else v
-            for k, v in a.items()}
+def mean_state(*states: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The mean of state dicts of one model; integer buffers (keys, counts) from the first."""
+    first = states[0]
+    for other in states[1:]:
+        if other.keys() != first.keys():
+            raise RunMismatch(f"the weight sets differ in "
+                              f"{sorted(set(first) ^ set(other))[:5]}")
+    return {k: (torch.stack([s[k].float() for s in states]).mean(0)).to(v.dtype)
+            if v.is_floating_point() else v for k, v in first.items()}
+
+
+def tail_mean(run_dir: Path, first: int, last: int) -> dict[str, torch.Tensor]:
+    """The mean of a run's weights after each epoch from ``first`` to ``last`` (1-based,
+    inclusive), as training keeps them (``epochs/N.pt``): stochastic weight averaging
+    over the tail of one trajectory."""
+    if not 1 <= first <= last:
+        raise ValueError(f"epochs {first}..{last} are not a range of epochs")
+    paths = [run_dir / "epochs" / f"{n}.pt" for n in range(first, last + 1)]
+    missing = [p.name for p in paths if not p.exists()]
+    if missing:
+        raise RunMismatch(f"{run_dir} keeps no weights of epochs {', '.join(missing)}")
+    return mean_state(*(torch.load(p, weights_only=True) for p in paths))
 
 
 def finish_run(result: RunResult, dev_items: Sequence[Item], *, averaged: bool

@@ -9,6 +9,8 @@ A run lives in a folder:
   early-stopping counters, history, wall time). After an interruption (even
   ``kill -9``) the same command continues from there.
 - ``best.pt``: the weights with the best dev EM so far.
+- ``epochs/N.pt``: the weights after epoch ``N``, every epoch, for averaging a run's
+  last epochs (:func:`app.translator.training.averaging.tail_mean`).
 - ``done.json``: written last; a finished run is loaded, not retrained.
 
 Randomness: the parameters are initialised after ``torch.manual_seed(seed)``;
@@ -43,8 +45,8 @@ from app.translator.evaluate import evaluate_items
 from app.translator.featurizer import Featurizer
 from app.translator.models.interface import build_model
 
-__all__ = ["RunMismatch", "RunResult", "epoch_batches", "load_embeddings", "load_run",
-           "train_run"]
+__all__ = ["RunMismatch", "RunResult", "epoch_batches", "epoch_weights", "load_embeddings",
+           "load_run", "train_run"]
 
 Data = tuple[Sequence[Example], dict[str, NavMap]]
 
@@ -79,6 +81,13 @@ def _save(obj: Any, path: Path) -> None:
     tmp = path.with_name(path.name + ".tmp")
     torch.save(obj, tmp)
     os.replace(tmp, path)
+
+
+def epoch_weights(run_dir: Path, epoch: int) -> Path:
+    """Where a run keeps its weights after ``epoch`` (1-based)."""
+    folder = run_dir / "epochs"
+    folder.mkdir(exist_ok=True)
+    return folder / f"{epoch}.pt"
 
 
 def _write_json(path: Path, doc: Any) -> None:
@@ -239,6 +248,7 @@ def train_run(run_dir: str | Path, model_config: ModelConfig, train_config: Trai
         else:
             state["bad"] += 1
         state["history"].append(record)
+        _save(model.state_dict(), epoch_weights(run_dir, state["epoch"]))
         _save({"model": model.state_dict(), "optim": optim.state_dict(), "state": state},
               ckpt_path)
         sitting += 1
