@@ -19,8 +19,8 @@ x-navplan: &navplan
     NAVPLAN_DATABASE_URL: postgresql://navplan:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/navplan
     NAVPLAN_DB_POOL_SIZE: "8"
     NAVPLAN_API_TOKEN: ${NAVPLAN_API_TOKEN:?set NAVPLAN_API_TOKEN}
-    # One process per container, so that each scrape of /metrics sees the whole replica;
-    # scale with more replicas (or NAVPLAN_WORKERS, with per-process metrics).
+    # Processes per container; a scrape of /metrics reads all of them. Scale with more
+    # replicas, or with more workers where a container has the cores.
     NAVPLAN_WORKERS: "1"
     NAVPLAN_WORKER_THREADS: "2"
     NAVPLAN_SHUTDOWN_TIMEOUT_S: "30"

@@ -8,7 +8,9 @@ that names ``NAVPLAN_DB_PATH`` or ``NAVPLAN_DATABASE_URL``.
 With ``--workers N`` (``NAVPLAN_WORKERS``) a supervisor binds the port and
 starts N server processes on it, each loading its own model; the flags reach
 them as ``NAVPLAN_*`` variables. A worker that dies is replaced; one that
-fails at start-up stops them all (exit code 3).
+fails at start-up stops them all (exit code 3). The workers count their metrics into one
+directory, ``PROMETHEUS_MULTIPROC_DIR`` where it is set (emptied first), else a temporary
+one, so that a scrape of any worker reads the whole service.
 
 On SIGTERM or Ctrl-C the server stops accepting connections, lets the
 requests in flight finish (up to ``NAVPLAN_SHUTDOWN_TIMEOUT_S``), then exits 0.
@@ -20,6 +22,9 @@ from __future__ import annotations
 
 import os
 import signal
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Annotated, Any
@@ -126,9 +131,31 @@ def _supervise(settings: Settings) -> int:
 
     config = _config(settings, APP_FACTORY, factory=True, workers=settings.workers)
     supervisor = Multiprocess(config, sockets=[config.bind_socket()])
-    supervisor.run()
+    with _metrics_dir():
+        supervisor.run()
     failed = any(p.exitcode == STARTUP_FAILURE for p in supervisor.processes)
     return STARTUP_FAILURE if failed else 0
+
+
+@contextmanager
+def _metrics_dir() -> Iterator[Path]:
+    """The directory the workers count their metrics in, as the workers will find it."""
+    from app.service.metrics import MULTIPROCESS_DIR
+
+    given = os.environ.get(MULTIPROCESS_DIR)
+    if given:
+        folder = Path(given)
+        folder.mkdir(parents=True, exist_ok=True)
+        for old in folder.glob("*.db"):  # counts of an earlier run would add to these
+            old.unlink()
+        yield folder
+        return
+    with tempfile.TemporaryDirectory(prefix="navplan-metrics-") as scratch:
+        os.environ[MULTIPROCESS_DIR] = scratch
+        try:
+            yield Path(scratch)
+        finally:
+            del os.environ[MULTIPROCESS_DIR]
 
 
 def _exit_cleanly(signum: int, frame: FrameType | None) -> None:

@@ -5,6 +5,12 @@ set, status codes and the model's name and version: never a map id or an
 instruction. No ``*_created`` series: they double the output and say nothing
 a scraper needs.
 
+Under ``navplan serve --workers N`` each worker process counts on its own, into files of
+a directory the supervisor names in ``PROMETHEUS_MULTIPROC_DIR`` (prometheus_client's
+multiprocess mode), and a scrape of ``/metrics`` on any worker reads them all: counters
+and histograms summed over the processes, the gauges as their latest value (the maps)
+or their largest (the model).
+
 >>> m = ServiceMetrics()
 >>> m.observe_request("/plan", "POST", 200, 0.004)
 >>> b'navplan_http_requests_total{method="POST",route="/plan",status="200"} 1.0' in m.render()
@@ -15,6 +21,7 @@ False
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 from prometheus_client import (
@@ -26,8 +33,11 @@ from prometheus_client import (
     disable_created_metrics,
 )
 from prometheus_client.exposition import generate_latest
+from prometheus_client.multiprocess import MultiProcessCollector
 
-__all__ = ["CONTENT_TYPE", "ServiceMetrics"]
+__all__ = ["CONTENT_TYPE", "MULTIPROCESS_DIR", "ServiceMetrics"]
+
+MULTIPROCESS_DIR = "PROMETHEUS_MULTIPROC_DIR"  # prometheus_client reads it when imported
 
 CONTENT_TYPE = CONTENT_TYPE_LATEST
 LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.0075, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0,
@@ -40,6 +50,8 @@ disable_created_metrics()  # process-wide in prometheus_client, and wanted so
 class ServiceMetrics:
     def __init__(self) -> None:
         self.registry = CollectorRegistry()
+        self.shared = bool(os.environ.get(MULTIPROCESS_DIR))  # one of several processes
+        self._maps: Callable[[], int] | None = None
         r = self.registry
         self.requests = Counter("navplan_http_requests", "HTTP requests answered.",
                                 ["route", "method", "status"], registry=r)
@@ -53,9 +65,9 @@ class ServiceMetrics:
                                       "Decoder steps of one plan.", buckets=STEP_BUCKETS,
                                       registry=r)
         self.maps_loaded = Gauge("navplan_maps_loaded", "Maps the service can plan on.",
-                                 registry=r)
+                                 registry=r, multiprocess_mode="mostrecent")
         self.model_info = Gauge("navplan_model_info", "The loaded translator (value 1).",
-                                ["name", "version"], registry=r)
+                                ["name", "version"], registry=r, multiprocess_mode="max")
 
     def observe_request(self, route: str, method: str, status: int, seconds: float) -> None:
         self.requests.labels(route=route, method=method, status=str(status)).inc()
@@ -66,11 +78,19 @@ class ServiceMetrics:
         self.decode_steps.observe(decode_steps)
 
     def track_maps(self, count: Callable[[], int]) -> None:
-        self.maps_loaded.set_function(lambda: float(count()))
+        self._maps = count
+        if not self.shared:  # a function gauge is read in its own process only
+            self.maps_loaded.set_function(lambda: float(count()))
 
     def set_model(self, name: str, version: str) -> None:
         self.model_info.clear()
         self.model_info.labels(name=name, version=version).set(1)
 
     def render(self) -> bytes:
-        return generate_latest(self.registry)
+        if not self.shared:
+            return generate_latest(self.registry)
+        if self._maps is not None:
+            self.maps_loaded.set(self._maps())
+        every = CollectorRegistry()
+        MultiProcessCollector(every)
+        return generate_latest(every)

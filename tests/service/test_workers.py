@@ -9,6 +9,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from prometheus_client.parser import text_string_to_metric_families
 
 from service.helpers import floor
 from service.processes import LIGHT_MODEL, serving, start, stop
@@ -30,12 +31,19 @@ def _workers_of(pid: int) -> list[int]:
     return found
 
 
+def _scraped(url: str) -> dict[str, float]:
+    """One scrape of ``/metrics`` as {sample with its labels: value}."""
+    text = httpx.get(f"{url}/metrics", timeout=10).text
+    return {f"{s.name}{sorted(s.labels.items())}": s.value
+            for family in text_string_to_metric_families(text) for s in family.samples}
+
+
 def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}").exists() and "(zombie)" not in Path(
         f"/proc/{pid}/status").read_text(errors="replace")
 
 
-def test_two_workers_share_one_port_one_store_and_stop_on_sigterm(
+def test_two_workers_share_one_port_one_store_their_metrics_and_stop_on_sigterm(
         tmp_path: Path, bundled_dir: Path) -> None:
     args = ["--workers", "2", "--maps-dir", str(bundled_dir), "--model-dir", str(LIGHT_MODEL),
             "--db", str(tmp_path / "db.sqlite3")]
@@ -54,6 +62,15 @@ def test_two_workers_share_one_port_one_store_and_stop_on_sigterm(
         with ThreadPoolExecutor(8) as pool:
             assert list(pool.map(fresh_read, range(24))) == [200] * 24
             assert list(pool.map(plan, range(16))) == [200] * 16
+        plans = ("navplan_http_requests_total"
+                 "[('method', 'POST'), ('route', '/plan'), ('status', '200')]")
+        scrapes = [_scraped(url) for _ in range(6)]  # a new connection each: both workers
+        assert {s[plans] for s in scrapes} == {16.0}  # every scrape counts both processes
+        assert {s["navplan_plan_inference_seconds_count[]"] for s in scrapes} == {16.0}
+        maps = len(httpx.get(f"{url}/maps", timeout=10).json())
+        assert {s["navplan_maps_loaded[]"] for s in scrapes} == {float(maps)}
+        assert [k for k in scrapes[0] if k.startswith("navplan_model_info")] == [
+            k for k in scrapes[-1] if k.startswith("navplan_model_info")] != []
         assert httpx.delete(f"{url}/maps/up", timeout=10).status_code == 204
         with ThreadPoolExecutor(8) as pool:
             assert list(pool.map(fresh_read, range(16))) == [404] * 16
