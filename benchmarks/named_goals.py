@@ -13,7 +13,10 @@ service's default, app/translator/goals.py), and scored as Table 3 scores (EM on
 behaviors; GM on the goal's place). The report gives both, how many instructions name a
 room in their last sentence, how many plans missed it and were searched again, how many
 plans changed, which of those became right or wrong, and how many plans are still wrong
-and how many of those only in their cf counts. A finished training run's
+and how many of those only in their cf counts. Last, the plans as served, wrong or right,
+by whether the last sentence names a room and whether it mentions a landmark type of the
+map schema ("the door after the printer"): the dataset's maps carry no landmarks, so no
+plan can find a door by one. A finished training run's
 folder is first saved as a model folder (its averaged weights where averaging kept them,
 else its best epoch's; float16, as the model store keeps them) in a temporary folder.
 """
@@ -21,6 +24,7 @@ else its best epoch's; float16, as the model store keeps them) in a temporary fo
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 import time
@@ -32,13 +36,16 @@ sys.path.insert(0, str(ROOT))
 from app.data.dataset import DEFAULT_DATA_DIR, Example, load_split  # noqa: E402
 from app.graph.behavioral import BehavioralGraph  # noqa: E402
 from app.maps import NavMap  # noqa: E402
+from app.maps.schema import LANDMARK_TYPES  # noqa: E402
 from app.translator.api import Translator  # noqa: E402
-from app.translator.goals import named_goal  # noqa: E402
+from app.translator.goals import last_sentence, named_goal  # noqa: E402
 from app.translator.metrics import CorpusItem, only_cf_counts_differ, score_corpus  # noqa: E402
 from app.translator.plans import PlanJob, PlanResult  # noqa: E402
 from app.translator.store.files import is_model_folder, resolve_model_dir  # noqa: E402
 from app.translator.store.folder import save_model  # noqa: E402
 from app.translator.training.members import load_member  # noqa: E402
+
+LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
 
 def model_folder(given: Path, scratch: Path) -> Path:
@@ -105,6 +112,15 @@ def main(argv: list[str] | None = None) -> int:
     by_cf = sum(only_cf_counts_differ(p, g) for p, g in wrong)
     print(f"wrong with named goals: {len(wrong)}; of them wrong only in their cf counts: "
           f"{by_cf}")
+    groups: dict[tuple[bool, bool], list[bool]] = {}
+    for e, g, r in zip(examples, named, rows[True], strict=True):
+        key = (g is not None, LANDMARK.search(last_sentence(e.instruction)) is not None)
+        groups.setdefault(key, []).append(r.pred != r.gold)
+    print("as served, by the last sentence: names a room / mentions a landmark: "
+          "instructions, wrong")
+    for (names, marks), wrongs in sorted(groups.items()):
+        print(f"  {'yes' if names else 'no ':<3} / {'yes' if marks else 'no ':<3}  "
+              f"{len(wrongs):5d}  {sum(wrongs):4d} ({100 * sum(wrongs) / len(wrongs):.1f}%)")
     return 0
 
 
