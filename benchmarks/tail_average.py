@@ -1,4 +1,4 @@
-"""Tail averaging: a finished run's dev EM with its weights averaged over its last epochs.
+"""Tail averaging: a training run's dev EM with its weights averaged over its last epochs.
 
     .venv/bin/python benchmarks/tail_average.py \
         runs/fine/table3/edge-pointer-fine-chained/s1/full \
@@ -32,14 +32,17 @@ from app.translator.training.train import load_run  # noqa: E402
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path, help="a finished training run's folder")
+    parser.add_argument("run", type=Path, help="a training run's folder (one still training: "
+                        "its epochs so far)")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
     parser.add_argument("--maps", type=Path, default=None, help="default DATA/maps")
     parser.add_argument("--split", default="dev")
+    parser.add_argument("--first", type=int, action="append", default=None,
+                        help="score only the windows that start at these epochs")
     parser.add_argument("--save", type=Path, default=None,
                         help="write the best window's weights as a model folder here")
     args = parser.parse_args(argv)
-    run = load_run(args.run)
+    run = load_run(args.run, unfinished=True)
     examples, maps = load_split(args.data, args.split, maps_dir=args.maps)
     items = run.featurizer.items(examples, maps)
     kept = sorted(int(p.stem) for p in (args.run / "epochs").glob("*.pt"))
@@ -67,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
         score(f"mean of best and last ({last})",
               mean_state(best, tail_mean(args.run, last, last)))
     windows = {first: tail_mean(args.run, first, last) for first in kept
-               if first < last and all(n in kept for n in range(first, last + 1))}
+               if first < last and all(n in kept for n in range(first, last + 1))
+               and (args.first is None or first in args.first)}
     ems = {first: score(f"mean of epochs {first}..{last}", w) for first, w in windows.items()}
     if args.save is not None and ems:
         first = max(ems, key=lambda f: (ems[f], f))

@@ -15,7 +15,7 @@ import pytest
 import torch
 from translator_fixture import TINY_TRAIN, fixture_data, small
 
-from app.translator.training.train import RunMismatch, train_run
+from app.translator.training.train import RunMismatch, load_run, train_run
 
 HERE = Path(__file__).resolve().parent
 
@@ -38,6 +38,21 @@ def test_resumed_run_equals_uninterrupted_run(tmp_path: Path) -> None:
     assert [h["loss"] for h in rest.history] == [h["loss"] for h in whole.history]
     a, b = _weights(tmp_path / "whole"), _weights(tmp_path / "part")
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_run_still_training_loads_its_best_epoch_so_far_only_when_asked(
+        tmp_path: Path) -> None:
+    config, data = small(), fixture_data()
+    tc = replace(TINY_TRAIN, max_epochs=4, patience=5)
+    part = train_run(tmp_path, config, tc, data, data, progress=False,
+                     max_epochs_this_sitting=2)
+    with pytest.raises(RunMismatch, match="has not finished"):
+        load_run(tmp_path)
+    loaded = load_run(tmp_path, unfinished=True)
+    assert [h["epoch"] for h in loaded.history] == [1, 2]
+    assert loaded.best_epoch == part.best_epoch
+    best = torch.load(tmp_path / "best.pt", weights_only=True)
+    assert all(torch.equal(v, best[k]) for k, v in loaded.model.state_dict().items())
 
 
 def test_finished_run_is_cached_and_other_settings_refused(tmp_path: Path) -> None:

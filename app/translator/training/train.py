@@ -317,9 +317,10 @@ def _epoch(model: torch.nn.Module, optim: torch.optim.Optimizer, items: Sequence
             "cpu_seconds": round(time.process_time() - cpu0, 1)}
 
 
-def load_run(run_dir: str | Path) -> RunResult:
+def load_run(run_dir: str | Path, *, unfinished: bool = False) -> RunResult:
     """A finished run's best model, read from its folder alone (no training data needed:
-    the map and route memories are buffers of the weights)."""
+    the map and route memories are buffers of the weights). With ``unfinished``, a run
+    still training gives its best epoch so far (its history from ``checkpoint.pt``)."""
     run_dir = Path(run_dir)
     try:
         doc = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
@@ -328,9 +329,14 @@ def load_run(run_dir: str | Path) -> RunResult:
             json.loads((run_dir / "featurizer.json").read_text(encoding="utf-8")))
     except (OSError, KeyError, ValueError) as err:
         raise RunMismatch(f"{run_dir} is not a training run folder: {err}") from err
+    model = build_model(mc, featurizer, None)
+    if unfinished and not (run_dir / "done.json").exists() and (run_dir / "best.pt").exists():
+        state = torch.load(run_dir / "checkpoint.pt", weights_only=False)["state"]
+        model.load_state_dict(torch.load(run_dir / "best.pt", weights_only=True))
+        return RunResult(run_dir, model.eval(), featurizer, mc, tc, state["history"],
+                         state["best_epoch"], state["best_em"], state["wall"], True)
     if not (run_dir / "done.json").exists() or not (run_dir / "best.pt").exists():
         raise RunMismatch(f"the run in {run_dir} has not finished (no done.json or best.pt)")
-    model = build_model(mc, featurizer, None)
     return _load_finished(run_dir, model, featurizer, mc, tc, cached=True)
 
 
