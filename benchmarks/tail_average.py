@@ -23,6 +23,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import torch  # noqa: E402
+
 from app.data.dataset import DEFAULT_DATA_DIR, load_split  # noqa: E402
 from app.translator.evaluate import evaluate_items  # noqa: E402
 from app.translator.store.folder import save_model  # noqa: E402
@@ -53,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     best = {k: v.detach().clone() for k, v in run.model.state_dict().items()}
     model = run.model
 
-    def score(label: str, weights: dict) -> float:
+    def score(label: str, weights: dict[str, torch.Tensor]) -> float:
         model.load_state_dict(weights)
         t0 = time.perf_counter()
         scores, _ = evaluate_items(model.eval(), items,
@@ -76,11 +78,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.save is not None and ems:
         first = max(ems, key=lambda f: (ems[f], f))
         model.load_state_dict(windows[first])
-        save_model(args.save, model, run.featurizer, run.model_config, run.train_config,
-                   name=args.save.name,
-                   metrics={"dev_em_greedy": ems[first], "tail": [first, last]},
-                   card=f"# {args.save.name}\n\nThe mean of epochs {first}..{last} of "
-                        f"`{args.run}`, written by benchmarks/tail_average.py.\n")
+        tc = run.train_config
+        card = "\n".join([
+            f"# {args.save.name}", "",
+            f"The mean of the weights after epochs {first}..{last} of the training run "
+            f"`{args.run}` (seed {tc.seed}; its best epoch alone: {run.best_epoch}), written "
+            "by `benchmarks/tail_average.py`, which chose the window by dev exact match.", "",
+            f"- Data: behavioral-navigation, split `train` ({tc.chained} chained examples "
+            "added); the window and the run's early stopping read dev.",
+            f"- Figures (greedy, no named goals): dev EM {ems[first]:.2f}.",
+            "- Weights are stored in float16.", ""])
+        save_model(args.save, model, run.featurizer, run.model_config, tc,
+                   name=args.save.name, card=card,
+                   metrics={"dev": {"EM": ems[first]}, "tail": [first, last],
+                            "source": str(args.run)})
         print(f"saved the mean of epochs {first}..{last} to {args.save}")
     return 0
 
