@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import socket
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -106,3 +107,23 @@ def test_an_unreachable_database_url_is_one_line_without_the_password() -> None:
     assert out.startswith(f"navplan serve: NAVPLAN_DATABASE_URL=postgresql://navplan@127.0.0.1:"
                           f"{port}/m: cannot open the PostgreSQL map store: ")
     assert "\n" not in out and "s3cret" not in out and "Traceback" not in out
+
+
+def test_the_metrics_directory_is_a_fresh_temporary_one_unless_given(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from app.cli.serve import _metrics_dir
+    from app.service.metrics import MULTIPROCESS_DIR
+
+    monkeypatch.delenv(MULTIPROCESS_DIR, raising=False)
+    with _metrics_dir() as made:
+        assert made.is_dir() and os.environ[MULTIPROCESS_DIR] == str(made)
+        (made / "counter_1.db").write_bytes(b"x")
+    assert not made.exists() and MULTIPROCESS_DIR not in os.environ
+    given = tmp_path / "metrics"
+    given.mkdir()
+    (given / "counter_7.db").write_bytes(b"an earlier run's counts")
+    (given / "notes.txt").write_text("not prometheus_client's")
+    monkeypatch.setenv(MULTIPROCESS_DIR, str(given))
+    with _metrics_dir() as used:
+        assert used == given and not list(given.glob("*.db"))
+    assert (given / "notes.txt").exists() and os.environ[MULTIPROCESS_DIR] == str(given)
