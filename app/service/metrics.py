@@ -21,7 +21,6 @@ False
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 
 from prometheus_client import (
@@ -31,6 +30,7 @@ from prometheus_client import (
     Gauge,
     Histogram,
     disable_created_metrics,
+    values,
 )
 from prometheus_client.exposition import generate_latest
 from prometheus_client.multiprocess import MultiProcessCollector
@@ -50,7 +50,9 @@ disable_created_metrics()  # process-wide in prometheus_client, and wanted so
 class ServiceMetrics:
     def __init__(self) -> None:
         self.registry = CollectorRegistry()
-        self.shared = bool(os.environ.get(MULTIPROCESS_DIR))  # one of several processes
+        # One of several processes: prometheus_client keeps values in files, as it chose
+        # when imported (so an environment set later changes nothing here either).
+        self.shared = values.ValueClass is not values.MutexValue
         self._maps: Callable[[], int] | None = None
         r = self.registry
         self.requests = Counter("navplan_http_requests", "HTTP requests answered.",
