@@ -80,19 +80,18 @@ class ServiceMetrics:
         self.decode_steps.observe(decode_steps)
 
     def track_maps(self, count: Callable[[], int]) -> None:
+        """Report ``count()`` as the maps gauge, read at each scrape."""
         self._maps = count
-        if not self.shared:  # a function gauge is read in its own process only
-            self.maps_loaded.set_function(lambda: float(count()))
 
     def set_model(self, name: str, version: str) -> None:
         self.model_info.clear()
         self.model_info.labels(name=name, version=version).set(1)
 
     def render(self) -> bytes:
+        if self._maps is not None:  # set, not a function gauge: those stay in one process
+            self.maps_loaded.set(self._maps())
         if not self.shared:
             return generate_latest(self.registry)
-        if self._maps is not None:
-            self.maps_loaded.set(self._maps())
         every = CollectorRegistry()
         MultiProcessCollector(every)
         return generate_latest(every)
