@@ -5,7 +5,7 @@
     .venv/bin/python benchmarks/named_goals.py --model model_store/default
     .venv/bin/python benchmarks/named_goals.py \
         --model runs/fine/table3/edge-pointer-fine-chained/s1/heldout \
-        --data runs/fine/data/heldout --split heldout   # maps the run never saw
+        --data runs/fine/data/heldout --split heldout --weights int8  # unseen maps
 
 Each example of the split is planned through ``Translator.plan_batch`` twice, with
 ``named_goals`` off (the model's own greedy plans, as Table 3 scores them) and on (the
@@ -18,7 +18,8 @@ by whether the last sentence names a room and whether it mentions a landmark typ
 map schema ("the door after the printer"): the dataset's maps carry no landmarks, so no
 plan can find a door by one. A finished training run's
 folder is first saved as a model folder (its averaged weights where averaging kept them,
-else its best epoch's; float16, as the model store keeps them) in a temporary folder.
+else its best epoch's; stored as ``--weights`` says: float16, or int8 as the fine-map
+rows' folders keep them) in a temporary folder.
 """
 
 from __future__ import annotations
@@ -48,14 +49,14 @@ from app.translator.training.members import load_member  # noqa: E402
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
 
-def model_folder(given: Path, scratch: Path) -> Path:
+def model_folder(given: Path, scratch: Path, weights: str) -> Path:
     """``given`` if it is a model folder (or a pointer file that names one), else the
     finished run ``given`` saved as one."""
     if is_model_folder(given) or given.is_file():
         return resolve_model_dir(given)
     m = load_member(given)
     return save_model(scratch / "model", m.model, m.featurizer, m.model_config,
-                      m.train_config, name=f"{given} ({m.weights})")
+                      m.train_config, name=f"{given} ({m.weights})", weights_dtype=weights)
 
 
 def plans(translator: Translator, examples: list[Example], maps: dict[str, NavMap],
@@ -82,12 +83,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
     parser.add_argument("--split", default="dev")
     parser.add_argument("--maps", type=Path, default=None, help="default DATA/maps")
+    parser.add_argument("--weights", choices=("float16", "int8"), default="float16",
+                        help="how a run's weights are stored before planning (float16; "
+                             "int8 as the fine-map rows' folders keep them)")
     args = parser.parse_args(argv)
     examples, maps = load_split(args.data, args.split, maps_dir=args.maps)
     graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
     runs = {}
     with tempfile.TemporaryDirectory() as scratch:
-        folder = model_folder(args.model, Path(scratch))
+        folder = model_folder(args.model, Path(scratch), args.weights)
         for on in (False, True):
             translator = Translator.load(folder, named_goals=on)
             runs[on] = plans(translator, examples, maps)

@@ -89,7 +89,8 @@ def train(
         save_model(out, result.model, result.featurizer, mc, tc, name=out.name,
                    metrics=metrics, card=model_card(
                        row, mc, metrics, trained_on=train_split, embeddings=vectors,
-                       fine=any(m.declares_places for m in tr[1].values())))
+                       fine=any(m.declares_places for m in tr[1].values())),
+                   weights_dtype=r.weights)
     except errors() as err:
         fail(str(err))
     typer.echo(f"{row}: best epoch {result.best_epoch}, {dev_split} EM {scores.em:.2f} "

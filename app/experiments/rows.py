@@ -50,6 +50,8 @@ class Row:
     priority: int = 0  # order of work, lowest first: a partial table answers the main
     # comparisons first
     fine_only: bool = False  # a row for fine-grained maps: left out of the place-level table
+    weights: str = "float16"  # how its model folder stores the weights
+    # (app.translator.store.quantize): int8 for a row whose map memory passes 3 MB in float16
 
     @property
     def runs(self) -> str:
@@ -119,9 +121,11 @@ _AVERAGED = _averaged(_WORDPIECE, "edge-pointer-averaged",
 
 # On fine-grained maps (maps-fine/): no cf self-loops to run, every cf an edge of its own;
 # the largest map has 314 triplets, so the limit is raised to keep them all.
+# Its folder stores the weights as int8 rows: 2.3 MB, not float16's 4.3 (half of that the
+# map memory's 8,192 x 128 table), with dev EM 83.88 against 83.68 (docs/fine-maps.md).
 _FINE = Row("edge-pointer-fine", "navplan edge pointer on fine-grained maps (map memory)",
             replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13,
-            fine_only=True)
+            fine_only=True, weights="int8")
 # Its word vectors started from the packaged table, and trained also on chained examples
 # (app.data.chaining): routes that enter a room and leave it again, which the dataset's
 # routes never do, for directions that make a detour.

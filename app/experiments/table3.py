@@ -205,7 +205,8 @@ def _run_row(plan: Table3, name: str, seed: int, kind: str, data: dict[str, Data
         save_model(plan.model_dir(name), result.model, result.featurizer, mc, tc, name=name,
                    metrics=metrics, card=model_card(name, mc, metrics, trained_on="train",
                                                     embeddings=r.embeddings,
-                                                    fine=plan.fine))
+                                                    fine=plan.fine),
+                   weights_dtype=r.weights)
     return _record(eval_path, doc, log)
 
 
@@ -294,7 +295,7 @@ def _run_ensemble(plan: Table3, name: str, kind: str, data: dict[str, Data],
         save_model(plan.model_dir(name), model, featurizer, members[0].model_config,
                    members[0].train_config, name=name, metrics=metrics,
                    card=ensemble_card(name, members, {"scores": {"dev": metrics["dev"]}},
-                                      command))
+                                      command), weights_dtype=row(name).weights)
     return _record(eval_path, doc, log)
 
 

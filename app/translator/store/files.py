@@ -4,8 +4,8 @@
 checksum matches, then parses the configuration, vocabularies and
 preprocessing settings into a :class:`ModelFolder`; each failure raises
 :class:`ModelStoreError` naming the file. Turning the weights into a network
-is left to the engine: :func:`app.translator.store.load_model` (torch) or
-:mod:`app.lite` (NumPy). The layout is described in :mod:`app.translator.store.folder`.
+is left to :func:`app.translator.store.folder.load_model` (torch). The layout is
+described in :mod:`app.translator.store.folder`.
 """
 
 from __future__ import annotations
@@ -23,13 +23,15 @@ from app.translator.errors import ModelStoreError
 from app.translator.featurizer import Featurizer
 
 __all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "MAX_MEMBERS", "ModelFolder",
-           "StoredModel", "is_model_folder", "read_model_folder", "resolve_model_dir", "sha256"]
+           "StoredModel", "WEIGHTS_DTYPES", "is_model_folder", "read_model_folder",
+           "resolve_model_dir", "sha256"]
 
 FORMAT = 1
 CONTENT_FILES = ("config.json", "weights.pt", "vocab.json", "preprocess.json", "metrics.json",
                  "MODEL_CARD.md")
 FILES = (*CONTENT_FILES, "SHA256SUMS")
 DEFAULT_POINTER = "default"
+WEIGHTS_DTYPES = ("float16", "int8")  # how weights.pt stores them (app.translator.store.quantize)
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,10 @@ def read_model_folder(path: str | Path) -> ModelFolder:
         raise ModelStoreError(f"{directory / 'config.json'}: featurizer order "
                               f"{featurizer.ordered} does not match the model's "
                               f"ordered_triplets={mc.ordered_triplets}")
+    dtype = config.get("weights_dtype", "float16")
+    if dtype not in WEIGHTS_DTYPES:
+        raise ModelStoreError(f"{directory / 'config.json'}: weights_dtype must be one of "
+                              f"{', '.join(WEIGHTS_DTYPES)}, got {dtype!r}")
     members = config.get("members", 1)
     if not isinstance(members, int) or isinstance(members, bool) or not 1 <= members <= MAX_MEMBERS:
         raise ModelStoreError(f"{directory / 'config.json'}: members must be an integer "

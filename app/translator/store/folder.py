@@ -6,7 +6,9 @@ Files:
   featurizer settings (triplet order and limit); ``members``, when more than 1,
   makes the folder an ensemble (:mod:`app.translator.models.ensemble`) whose members'
   weights sit under ``members.<i>.`` in the one state dict;
-- ``weights.pt``: ``torch.save`` of the state dict in float16 (loaded as float32);
+- ``weights.pt``: ``torch.save`` of the state dict in float16, or with its large matrices
+  as int8 rows (``weights_dtype`` in ``config.json``; :mod:`app.translator.store.quantize`),
+  loaded as float32;
 - ``vocab.json``: the word and graph-token vocabularies;
 - ``preprocess.json``: the preprocessing settings, protected words and corrections;
 - ``metrics.json``: evaluation figures (free-form, for the model card and ``/models``);
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import io
 import json
+import shutil
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -45,9 +48,10 @@ from app.translator.store.files import (
     resolve_model_dir,
     sha256,
 )
+from app.translator.store.quantize import pack, unpack
 
 __all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "StoredModel", "load_model",
-           "resolve_model_dir", "save_model"]
+           "repack_model", "resolve_model_dir", "save_model"]
 
 
 def _dump(doc: Any) -> bytes:
@@ -56,14 +60,15 @@ def _dump(doc: Any) -> bytes:
 
 def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featurizer,
                model_config: ModelConfig, train_config: TrainConfig, *, name: str,
-               metrics: Mapping[str, Any] | None = None, card: str = "") -> Path:
-    """Write the folder (replacing its files) and return it."""
+               metrics: Mapping[str, Any] | None = None, card: str = "",
+               weights_dtype: str = "float16") -> Path:
+    """Write the folder (replacing its files) and return it; ``weights_dtype`` is one of
+    :data:`app.translator.store.quantize.DTYPES`."""
+    stored = pack(model.state_dict(), weights_dtype)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    half = {k: (v.half() if v.is_floating_point() else v)
-            for k, v in model.state_dict().items()}
     buf = io.BytesIO()
-    torch.save(half, buf)
+    torch.save(stored, buf)
     fz = featurizer.to_dict()
     members = len(getattr(model, "members", ())) or 1
     contents = {
@@ -71,7 +76,7 @@ def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featur
                               "train": train_config.to_dict(),
                               "featurizer": {"ordered": fz["ordered"],
                                              "max_triplets": fz["max_triplets"]},
-                              "weights_dtype": "float16",
+                              "weights_dtype": weights_dtype,
                               **({"members": members} if members > 1 else {})}),
         "weights.pt": buf.getvalue(),
         "vocab.json": _dump({"words": fz["words"], "graph_tokens": fz["graph_tokens"]}),
@@ -97,8 +102,7 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, Featurizer, StoredMod
             model = EnsembleModel([model, *(build_model(stored.model_config, featurizer)
                                             for _ in range(stored.members - 1))])
         state = torch.load(io.BytesIO(folder.weights), weights_only=True)
-        model.load_state_dict({k: v.float() if v.is_floating_point() else v
-                               for k, v in state.items()})
+        model.load_state_dict(unpack(state))
         if isinstance(model, EnsembleModel):
             model.check_shared_memory()
     except ModelBuildError as err:
@@ -109,3 +113,30 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, Featurizer, StoredMod
                               f"vocab.json: {detail}") from err
     model.eval()
     return model, featurizer, stored
+
+
+def repack_model(source: str | Path, out: str | Path, weights_dtype: str) -> Path:
+    """Store the model folder ``source`` again with ``weights_dtype`` weights at ``out``
+    (which may be ``source`` itself): the same network, vocabularies and settings;
+    ``metrics.json`` keeps the source's figures and records under ``repacked`` the weights
+    version they were measured on. The folder is written beside ``out`` and then swapped
+    in, so a failure leaves ``out`` as it was."""
+    model, featurizer, stored = load_model(source)
+    target = Path(out)
+    scratch = target.with_name(target.name + ".repacking")
+    old = target.with_name(target.name + ".replaced")
+    for leftover in (scratch, old):
+        shutil.rmtree(leftover, ignore_errors=True)
+    metrics = {**stored.metrics,
+               "repacked": {"from_version": stored.metrics.get("repacked", {}).get(
+                   "from_version", stored.version), "weights_dtype": weights_dtype}}
+    save_model(scratch, model, featurizer, stored.model_config, stored.train_config,
+               name=stored.name, metrics=metrics,
+               card=(stored.directory / "MODEL_CARD.md").read_text(encoding="utf-8"),
+               weights_dtype=weights_dtype)
+    load_model(scratch)  # what was written loads, before anything is replaced
+    if target.exists():
+        target.rename(old)
+    scratch.rename(target)
+    shutil.rmtree(old, ignore_errors=True)
+    return target
