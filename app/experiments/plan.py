@@ -56,7 +56,7 @@ class Table3:
 
     def model_dir(self, name: str) -> Path:
         """Where a row's final model goes: the paper's rows under ``store_dir``; navplan's
-        own model (over the 3 MB of a paper row, for its map memory) beside that folder.
+        own models beside that folder, where the service finds them.
         On maps of the table's own (``maps_dir``), a row made for both kinds of map stays
         under ``store_dir``, so that it does not replace the place-level model of the same
         name; a row for fine-grained maps only goes beside it."""
