@@ -13,8 +13,11 @@ from translator_fixture import featurized, save_tiny, small
 from typer.testing import CliRunner
 
 from app.cli import app
+from app.experiments.plan import Table3
+from app.experiments.rows import group
 from app.translator.batch import collate
 from app.translator.errors import ModelStoreError
+from app.translator.store.files import is_model_folder, resolve_model_dir
 from app.translator.store.folder import load_model, repack_model, save_model
 from app.translator.store.quantize import SCALE, pack, unpack
 
@@ -136,3 +139,20 @@ def test_repack_command(edge_folder: tuple[Path, torch.nn.Module, object], tmp_p
     missing = runner.invoke(app, ["repack", "--model", str(tmp_path / "nope"),
                                   "--weights", "int8"])
     assert missing.exit_code == 1 and "does not exist" in missing.output
+
+
+def test_committed_fine_map_models_are_within_their_sizes() -> None:
+    """Every fine-map Table 3 row's committed model within 3 MB, where ``make table3-fine``
+    puts it; the default within 20 MB."""
+    root = Path(__file__).resolve().parents[1]
+    plan = Table3(root / "data", maps_dir=root / "maps-fine",
+                  store_dir=root / "model_store" / "table3-fine", rows=group("fine"))
+
+    def size(folder: Path) -> int:
+        return sum(f.stat().st_size for f in folder.iterdir())
+
+    folders = [plan.model_dir(name) for name in plan.rows
+               if is_model_folder(plan.model_dir(name))]
+    assert len(folders) >= 9  # the paper's seven and navplan's rows for fine maps
+    assert {f.name: size(f) for f in folders if size(f) > 3_000_000} == {}
+    assert size(resolve_model_dir(root / "model_store" / "default")) <= 20_000_000
