@@ -108,6 +108,17 @@ def test_failed_repack_leaves_the_folder_as_it_was(
     assert load_model(folder)[2].version == version
 
 
+def test_repack_never_replaces_what_is_not_a_model_folder(
+        edge_folder: tuple[Path, torch.nn.Module, object], tmp_path: Path) -> None:
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "keep.txt").write_text("mine")
+    with pytest.raises(ModelStoreError, match="notes exists and is not a model folder"):
+        repack_model(edge_folder[0], other, "int8")
+    assert [p.name for p in other.iterdir()] == ["keep.txt"]
+    assert not (tmp_path / "notes.repacking").exists()
+
+
 def test_unknown_weights_dtype_in_config_is_reported(
         edge_folder: tuple[Path, torch.nn.Module, object]) -> None:
     folder = edge_folder[0]

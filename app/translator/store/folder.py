@@ -44,6 +44,7 @@ from app.translator.store.files import (
     FILES,
     FORMAT,
     StoredModel,
+    is_model_folder,
     read_model_folder,
     resolve_model_dir,
     sha256,
@@ -120,9 +121,12 @@ def repack_model(source: str | Path, out: str | Path, weights_dtype: str) -> Pat
     (which may be ``source`` itself): the same network, vocabularies and settings;
     ``metrics.json`` keeps the source's figures and records under ``repacked`` the weights
     version they were measured on. The folder is written beside ``out`` and then swapped
-    in, so a failure leaves ``out`` as it was."""
-    model, featurizer, stored = load_model(source)
+    in, so a failure leaves ``out`` as it was; an ``out`` that exists but is not a model
+    folder is an error."""
     target = Path(out)
+    if target.exists() and not is_model_folder(target):
+        raise ModelStoreError(f"{target} exists and is not a model folder: it is not replaced")
+    model, featurizer, stored = load_model(source)
     scratch = target.with_name(target.name + ".repacking")
     old = target.with_name(target.name + ".replaced")
     for leftover in (scratch, old):
