@@ -86,8 +86,7 @@ def main(argv: list[str] | None = None) -> int:
             "by `benchmarks/tail_average.py`, which chose the window by dev exact match.", "",
             f"- Data: behavioral-navigation, split `train` ({tc.chained} chained examples "
             "added); the window and the run's early stopping read dev.",
-            f"- Figures (greedy, no named goals): dev EM {ems[first]:.2f}.",
-            "- Weights are stored in float16.", ""])
+            f"- Figures (greedy, no named goals): dev EM {ems[first]:.2f}.", ""])
         save_model(args.save, model, run.featurizer, run.model_config, tc,
                    name=args.save.name, card=card,
                    metrics={"dev": {"EM": ems[first]}, "tail": [first, last],

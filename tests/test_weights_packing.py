@@ -99,6 +99,17 @@ def test_repack_in_place_keeps_the_network_and_records_its_source(
     assert [p.name for p in folder.parent.iterdir()] == [folder.name]  # no scratch left
 
 
+def test_model_card_says_how_the_weights_are_stored(
+        edge_folder: tuple[Path, torch.nn.Module, object]) -> None:
+    folder = edge_folder[0]
+    assert (folder / "MODEL_CARD.md").read_text().endswith(
+        "\n\n- Weights are stored in float16.\n")
+    repack_model(folder, folder, "int8")
+    card = (folder / "MODEL_CARD.md").read_text()
+    assert card.count("- Weights are stored in") == 1 and "stored in int8" in card
+    assert card.startswith("# edge-pointer-fine\n")
+
+
 def test_failed_repack_leaves_the_folder_as_it_was(
         edge_folder: tuple[Path, torch.nn.Module, object]) -> None:
     folder = edge_folder[0]

@@ -127,8 +127,7 @@ def model_card(name: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_o
                  "structure: a new or edited map is planned without them"
                  + (", except for the cf counts of the routes driven on it (`routes` in the "
                     "map), which the route memory reads." if mc.route_memory else ".")]
-                if mc.decoder == "edge" and mc.memory_dropout < 1.0 else []),
-              "- Weights are stored in float16.", ""]
+                if mc.decoder == "edge" and mc.memory_dropout < 1.0 else []), ""]
     return "\n".join(lines)
 
 

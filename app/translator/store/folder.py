@@ -59,12 +59,28 @@ def _dump(doc: Any) -> bytes:
     return (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode("utf-8")
 
 
+WEIGHTS_NOTE = "- Weights are stored in "
+_NOTES = {"float16": "float16.",
+          "int8": "int8, a float32 scale per row, for every matrix of 4,096 weights or more; "
+                  "the rest in float16."}
+
+
+def card_with_weights(card: str, weights_dtype: str) -> str:
+    """``card`` with its line on how the weights are stored (:data:`WEIGHTS_NOTE`) replaced
+    by, or ended with, the one for ``weights_dtype``."""
+    lines = [line for line in card.rstrip("\n").split("\n") if not line.startswith(WEIGHTS_NOTE)]
+    while lines and not lines[-1].strip():
+        lines.pop()
+    return "\n".join([*lines, "", WEIGHTS_NOTE + _NOTES[weights_dtype], ""])
+
+
 def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featurizer,
                model_config: ModelConfig, train_config: TrainConfig, *, name: str,
                metrics: Mapping[str, Any] | None = None, card: str = "",
                weights_dtype: str = "float16") -> Path:
     """Write the folder (replacing its files) and return it; ``weights_dtype`` is one of
-    :data:`app.translator.store.quantize.DTYPES`."""
+    :data:`app.translator.store.quantize.DTYPES`, and the model card ends with a line
+    saying so."""
     stored = pack(model.state_dict(), weights_dtype)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -83,7 +99,7 @@ def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featur
         "vocab.json": _dump({"words": fz["words"], "graph_tokens": fz["graph_tokens"]}),
         "preprocess.json": _dump(fz["preprocess"]),
         "metrics.json": _dump(dict(metrics or {})),
-        "MODEL_CARD.md": (card or f"# {name}\n").encode("utf-8"),
+        "MODEL_CARD.md": card_with_weights(card or f"# {name}\n", weights_dtype).encode("utf-8"),
     }
     for fname, data in contents.items():
         (out / fname).write_bytes(data)

@@ -71,7 +71,7 @@ def ensemble_card(name: str, members: Sequence[Member], metrics: Mapping[str, An
               for m in members]
     for split, scores in metrics.get("scores", {}).items():
         lines += ["", f"On {split}: " + ", ".join(f"{k} {v:.2f}" for k, v in scores.items())]
-    lines += ["", "- Weights are stored in float16.", ""]
+    lines += [""]
     return "\n".join(lines)
 
 
