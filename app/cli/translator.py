@@ -86,11 +86,10 @@ def train(
         metrics = {dev_split: scores.headline() | {"invalid": scores.invalid},
                    "best_epoch": result.best_epoch, "wall_seconds": result.wall_seconds,
                    **({"averaging": averaging} if averaging else {})}
+        card = model_card(row, mc, metrics, trained_on=train_split, embeddings=vectors,
+                          fine=any(m.declares_places for m in tr[1].values()))
         save_model(out, result.model, result.featurizer, mc, tc, name=out.name,
-                   metrics=metrics, card=model_card(
-                       row, mc, metrics, trained_on=train_split, embeddings=vectors,
-                       fine=any(m.declares_places for m in tr[1].values())),
-                   weights_dtype=r.weights)
+                   metrics=metrics, card=card, weights_dtype=r.weights)
     except errors() as err:
         fail(str(err))
     typer.echo(f"{row}: best epoch {result.best_epoch}, {dev_split} EM {scores.em:.2f} "
