@@ -49,7 +49,7 @@ from app.translator.store.files import (
     resolve_model_dir,
     sha256,
 )
-from app.translator.store.quantize import pack, unpack
+from app.translator.store.quantize import MIN_ELEMENTS, pack, unpack
 
 __all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "StoredModel", "load_model",
            "repack_model", "resolve_model_dir", "save_model"]
@@ -61,8 +61,8 @@ def _dump(doc: Any) -> bytes:
 
 WEIGHTS_NOTE = "- Weights are stored in "
 _NOTES = {"float16": "float16.",
-          "int8": "int8, a float32 scale per row, for every matrix of 4,096 weights or more; "
-                  "the rest in float16."}
+          "int8": f"int8, a float32 scale per row, for every matrix of {MIN_ELEMENTS:,} weights "
+                  "or more; the rest in float16."}
 
 
 def card_with_weights(card: str, weights_dtype: str) -> str:
@@ -147,9 +147,10 @@ def repack_model(source: str | Path, out: str | Path, weights_dtype: str) -> Pat
     old = target.with_name(target.name + ".replaced")
     for leftover in (scratch, old):
         shutil.rmtree(leftover, ignore_errors=True)
-    metrics = {**stored.metrics,
-               "repacked": {"from_version": stored.metrics.get("repacked", {}).get(
-                   "from_version", stored.version), "weights_dtype": weights_dtype}}
+    before = stored.metrics.get("repacked")
+    first = before.get("from_version") if isinstance(before, dict) else None
+    metrics = {**stored.metrics, "repacked": {"from_version": first or stored.version,
+                                              "weights_dtype": weights_dtype}}
     save_model(scratch, model, featurizer, stored.model_config, stored.train_config,
                name=stored.name, metrics=metrics,
                card=(stored.directory / "MODEL_CARD.md").read_text(encoding="utf-8"),
