@@ -122,8 +122,8 @@ _AVERAGED = _averaged(_WORDPIECE, "edge-pointer-averaged",
 # On fine-grained maps (maps-fine/): no cf self-loops to run, every cf an edge of its own;
 # the largest map has 314 triplets, so the limit is raised to keep them all.
 # Its folder stores the weights as int8 rows: 2.3 MB, not float16's 4.3 (half of that the
-# map memory's 8,192 x 128 table); edge-pointer-fine-averaged's dev EM was 83.88 so against
-# 83.68 (docs/fine-maps.md).
+# map memory's 8,192 x 128 table). Stored so, edge-pointer-fine-averaged scores dev EM
+# 83.88, against 83.68 in float16 (docs/fine-maps.md).
 _FINE = Row("edge-pointer-fine", "navplan edge pointer on fine-grained maps (map memory)",
             replace(_EDGE, cf_runs=False, max_triplets=320), _EDGE_TRAIN, priority=13,
             fine_only=True, weights="int8")
