@@ -42,7 +42,11 @@ from app.translator.api import Translator  # noqa: E402
 from app.translator.goals import last_sentence, named_goal  # noqa: E402
 from app.translator.metrics import CorpusItem, only_cf_counts_differ, score_corpus  # noqa: E402
 from app.translator.plans import PlanJob, PlanResult  # noqa: E402
-from app.translator.store.files import is_model_folder, resolve_model_dir  # noqa: E402
+from app.translator.store.files import (  # noqa: E402
+    WEIGHTS_DTYPES,
+    is_model_folder,
+    resolve_model_dir,
+)
 from app.translator.store.folder import save_model  # noqa: E402
 from app.translator.training.members import load_member  # noqa: E402
 
@@ -83,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR)
     parser.add_argument("--split", default="dev")
     parser.add_argument("--maps", type=Path, default=None, help="default DATA/maps")
-    parser.add_argument("--weights", choices=("float16", "int8"), default="float16",
+    parser.add_argument("--weights", choices=WEIGHTS_DTYPES, default="float16",
                         help="how a run's weights are stored before planning (float16; "
                              "int8 as the fine-map rows' folders keep them)")
     args = parser.parse_args(argv)

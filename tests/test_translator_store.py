@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
 import pytest
 import torch
-from translator_fixture import featurized, small
+from translator_fixture import featurized, resum, small
 
 from app.translator.batch import collate
 from app.translator.config import TrainConfig
@@ -26,13 +25,6 @@ def stored(tmp_path: Path) -> tuple[Path, torch.nn.Module, object]:
     folder = save_model(tmp_path / "m", model, fz, config, TrainConfig(), name="m",
                         metrics={"dev": {"EM": 1.0}}, card="# m\n")
     return folder, model, collate(items)
-
-
-def _resum(folder: Path) -> None:
-    lines = []
-    for name in FILES[:-1]:
-        lines.append(f"{hashlib.sha256((folder / name).read_bytes()).hexdigest()}  {name}\n")
-    (folder / "SHA256SUMS").write_text("".join(lines))
 
 
 def test_round_trip_plans_the_same(stored: tuple[Path, torch.nn.Module, object]) -> None:
@@ -80,7 +72,7 @@ def test_mismatched_config_is_reported(stored: tuple[Path, torch.nn.Module, obje
     doc = json.loads((folder / "config.json").read_text())
     doc["model"]["hidden"] = 24  # the weights were trained with 16
     (folder / "config.json").write_text(json.dumps(doc))
-    _resum(folder)  # checksums are right, the content does not fit
+    resum(folder)  # checksums are right, the content does not fit
     with pytest.raises(ModelStoreError, match="weights.pt does not match config.json"):
         load_model(folder)
 
@@ -90,7 +82,7 @@ def test_mismatched_vocabulary_is_reported(stored: tuple[Path, torch.nn.Module, 
     doc = json.loads((folder / "vocab.json").read_text())
     doc["words"]["tokens"].append("zzz-extra")
     (folder / "vocab.json").write_text(json.dumps(doc))
-    _resum(folder)
+    resum(folder)
     with pytest.raises(ModelStoreError, match="does not match"):
         load_model(folder)
 
@@ -100,6 +92,6 @@ def test_bad_config_field_is_reported(stored: tuple[Path, torch.nn.Module, objec
     doc = json.loads((folder / "config.json").read_text())
     doc["model"]["hiden"] = 3
     (folder / "config.json").write_text(json.dumps(doc))
-    _resum(folder)
+    resum(folder)
     with pytest.raises(ModelStoreError, match="hiden"):
         load_model(folder)

@@ -3,13 +3,13 @@ config, repacking a folder in place, and a clear error for every broken piece.""
 
 from __future__ import annotations
 
-import hashlib
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 import torch
-from translator_fixture import featurized, save_tiny, small
+from translator_fixture import featurized, resum, save_tiny, small
 from typer.testing import CliRunner
 
 from app.cli import app
@@ -55,8 +55,11 @@ def test_broken_packs_are_named() -> None:
 
 @pytest.fixture()
 def edge_folder(tmp_path: Path) -> tuple[Path, torch.nn.Module, object]:
-    folder = save_tiny(tmp_path, "edge-pointer-fine")  # its map memory: 8,192 rows
-    model, _, _ = load_model(folder)
+    tiny = save_tiny(tmp_path / "tiny", "edge-pointer-fine")  # its map memory: 8,192 rows
+    model, fz, info = load_model(tiny)
+    folder = save_model(tmp_path / "m", model, fz, info.model_config, info.train_config,
+                        name="m", metrics={"dev": {"EM": 1.0}}, card="# m\n")
+    shutil.rmtree(tiny.parent)
     return folder, model, collate(featurized(small("edge-pointer-fine"))[1])
 
 
@@ -107,7 +110,7 @@ def test_model_card_says_how_the_weights_are_stored(
     repack_model(folder, folder, "int8")
     card = (folder / "MODEL_CARD.md").read_text()
     assert card.count("- Weights are stored in") == 1 and "stored in int8" in card
-    assert card.startswith("# edge-pointer-fine\n")
+    assert card.startswith("# m\n")
 
 
 def test_failed_repack_leaves_the_folder_as_it_was(
@@ -136,10 +139,7 @@ def test_unknown_weights_dtype_in_config_is_reported(
     doc = json.loads((folder / "config.json").read_text())
     doc["weights_dtype"] = "int3"
     (folder / "config.json").write_text(json.dumps(doc))
-    lines = [f"{hashlib.sha256((folder / n).read_bytes()).hexdigest()}  {n}\n"
-             for n in ("config.json", "weights.pt", "vocab.json", "preprocess.json",
-                       "metrics.json", "MODEL_CARD.md")]
-    (folder / "SHA256SUMS").write_text("".join(lines))
+    resum(folder)
     with pytest.raises(ModelStoreError, match="config.json: weights_dtype must be one of "
                                               "float16, int8, got 'int3'"):
         load_model(folder)

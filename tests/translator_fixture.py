@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ from app.translator.config import ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
 from app.translator.models.interface import build_model
 from app.translator.plans import PlanResult
-from app.translator.store.folder import save_model
+from app.translator.store.folder import CONTENT_FILES, save_model
 
 SMALL = dict(hidden=16, word_dim=8, graph_dim=8, dropout=0.0, max_decode_steps=8)
 TINY_TRAIN = TrainConfig(batch_size=4, lr=1e-2, max_epochs=3, min_epochs=1, patience=2,
@@ -96,6 +97,14 @@ def tiny_model(row: str, *, seed: int = 0, **changes: object) -> tuple[Any, Feat
     if config.decoder == "edge":  # the map memory knows the fixture map
         model._remember(torch.tensor([model.features.key(fz.graph(fixture_map()))]))
     return model, fz, config
+
+
+def resum(folder: Path) -> None:
+    """Rewrite a model folder's SHA256SUMS for its files as they are now (a test that edits
+    a file on purpose, so that loading reaches the check after the checksums)."""
+    lines = [f"{hashlib.sha256((folder / name).read_bytes()).hexdigest()}  {name}\n"
+             for name in CONTENT_FILES]
+    (folder / "SHA256SUMS").write_text("".join(lines))
 
 
 def save_tiny(tmp_path: Path, row: str, *, seed: int = 0, **changes: object) -> Path:
