@@ -22,18 +22,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from named_goals import LANDMARK  # noqa: E402
-
-from app.data.dataset import DEFAULT_DATA_DIR, Example, load_split  # noqa: E402
+from app.data.dataset import DEFAULT_DATA_DIR, load_split  # noqa: E402
 from app.graph.behavioral import BehavioralGraph  # noqa: E402
-from app.translator.goals import last_sentence, named_goal  # noqa: E402
-
-
-def landmark_words(e: Example) -> frozenset[str]:
-    return frozenset(m.group(0).lower().rstrip("s")
-                     for m in LANDMARK.finditer(last_sentence(e.instruction)))
+from app.translator.goals import named_goal  # noqa: E402
+from app.translator.landmark_goals import landmark_words  # noqa: E402
 
 
 def main() -> None:
@@ -49,10 +42,10 @@ def main() -> None:
         "map and start": defaultdict(Counter), "map": defaultdict(Counter)}
     for e in train:
         goal = graphs[e.map_id].place(e.goal)
-        for word in landmark_words(e):
+        for word in landmark_words(e.instruction):
             memory["map and start"][(e.map_id, e.start, word)][goal] += 1
             memory["map"][(e.map_id, word)][goal] += 1
-    asked = [e for e in scored if landmark_words(e)
+    asked = [e for e in scored if landmark_words(e.instruction)
              and not named_goal(e.instruction, {n.id for n in split_maps[e.map_id].nodes})]
     print(f"{args.split}: {len(asked)} instructions whose last sentence names no room but "
           f"mentions a landmark (of {len(scored)})")
@@ -60,7 +53,7 @@ def main() -> None:
         seen = right = 0
         for e in asked:
             keys = [(e.map_id, e.start, w) if name == "map and start" else (e.map_id, w)
-                    for w in landmark_words(e)]
+                    for w in landmark_words(e.instruction)]
             votes = sum((table[k] for k in keys if k in table), Counter())
             if votes:
                 seen += 1

@@ -25,7 +25,6 @@ rows' folders keep them) in a temporary folder.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import tempfile
 import time
@@ -37,9 +36,9 @@ sys.path.insert(0, str(ROOT))
 from app.data.dataset import DEFAULT_DATA_DIR, Example, load_split  # noqa: E402
 from app.graph.behavioral import BehavioralGraph  # noqa: E402
 from app.maps import NavMap  # noqa: E402
-from app.maps.schema import LANDMARK_TYPES  # noqa: E402
 from app.translator.api import Translator  # noqa: E402
-from app.translator.goals import last_sentence, named_goal  # noqa: E402
+from app.translator.goals import named_goal  # noqa: E402
+from app.translator.landmark_goals import LandmarkGoals, landmark_words  # noqa: E402
 from app.translator.metrics import CorpusItem, only_cf_counts_differ, score_corpus  # noqa: E402
 from app.translator.plans import PlanJob, PlanResult  # noqa: E402
 from app.translator.store.files import (  # noqa: E402
@@ -47,10 +46,8 @@ from app.translator.store.files import (  # noqa: E402
     is_model_folder,
     resolve_model_dir,
 )
-from app.translator.store.folder import save_model  # noqa: E402
+from app.translator.store.folder import repack_model, save_model  # noqa: E402
 from app.translator.training.members import load_member  # noqa: E402
-
-LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
 
 def model_folder(given: Path, scratch: Path, weights: str) -> Path:
@@ -81,6 +78,19 @@ def scored(results: list[PlanResult], examples: list[Example],
             for r, e in zip(results, examples, strict=True)]
 
 
+PASSES = {"own": {"named_goals": False, "landmark_goals": False},
+          "named goals": {"named_goals": True, "landmark_goals": False},
+          "served": {"named_goals": True, "landmark_goals": True}}
+
+
+def changes(before: list[PlanResult], after: list[PlanResult], rows: dict[str, list[CorpusItem]],
+            names: tuple[str, str]) -> str:
+    changed = [i for i, (a, b) in enumerate(zip(before, after, strict=True)) if a.path != b.path]
+    fixed = sum(rows[names[1]][i].pred == rows[names[1]][i].gold for i in changed)
+    broken = sum(rows[names[0]][i].pred == rows[names[0]][i].gold for i in changed)
+    return f"plans changed: {len(changed)} ({fixed} became right, {broken} were right before)"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", type=Path, default=ROOT / "model_store" / "default")
@@ -90,39 +100,48 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--weights", choices=WEIGHTS_DTYPES, default="float16",
                         help="how a run's weights are stored before planning (float16; "
                              "int8 as the fine-map rows' folders keep them)")
+    parser.add_argument("--learn-landmarks", metavar="SPLIT", default=None,
+                        help="first give the model the landmark goals of DATA's SPLIT (its "
+                             "training split), in a temporary folder")
     args = parser.parse_args(argv)
     examples, maps = load_split(args.data, args.split, maps_dir=args.maps)
     graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
     runs = {}
     with tempfile.TemporaryDirectory() as scratch:
         folder = model_folder(args.model, Path(scratch), args.weights)
-        for on in (False, True):
-            translator = Translator.load(folder, named_goals=on)
-            runs[on] = plans(translator, examples, maps)
+        if args.learn_landmarks:
+            learned = LandmarkGoals.learn(*load_split(args.data, args.learn_landmarks,
+                                                      maps_dir=args.maps))
+            folder = repack_model(folder, Path(scratch) / "with-landmarks",
+                                  landmark_goals=learned)
+        for name, settings in PASSES.items():
+            translator = Translator.load(folder, **settings)
+            if name == "served" and translator.landmark_goals is None:
+                break  # the folder has no landmark goals: served is "named goals"
+            runs[name] = plans(translator, examples, maps)
     print(f"model {translator.name}@{translator.version}, {args.split} of {args.data} "
           f"({len(examples)} examples, maps {args.maps or args.data / 'maps'})")
-    rows = {on: scored(res, examples, graphs) for on, (res, _) in runs.items()}
-    for on, items in rows.items():
+    rows = {name: scored(res, examples, graphs) for name, (res, _) in runs.items()}
+    for name, items in rows.items():
         s = score_corpus(items)
-        print(f"named goals {'on ' if on else 'off'}: EM {s.em:.2f}  F1 {s.f1:.2f}  "
-              f"ED {s.ed:.3f}  GM {s.gm:.2f}  ({runs[on][1]:.1f} s)")
+        print(f"{name:<12} EM {s.em:.2f}  F1 {s.f1:.2f}  ED {s.ed:.3f}  GM {s.gm:.2f}  "
+              f"({runs[name][1]:.1f} s)")
     named = [named_goal(e.instruction, {n.id for n in maps[e.map_id].nodes}) for e in examples]
-    missed = sum(g is not None and r.goal != g for g, r in zip(named, runs[False][0],
+    missed = sum(g is not None and r.goal != g for g, r in zip(named, runs["own"][0],
                                                                strict=True))
-    changed = [i for i, (a, b) in enumerate(zip(*(runs[o][0] for o in (False, True)),
-                                                strict=True)) if a.path != b.path]
-    fixed = sum(rows[True][i].pred == rows[True][i].gold for i in changed)
-    broken = sum(rows[False][i].pred == rows[False][i].gold for i in changed)
     print(f"last sentence names a room on the map: {sum(g is not None for g in named)}; "
-          f"the model's plan missed it: {missed}; plans changed: {len(changed)} "
-          f"({fixed} became right, {broken} were right before)")
-    wrong = [(r.pred, r.gold) for r in rows[True] if r.pred != r.gold]
+          f"the model's plan missed it: {missed}; named goals: "
+          + changes(runs["own"][0], runs["named goals"][0], rows, ("own", "named goals")))
+    last = list(runs)[-1]
+    if last == "served":
+        print("landmark goals: " + changes(runs["named goals"][0], runs["served"][0], rows,
+                                           ("named goals", "served")))
+    wrong = [(r.pred, r.gold) for r in rows[last] if r.pred != r.gold]
     by_cf = sum(only_cf_counts_differ(p, g) for p, g in wrong)
-    print(f"wrong with named goals: {len(wrong)}; of them wrong only in their cf counts: "
-          f"{by_cf}")
+    print(f"wrong as served: {len(wrong)}; of them wrong only in their cf counts: {by_cf}")
     groups: dict[tuple[bool, bool], list[bool]] = {}
-    for e, g, r in zip(examples, named, rows[True], strict=True):
-        key = (g is not None, LANDMARK.search(last_sentence(e.instruction)) is not None)
+    for e, g, r in zip(examples, named, rows[last], strict=True):
+        key = (g is not None, bool(landmark_words(e.instruction)))
         groups.setdefault(key, []).append(r.pred != r.gold)
     print("as served, by the last sentence: names a room / mentions a landmark: "
           "instructions, wrong")

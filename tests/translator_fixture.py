@@ -21,6 +21,7 @@ from app.translator.config import ModelConfig, TrainConfig
 from app.translator.featurizer import Featurizer
 from app.translator.models.interface import build_model
 from app.translator.plans import PlanResult
+from app.translator.store.files import OPTIONAL_FILES
 from app.translator.store.folder import CONTENT_FILES, save_model
 
 SMALL = dict(hidden=16, word_dim=8, graph_dim=8, dropout=0.0, max_decode_steps=8)
@@ -103,7 +104,7 @@ def resum(folder: Path) -> None:
     """Rewrite a model folder's SHA256SUMS for its files as they are now (a test that edits
     a file on purpose, so that loading reaches the check after the checksums)."""
     lines = [f"{hashlib.sha256((folder / name).read_bytes()).hexdigest()}  {name}\n"
-             for name in CONTENT_FILES]
+             for name in (*CONTENT_FILES, *OPTIONAL_FILES) if (folder / name).is_file()]
     (folder / "SHA256SUMS").write_text("".join(lines))
 
 

@@ -85,20 +85,21 @@ def resolve_fine_model_dir(fine_model_dir: Path | None, model_store: Path) -> Pa
 
 
 def load_translator(directory: Path, engine: str = "onnx", fine_dir: Path | None = None, *,
-                    layout_twins: bool = True, named_goals: bool = True
-                    ) -> Translator | TranslatorPair:
+                    layout_twins: bool = True, named_goals: bool = True,
+                    landmark_goals: bool = True) -> Translator | TranslatorPair:
     """The translator of ``directory`` (with the one of ``fine_dir`` for fine-grained
     maps, when given, which with ``layout_twins`` also plans place-level maps drawn to
     scale, :mod:`app.translator.pair`); ``engine`` onnx compiles an edge pointer's stages
     (a behavior decoder runs eager torch either way); ``named_goals`` holds plans to the
-    room an instruction names (:mod:`app.translator.goals`)."""
+    room an instruction names (:mod:`app.translator.goals`); ``landmark_goals`` uses a
+    folder's landmark goals (:mod:`app.translator.landmark_goals`)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
 
     def one(folder: Path) -> Translator:
         edge = read_model_folder(folder).stored.model_config.decoder == "edge"
         return Translator.load(folder, compiled=engine == "onnx" and edge,
-                               named_goals=named_goals)
+                               named_goals=named_goals, landmark_goals=landmark_goals)
 
     place = one(directory)
     return place if fine_dir is None else TranslatorPair(place, one(fine_dir),

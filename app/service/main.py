@@ -29,7 +29,8 @@ def create_app(settings: Settings | None = None, *,
     if translator_factory is None:
         translator_factory = partial(load_translator, engine=settings.engine,
                                      layout_twins=settings.layout_twins,
-                                     named_goals=settings.named_goals)
+                                     named_goals=settings.named_goals,
+                                     landmark_goals=settings.landmark_goals)
     configure_logging(settings.log_level)
     metrics = ServiceMetrics()
     state = ServiceState(settings, metrics, translator_factory)

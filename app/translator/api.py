@@ -40,6 +40,7 @@ from app.translator.errors import (
 )
 from app.translator.featurizer import _LRU, Featurizer, graph_cache
 from app.translator.goals import honour_named_goals
+from app.translator.landmark_goals import prefer_landmark_goals
 from app.translator.models.edge_pointer import DecodingStages, EdgePointerModel, plan_edges
 from app.translator.models.ensemble import EnsembleModel
 from app.translator.plans import (
@@ -134,9 +135,12 @@ class Translator:
     version: str
 
     def __init__(self, model: torch.nn.Module, featurizer: Featurizer, stored: StoredModel,
-                 *, compiled: bool = False, named_goals: bool = True):
+                 *, compiled: bool = False, named_goals: bool = True,
+                 landmark_goals: bool = True):
         self.model = model.eval()
         self.named_goals = named_goals  # hold plans to the room the words name (goals.py)
+        # prefer the goals the landmark words ended at in training (landmark_goals.py)
+        self.landmark_goals = stored.landmark_goals if landmark_goals else None
         self.featurizer = featurizer
         self.stored = stored
         self.name = stored.name
@@ -156,14 +160,16 @@ class Translator:
         self.engine = "onnx" if compiled else "torch"
 
     @classmethod
-    def load(cls, directory: str | Path, *, compiled: bool = False, named_goals: bool = True
-             ) -> Translator:
+    def load(cls, directory: str | Path, *, compiled: bool = False, named_goals: bool = True,
+             landmark_goals: bool = True) -> Translator:
         """Verify and load a model folder; ``compiled`` runs an edge pointer in ONNX
         Runtime (:mod:`app.translator.compiled`); ``named_goals`` ends a plan in the room
         the instruction's last sentence names where a small beam allows
-        (:mod:`app.translator.goals`)."""
+        (:mod:`app.translator.goals`); ``landmark_goals`` uses the folder's landmark goals
+        where it has them (:mod:`app.translator.landmark_goals`)."""
         model, featurizer, stored = load_model(directory)
-        return cls(model, featurizer, stored, compiled=compiled, named_goals=named_goals)
+        return cls(model, featurizer, stored, compiled=compiled, named_goals=named_goals,
+                   landmark_goals=landmark_goals)
 
     def clear_cache(self) -> None:
         """Forget every cached graph encoding (keys are map contents, so edits never hit)."""
@@ -176,12 +182,18 @@ class Translator:
     def plan_batch(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         """Plan every request; requests with the same beam size share one forward pass.
         With ``named_goals``, a plan that misses the room its instruction names is
-        searched again (:func:`app.translator.goals.honour_named_goals`)."""
+        searched again (:func:`app.translator.goals.honour_named_goals`); with landmark
+        goals, one whose last sentence names no room but a landmark is searched again and
+        may end where that word's instructions ended in training
+        (:func:`app.translator.landmark_goals.prefer_landmark_goals`)."""
         check_requests(requests)
         results = self._searched(requests)
-        if not self.named_goals:
-            return results
-        return honour_named_goals(requests, results, self._searched)
+        if self.named_goals:
+            results = honour_named_goals(requests, results, self._searched)
+        if self.landmark_goals is not None:
+            results = prefer_landmark_goals(requests, results, self._searched,
+                                            self.landmark_goals, self.featurizer.graph)
+        return results
 
     def _searched(self, requests: Sequence[PlanJob]) -> list[PlanResult]:
         out: list[PlanResult | None] = [None] * len(requests)

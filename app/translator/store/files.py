@@ -21,15 +21,18 @@ from app.text.vocab import Vocab, VocabError
 from app.translator.config import MAX_MEMBERS, ConfigError, ModelConfig, TrainConfig
 from app.translator.errors import ModelStoreError
 from app.translator.featurizer import Featurizer
+from app.translator.landmark_goals import FILE as LANDMARKS_FILE
+from app.translator.landmark_goals import LandmarkGoals
 
 __all__ = ["CONTENT_FILES", "DEFAULT_POINTER", "FILES", "FORMAT", "MAX_MEMBERS", "ModelFolder",
-           "StoredModel", "WEIGHTS_DTYPES", "is_model_folder", "read_model_folder",
-           "resolve_model_dir", "sha256"]
+           "OPTIONAL_FILES", "StoredModel", "WEIGHTS_DTYPES", "is_model_folder",
+           "read_model_folder", "resolve_model_dir", "sha256"]
 
 FORMAT = 1
 CONTENT_FILES = ("config.json", "weights.pt", "vocab.json", "preprocess.json", "metrics.json",
                  "MODEL_CARD.md")
 FILES = (*CONTENT_FILES, "SHA256SUMS")
+OPTIONAL_FILES = (LANDMARKS_FILE,)  # checked like the rest where SHA256SUMS lists them
 DEFAULT_POINTER = "default"
 WEIGHTS_DTYPES = ("float16", "int8")  # how weights.pt stores them (app.translator.store.quantize)
 
@@ -46,6 +49,7 @@ class StoredModel:
     train_config: TrainConfig
     metrics: dict[str, Any]
     members: int = 1  # more than 1: an ensemble (app.translator.models.ensemble), one weights file
+    landmark_goals: LandmarkGoals | None = None  # app.translator.landmark_goals, if it has them
 
 
 def sha256(data: bytes) -> str:
@@ -84,7 +88,12 @@ def _read_checked(directory: Path) -> dict[str, bytes]:
                                   f"'<sha256>  <file>', got {line[:80]!r}")
         sums[parts[1]] = parts[0]
     data: dict[str, bytes] = {}
-    for fname in CONTENT_FILES:
+    for fname in OPTIONAL_FILES:
+        if (directory / fname).is_file() and fname not in sums:
+            raise ModelStoreError(f"{directory / 'SHA256SUMS'} has no checksum for {fname}")
+        if fname in sums and not (directory / fname).is_file():
+            raise ModelStoreError(f"model folder {directory} lacks {fname}")
+    for fname in (*CONTENT_FILES, *(f for f in OPTIONAL_FILES if f in sums)):
         if fname not in sums:
             raise ModelStoreError(f"{directory / 'SHA256SUMS'} has no checksum for {fname}")
         data[fname] = (directory / fname).read_bytes()
@@ -149,8 +158,19 @@ def read_model_folder(path: str | Path) -> ModelFolder:
     if members > 1 and mc.decoder != "edge":
         raise ModelStoreError(f"{directory / 'config.json'}: an ensemble of {members} "
                               f"members needs edge-pointer members, not {mc.decoder!r} ones")
-    version = sha256(data["weights.pt"])[:12]
+    goals = _landmark_goals(directory, data)
+    # the version names what plans depend on: the weights, and the landmark goals if any
+    version = sha256(data["weights.pt"] + data.get(LANDMARKS_FILE, b""))[:12]
     name = str(config.get("name") or directory.name)
     stored = StoredModel(directory, name, version, config, mc, tc,
-                         metrics if isinstance(metrics, dict) else {}, members)
+                         metrics if isinstance(metrics, dict) else {}, members, goals)
     return ModelFolder(stored, featurizer, data["weights.pt"])
+
+
+def _landmark_goals(directory: Path, data: dict[str, bytes]) -> LandmarkGoals | None:
+    if LANDMARKS_FILE not in data:
+        return None
+    try:
+        return LandmarkGoals.from_dict(_json(directory, LANDMARKS_FILE, data[LANDMARKS_FILE]))
+    except ValueError as err:
+        raise ModelStoreError(f"{directory / LANDMARKS_FILE}: {err}") from err

@@ -13,6 +13,8 @@ Files:
 - ``preprocess.json``: the preprocessing settings, protected words and corrections;
 - ``metrics.json``: evaluation figures (free-form, for the model card and ``/models``);
 - ``MODEL_CARD.md``: a short human description;
+- ``landmark_goals.json``, optional: the goals training instructions ended at by the
+  landmark words of their last sentence, per map (:mod:`app.translator.landmark_goals`);
 - ``SHA256SUMS``: ``<sha256>  <file>`` for every file above.
 
 :func:`load_model` checks that every file is present, that every checksum
@@ -36,6 +38,8 @@ import torch
 from app.translator.config import ModelConfig, TrainConfig
 from app.translator.errors import ModelBuildError, ModelStoreError
 from app.translator.featurizer import Featurizer
+from app.translator.landmark_goals import FILE as LANDMARKS_FILE
+from app.translator.landmark_goals import LandmarkGoals
 from app.translator.models.ensemble import EnsembleModel
 from app.translator.models.interface import build_model
 from app.translator.store.files import (
@@ -77,10 +81,11 @@ def card_with_weights(card: str, weights_dtype: str) -> str:
 def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featurizer,
                model_config: ModelConfig, train_config: TrainConfig, *, name: str,
                metrics: Mapping[str, Any] | None = None, card: str = "",
-               weights_dtype: str = "float16") -> Path:
+               weights_dtype: str = "float16", landmark_goals: LandmarkGoals | None = None
+               ) -> Path:
     """Write the folder (replacing its files) and return it; ``weights_dtype`` is one of
     :data:`app.translator.store.quantize.DTYPES`, and the model card ends with a line
-    saying so."""
+    saying so; ``landmark_goals`` are written beside the weights when given."""
     stored = pack(model.state_dict(), weights_dtype)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -101,6 +106,9 @@ def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featur
         "metrics.json": _dump(dict(metrics or {})),
         "MODEL_CARD.md": card_with_weights(card or f"# {name}\n", weights_dtype).encode("utf-8"),
     }
+    (out / LANDMARKS_FILE).unlink(missing_ok=True)
+    if landmark_goals is not None:
+        contents[LANDMARKS_FILE] = _dump(landmark_goals.to_dict())
     for fname, data in contents.items():
         (out / fname).write_bytes(data)
     sums = "".join(f"{sha256(data)}  {fname}\n" for fname, data in contents.items())
@@ -132,13 +140,20 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, Featurizer, StoredMod
     return model, featurizer, stored
 
 
-def repack_model(source: str | Path, out: str | Path, weights_dtype: str) -> Path:
-    """Store the model folder ``source`` again with ``weights_dtype`` weights at ``out``
-    (which may be ``source`` itself): the same network, vocabularies and settings;
-    ``metrics.json`` keeps the source's figures and records under ``repacked`` the weights
-    version they were measured on. The folder is written beside ``out`` and then swapped
-    in, so a failure leaves ``out`` as it was; an ``out`` that exists but is not a model
-    folder is an error."""
+KEEP = "keep"  # repack_model: the source's landmark goals, as they are
+
+
+def repack_model(source: str | Path, out: str | Path, weights_dtype: str | None = None, *,
+                 landmark_goals: LandmarkGoals | None | str = KEEP,
+                 learned: Mapping[str, Any] | None = None) -> Path:
+    """Store the model folder ``source`` again at ``out`` (which may be ``source`` itself):
+    the same network, vocabularies and settings, with ``weights_dtype`` weights (default:
+    as they are) and ``landmark_goals`` (default :data:`KEEP`; None drops them).
+    ``metrics.json`` keeps the source's figures and records the weights version they
+    were measured on: under ``repacked`` for new weights, under ``landmark_goals`` (with
+    ``learned``, what the goals were learned from) for new goals. The folder is written
+    beside ``out`` and then swapped in, so a failure leaves ``out`` as it was; an ``out``
+    that exists but is not a model folder is an error."""
     target = Path(out)
     if target.exists() and not is_model_folder(target):
         raise ModelStoreError(f"{target} exists and is not a model folder: it is not replaced")
@@ -147,14 +162,26 @@ def repack_model(source: str | Path, out: str | Path, weights_dtype: str) -> Pat
     old = target.with_name(target.name + ".replaced")
     for leftover in (scratch, old):
         shutil.rmtree(leftover, ignore_errors=True)
-    before = stored.metrics.get("repacked")
-    first = before.get("from_version") if isinstance(before, dict) else None
-    metrics = {**stored.metrics, "repacked": {"from_version": first or stored.version,
-                                              "weights_dtype": weights_dtype}}
+    metrics = dict(stored.metrics)
+    dtype = weights_dtype or str(stored.config.get("weights_dtype", "float16"))
+    if weights_dtype is not None:
+        before = stored.metrics.get("repacked")
+        first = before.get("from_version") if isinstance(before, dict) else None
+        metrics["repacked"] = {"from_version": first or stored.version,
+                               "weights_dtype": weights_dtype}
+    goals = stored.landmark_goals if landmark_goals == KEEP else landmark_goals
+    if landmark_goals is None:
+        metrics.pop("landmark_goals", None)
+    if isinstance(goals, LandmarkGoals) and landmark_goals != KEEP:
+        before = stored.metrics.get("landmark_goals")
+        first = before.get("figures_measured_on") if isinstance(before, dict) else None
+        metrics["landmark_goals"] = {**(learned or {}),
+                                     "figures_measured_on": first or stored.version}
     save_model(scratch, model, featurizer, stored.model_config, stored.train_config,
                name=stored.name, metrics=metrics,
                card=(stored.directory / "MODEL_CARD.md").read_text(encoding="utf-8"),
-               weights_dtype=weights_dtype)
+               weights_dtype=dtype,
+               landmark_goals=goals if isinstance(goals, LandmarkGoals) else None)
     load_model(scratch)  # what was written loads, before anything is replaced
     if target.exists():
         target.rename(old)

@@ -1,0 +1,169 @@
+"""Goals remembered by landmark words, on the maps a model was trained on.
+
+The dataset's maps carry no landmarks, yet an instruction whose last sentence names no
+room mostly finds its door by one ("enter the door just past the vase"). On a map that
+training covered, the words still tell something: the training instructions whose last
+sentence mentions a vase end at a few places of that map, near where the vase stands. A
+:class:`LandmarkGoals` table counts them, per map (by :func:`map_key`, its triplets) and
+landmark word. A plan whose last sentence names no room but such a word is searched again
+with a beam of :data:`BEAM`, and the plan with the highest
+
+    log P(plan | words) + weight * log P(goal place | map, landmark words)
+
+is served, the second term smoothed over the places the words were seen to end at (and
+one more for every other place). A map the table does not hold, and so every map a user
+uploads, is planned as before.
+
+>>> sorted(landmark_words("Exit office 2. Enter the door after the two Vases on your left"))
+['vase']
+>>> goals = LandmarkGoals({7: {"vase": {"O-1": 3, "O-2": 1}}})
+>>> round(goals.log_prior(goals.votes(7, {"vase"}), "O-1"), 3), goals.votes(8, {"vase"})
+(-0.41, Counter())
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import Counter, defaultdict
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+from app.data.dataset import Example
+from app.graph.behavioral import BehavioralGraph
+from app.maps.schema import LANDMARK_TYPES, NavMap
+from app.translator.goals import Named, last_sentence
+from app.translator.models.mapkeys import map_key
+from app.translator.plans import PlanJob, PlanResult
+
+__all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals",
+           "landmark_words", "prefer_landmark_goals"]
+
+FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
+LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
+BEAM = 4  # the beam a plan is searched again with; 8 scored the same on dev
+WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
+SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (docs/fine-maps.md, two folds by map)
+
+
+def landmark_words(text: str) -> frozenset[str]:
+    """The landmark types the last sentence of ``text`` mentions, singular and lower case."""
+    return frozenset(m.group(0).lower().removesuffix("s")
+                     for m in LANDMARK.finditer(last_sentence(text)))
+
+
+@dataclass(frozen=True)
+class LandmarkGoals:
+    """Map key -> landmark word -> goal place -> how many training instructions whose last
+    sentence mentions the word end there."""
+
+    counts: Mapping[int, Mapping[str, Mapping[str, int]]]
+    weight: float = WEIGHT
+    smoothing: float = SMOOTHING
+
+    @classmethod
+    def learn(cls, examples: Iterable[Example], maps: Mapping[str, NavMap],
+              **settings: float) -> LandmarkGoals:
+        """Count the goal places of ``examples`` whose last sentence names no room of the
+        map but mentions a landmark (the instructions the table is asked about)."""
+        graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
+        counts: defaultdict[int, defaultdict[str, Counter[str]]] = defaultdict(
+            lambda: defaultdict(Counter))
+        for e in examples:
+            graph = graphs[e.map_id]
+            if not asked(PlanJob(graph.map, e.start, e.instruction)):
+                continue
+            for word in landmark_words(e.instruction):
+                counts[map_key(graph)][word][graph.place(e.goal)] += 1
+        return cls({k: {w: dict(c) for w, c in by.items()} for k, by in counts.items()},
+                   **settings)
+
+    def votes(self, key: int, words: Iterable[str]) -> Counter[str]:
+        """The goal places the words were seen to end at on the map of ``key``, summed."""
+        by_word = self.counts.get(key, {})
+        return sum((Counter(by_word[w]) for w in words if w in by_word), Counter())
+
+    def log_prior(self, votes: Counter[str], place: str) -> float:
+        k, seen = self.smoothing, len(votes) + 1  # the places seen, and one for the rest
+        return math.log((votes.get(place, 0) + k) / (sum(votes.values()) + k * seen))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"weight": self.weight, "smoothing": self.smoothing,
+                "maps": {str(k): {w: dict(sorted(c.items())) for w, c in sorted(by.items())}
+                         for k, by in sorted(self.counts.items())}}
+
+    @classmethod
+    def from_dict(cls, doc: Any) -> LandmarkGoals:
+        """Parse :meth:`to_dict`'s form; ValueError naming what is wrong."""
+        if not isinstance(doc, dict) or not isinstance(doc.get("maps"), dict):
+            raise ValueError("expected an object with 'maps', 'weight' and 'smoothing'")
+        weight, smoothing = doc.get("weight"), doc.get("smoothing")
+        for name, value in (("weight", weight), ("smoothing", smoothing)):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                    0 < value < 1e6):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        counts: dict[int, dict[str, dict[str, int]]] = {}
+        for key, by_word in doc["maps"].items():
+            if not key.isdigit() or not isinstance(by_word, dict):
+                raise ValueError(f"maps: {key!r} is not a map key with its words")
+            for word, places in by_word.items():
+                if not isinstance(places, dict) or not all(
+                        isinstance(n, int) and not isinstance(n, bool) and n > 0
+                        for n in places.values()):
+                    raise ValueError(f"maps.{key}.{word}: expected place -> positive count")
+            counts[int(key)] = by_word
+        return cls(counts, float(weight), float(smoothing))  # type: ignore[arg-type]
+
+
+def asked(job: PlanJob) -> bool:
+    """Whether the table is asked about ``job``: its last sentence mentions a landmark but
+    names no room to end in (:class:`app.translator.goals.Named`)."""
+    if not landmark_words(job.instruction):
+        return False
+    named = Named.of(job)
+    return named is None or (named.goal is None and named.kind is None)
+
+
+def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult],
+                          replan: Callable[[list[PlanJob]], list[PlanResult]],
+                          goals: LandmarkGoals, graph: Callable[[NavMap], BehavioralGraph]
+                          ) -> list[PlanResult]:
+    """``results`` with each plan the table is asked about (:func:`asked`) and knows the
+    map and words of replaced by the plan of a :data:`BEAM` search that scores highest
+    with the prior; a plan held to the rooms the words name on the way stays held."""
+    votes: dict[int, tuple[Counter[str], BehavioralGraph]] = {}
+    for i, job in enumerate(requests):
+        if asked(job):
+            g = graph(job.map)
+            if v := goals.votes(map_key(g), landmark_words(job.instruction)):
+                votes[i] = (v, g)
+    if not votes:
+        return results
+    idx = list(votes)
+    wider = replan([replace(requests[i], beam_size=max(BEAM, requests[i].beam_size))
+                    for i in idx])
+    out = list(results)
+    for i, beam in zip(idx, wider, strict=True):
+        v, g = votes[i]
+        named = Named.of(requests[i])
+        candidates = [c for c in (results[i], beam, *beam.alternatives)
+                      if named is None or named.met_by(c) or c is results[i]]
+
+        def score(c: PlanResult, v: Counter[str] = v, g: BehavioralGraph = g) -> float:
+            return c.score + goals.weight * goals.log_prior(v, g.place(c.goal))
+
+        best = max(candidates, key=score)
+        if best is results[i] or best.path == results[i].path:
+            continue
+        words = " or ".join(sorted(landmark_words(requests[i].instruction)))
+        place = g.place(best.goal)
+        others = [c for c in (results[i], *results[i].alternatives) if c is not best]
+        out[i] = replace(best, warnings=[
+            *results[i].warnings,
+            f"ends in {place}: of the training instructions on this map whose last sentence "
+            f"mentions a {words}, {v.get(place, 0)} of {sum(v.values())} ended there; the "
+            f"model's likeliest plan ended in {results[i].goal}"],
+            alternatives=others[: len(results[i].alternatives)]
+            if requests[i].beam_size > 1 else [])
+    return out
