@@ -123,6 +123,9 @@ def test_a_plan_gives_way_to_the_beam_plan_the_prior_favours() -> None:
                                     "whose last sentence mentions a vase, 6 of 7 ended there;"
                                     " the model's likeliest plan ended in O-2"]
     assert out[1] is plain[1] and out[2] is plain[2]
+    at_top = [_plan("O-3", -0.5)]  # already where the words ended most often: kept
+    assert prefer_landmark_goals(jobs[:1], at_top, replan, goals, BehavioralGraph)[0] is \
+        at_top[0] and len(asked_jobs) == 1
     weak = LandmarkGoals(goals.counts, weight=0.1)
     assert prefer_landmark_goals(jobs[:1], plain[:1], replan, weak, BehavioralGraph)[0] is \
         plain[0]  # a light prior does not outweigh the model

@@ -5,8 +5,9 @@ room mostly finds its door by one ("enter the door just past the vase"). On a ma
 training covered, the words still tell something: the training instructions whose last
 sentence mentions a vase end at a few places of that map, near where the vase stands. A
 :class:`LandmarkGoals` table counts them, per map (by :func:`map_key`, its triplets) and
-landmark word. A plan whose last sentence names no room but such a word is searched again
-with a beam of :data:`BEAM`, and the plan with the highest
+landmark word. A plan whose last sentence names no room but such a word, and that does not
+already end in the words' likeliest place, is searched again with a beam of :data:`BEAM`,
+and the plan with the highest
 
     log P(plan | words) + weight * log P(goal place | map, landmark words)
 
@@ -131,13 +132,15 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
                           ) -> list[PlanResult]:
     """``results`` with each plan the table is asked about (:func:`asked`) and knows the
     map and words of replaced by the plan of a :data:`BEAM` search that scores highest
-    with the prior; a plan held to the rooms the words name on the way stays held."""
+    with the prior, unless it already ends in the words' likeliest place; a plan held to
+    the rooms the words name on the way stays held."""
     votes: dict[int, tuple[Counter[str], BehavioralGraph]] = {}
     for i, job in enumerate(requests):
         if asked(job):
             g = graph(job.map)
-            if v := goals.votes(map_key(g), landmark_words(job.instruction)):
-                votes[i] = (v, g)
+            v = goals.votes(map_key(g), landmark_words(job.instruction))
+            if v and v.most_common(1)[0][0] != g.place(results[i].goal):  # else it can only
+                votes[i] = (v, g)  # favour the plan it has
     if not votes:
         return results
     idx = list(votes)
