@@ -4,7 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup test lint serve table3 table3-seeds table3-fine table3-fine-seeds ensemble bench clean
+.PHONY: setup test lint serve table3 table3-seeds table3-fine table3-fine-seeds landmark-goals \
+	ensemble bench clean
 
 setup: $(STAMP)
 
@@ -52,6 +53,13 @@ FINE := --maps ../shared/data/behavioral-navigation/maps-fine --max-triplets 320
 table3-fine: $(PRETRAINED)
 	$(BIN)/navplan table3 $(FINE)
 	$(BIN)/navplan baselines
+	$(MAKE) landmark-goals
+
+# The fine-map default's landmark goals, learned from the training split it was trained on
+# (app/translator/landmark_goals.py); a folder table3 writes anew has none.
+landmark-goals: $(STAMP)
+	$(BIN)/navplan landmark-goals --model model_store/default-fine \
+		--maps ../shared/data/behavioral-navigation/maps-fine
 
 # Seeds 1 and 2 on fine maps of the paper's best row, the two ablations and the default's
 # runs (app/experiments/rows.py, group seeds-fine), both kinds; then the report again,

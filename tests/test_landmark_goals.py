@@ -232,3 +232,9 @@ def test_landmark_goals_command(tiny_folder: Path, tmp_path: Path) -> None:
     missing = runner.invoke(app, ["landmark-goals", "--model", str(out), "--data",
                                   str(tmp_path / "nope")])
     assert missing.exit_code == 1 and "error:" in missing.output
+
+
+def test_the_committed_fine_default_carries_the_training_splits_landmark_goals() -> None:
+    stored = load_model(Path(__file__).resolve().parents[1] / "model_store" / "default-fine")[2]
+    assert stored.landmark_goals is not None and len(stored.landmark_goals.counts) >= 80
+    assert stored.metrics["landmark_goals"]["split"] == "train"
