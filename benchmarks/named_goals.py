@@ -1,4 +1,4 @@
-"""What named goals change on the dataset: a model's plans with and without them.
+"""What named goals and landmark goals change: a model's plans with and without them.
 
     .venv/bin/python benchmarks/named_goals.py --model model_store/default-fine \
         --maps ../shared/data/behavioral-navigation/maps-fine
@@ -7,19 +7,20 @@
         --model runs/fine/table3/edge-pointer-fine-chained/s1/heldout \
         --data runs/fine/data/heldout --split heldout --weights int8  # unseen maps
 
-Each example of the split is planned through ``Translator.plan_batch`` twice, with
-``named_goals`` off (the model's own greedy plans, as Table 3 scores them) and on (the
-service's default, app/translator/goals.py), and scored as Table 3 scores (EM on
-behaviors; GM on the goal's place). The report gives both, how many instructions name a
-room in their last sentence, how many plans missed it and were searched again, how many
-plans changed, which of those became right or wrong, and how many plans are still wrong
-and how many of those only in their cf counts. Last, the plans as served, wrong or right,
-by whether the last sentence names a room and whether it mentions a landmark type of the
-map schema ("the door after the printer"): the dataset's maps carry no landmarks, so no
-plan can find a door by one. A finished training run's
-folder is first saved as a model folder (its averaged weights where averaging kept them,
-else its best epoch's; stored as ``--weights`` says: float16, or int8 as the fine-map
-rows' folders keep them) in a temporary folder.
+Each example of the split is planned through ``Translator.plan_batch`` two or three
+times: with ``named_goals`` off (the model's own greedy plans, as Table 3 scores them), on
+(app/translator/goals.py), and, where the folder has landmark goals, with them as well
+(the service's default, app/translator/landmark_goals.py; ``--learn-landmarks SPLIT``
+first gives the folder those of DATA's SPLIT). Each is scored as Table 3 scores (EM on
+behaviors; GM on the goal's place). The report gives how many instructions name a room
+in their last sentence, how many plans missed it, and how many plans each step changed,
+which of those became right or wrong, and how many plans are still wrong as served and
+how many of those only in their cf counts. Last, the plans as served, wrong or right, by
+whether the last sentence names a room and whether it mentions a landmark type of the
+map schema ("the door after the printer"): the dataset's maps carry no landmarks. A
+finished training run's folder is first saved as a model folder (its averaged weights
+where averaging kept them, else its best epoch's; stored as ``--weights`` says: float16,
+or int8 as the fine-map rows' folders keep them) in a temporary folder.
 """
 
 from __future__ import annotations
@@ -103,6 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--learn-landmarks", metavar="SPLIT", default=None,
                         help="first give the model the landmark goals of DATA's SPLIT (its "
                              "training split), in a temporary folder")
+    parser.add_argument("--landmark-goals", action=argparse.BooleanOptionalAction, default=True,
+                        help="plan the served pass, with the folder's landmark goals (off: the "
+                             "last pass and table are those of named goals alone)")
     args = parser.parse_args(argv)
     examples, maps = load_split(args.data, args.split, maps_dir=args.maps)
     graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
@@ -116,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
                                   landmark_goals=learned)
         for name, settings in PASSES.items():
             translator = Translator.load(folder, **settings)
-            if name == "served" and translator.landmark_goals is None:
+            if name == "served" and (translator.landmark_goals is None
+                                     or not args.landmark_goals):
                 break  # the folder has no landmark goals: served is "named goals"
             runs[name] = plans(translator, examples, maps)
     print(f"model {translator.name}@{translator.version}, {args.split} of {args.data} "

@@ -19,7 +19,7 @@ uploads, is planned as before.
 ['vase']
 >>> goals = LandmarkGoals({7: {"vase": {"O-1": 3, "O-2": 1}}})
 >>> round(goals.log_prior(goals.votes(7, {"vase"}), "O-1"), 3), goals.votes(8, {"vase"})
-(-0.41, Counter())
+(-0.379, Counter())
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 BEAM = 4  # the beam a plan is searched again with; 8 scored the same on dev
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
-SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (docs/fine-maps.md, two folds by map)
+SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
 
 def landmark_words(text: str) -> frozenset[str]:
