@@ -164,3 +164,43 @@ def test_named_goals_follow_their_setting(make_settings: Callable[..., Settings]
         NavMap.model_validate(place_level_doc()), "O-1", text)
     assert (r.json()["goal"] == "O-3") is named_goals and r.json()["path"] == want.path
     assert any("office 3" in w or "O-3" in w for w in r.json()["warnings"]) is named_goals
+
+
+@pytest.mark.parametrize("landmark_goals", [True, False])
+def test_landmark_goals_follow_their_setting(make_settings: Callable[..., Settings],
+                                             tmp_path: Path, landmark_goals: bool) -> None:
+    """NAVPLAN_LANDMARK_GOALS reaches the loaded translator: on, a plan whose last sentence
+    mentions a landmark the folder's table knows for the map ends where the table favours
+    (a place of the tiny model's beam), with a warning; off, the model's plan answers."""
+    from map_factory import place_level_doc
+    from translator_fixture import save_tiny
+
+    from app.graph.behavioral import BehavioralGraph
+    from app.maps.schema import NavMap
+    from app.translator.api import Translator
+    from app.translator.landmark_goals import BEAM, LandmarkGoals
+    from app.translator.models.mapkeys import map_key
+    from app.translator.store.folder import repack_model
+
+    navmap = NavMap.model_validate(place_level_doc())
+    graph = BehavioralGraph(navmap)
+    text = "leave office 1. take the door just past the vase"
+    plain = Translator.load(save_tiny(tmp_path, "edge-pointer"))
+    greedy = plain.plan(navmap, "O-1", text)
+    beam = plain.plan(navmap, "O-1", text, beam_size=BEAM)
+    target = next(graph.place(c.goal) for c in (beam, *beam.alternatives)
+                  if graph.place(c.goal) != graph.place(greedy.goal))
+    goals = LandmarkGoals({map_key(graph): {"vase": {target: 40}}}, weight=20.0)
+    model = repack_model(plain.stored.directory, tmp_path / "with", landmark_goals=goals)
+    settings = make_settings(model_dir=model, model_store=tmp_path,
+                             landmark_goals=landmark_goals)
+    with TestClient(create_app(settings)) as c:
+        wait_ready(c)
+        r = c.post("/plan", json={"map": place_level_doc(), "start": "O-1",
+                                  "instruction": text})
+    assert r.status_code == 200, r.text
+    assert (r.json()["goal"] == target) is landmark_goals
+    assert r.json()["path"] == (Translator.load(model).plan(navmap, "O-1", text).path
+                                if landmark_goals else greedy.path)
+    assert any("training instructions on this map" in w
+               for w in r.json()["warnings"]) is landmark_goals
