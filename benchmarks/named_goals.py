@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                                   landmark_goals=learned)
         for name, settings in PASSES.items():
             translator = Translator.load(folder, **settings)
-            if name == "served" and (translator.landmark_goals is None
+            if name == "served" and (translator.stored.landmark_goals is None
                                      or not args.landmark_goals):
                 break  # the folder has no landmark goals: served is "named goals"
             runs[name] = plans(translator, examples, maps)

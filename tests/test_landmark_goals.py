@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 from translator_fixture import (
     fixture_examples,
     fixture_map,
@@ -18,9 +19,11 @@ from translator_fixture import (
 from typer.testing import CliRunner
 
 from app.cli import app
-from app.data.dataset import Example
+from app.data.dataset import Example, format_answer
+from app.data.driven import split_for_routes
 from app.graph.behavioral import BehavioralGraph, Step
 from app.maps import NavMap
+from app.maps.schema import MAX_ROUTE_WORDS, Route
 from app.translator.api import PlanJob, Translator
 from app.translator.errors import ModelStoreError
 from app.translator.landmark_goals import (
@@ -30,6 +33,7 @@ from app.translator.landmark_goals import (
     asked,
     landmark_words,
     prefer_landmark_goals,
+    route_goals,
 )
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanResult
@@ -119,7 +123,7 @@ def test_a_plan_gives_way_to_the_beam_plan_the_prior_favours() -> None:
     out = prefer_landmark_goals(jobs, plain, replan, goals, BehavioralGraph)
     assert [[j.beam_size for j in js] for js in asked_jobs] == [[BEAM]]  # only the vase
     assert out[0].goal == "O-3" and out[0].alternatives == []
-    assert out[0].warnings == ["w", "ends in O-3: of the training instructions on this map "
+    assert out[0].warnings == ["w", "ends in O-3: of the instructions known on this map "
                                     "whose last sentence mentions a vase, 6 of 7 ended there;"
                                     " the model's likeliest plan ended in O-2"]
     assert out[1] is plain[1] and out[2] is plain[2]
@@ -238,3 +242,57 @@ def test_the_committed_fine_default_carries_the_training_splits_landmark_goals()
     stored = load_model(Path(__file__).resolve().parents[1] / "model_store" / "default-fine")[2]
     assert stored.landmark_goals is not None and len(stored.landmark_goals.counts) >= 80
     assert stored.metrics["landmark_goals"]["split"] == "train"
+
+
+def _described(navmap: NavMap, *routes: tuple[str, str | None]) -> NavMap:
+    return navmap.model_copy(update={"routes": [Route(plan=p, instruction=t)
+                                                for p, t in routes]})
+
+
+def test_a_maps_described_routes_count_like_training_instructions() -> None:
+    navmap = _described(fixture_map(), ("O-1 oor C-1 iol O-2", VASE),
+                        ("O-1 oor C-1 cf C-1 iol O-3", "walk on. the door past the vase"),
+                        ("O-1 oor C-1 iol O-3", None),  # no words: a driven route only
+                        ("O-1 oor C-1 iol O-3", "at the vase, enter office 3"))  # names it
+    assert route_goals(navmap) == {"vase": {"O-2": 1, "O-3": 1}}
+    assert route_goals(fixture_map()) == {}
+
+
+def test_a_folder_without_a_table_serves_from_the_maps_described_routes(
+        tiny_folder: Path) -> None:
+    navmap = fixture_map()
+    plain = Translator.load(tiny_folder)
+    assert plain.stored.landmark_goals is None
+    greedy = plain.plan(navmap, "O-1", VASE)
+    beam = plain.plan(navmap, "O-1", VASE, beam_size=BEAM)
+    other = next(c for c in (beam, *beam.alternatives) if c.goal != greedy.goal)
+    graph = BehavioralGraph(navmap)
+    route = " ".join([other.path[0], *(f"{b} {n}" for b, n in zip(other.behaviors,
+                                                                  other.path[1:], strict=True))])
+    described = _described(navmap, *[(route, VASE)] * 400)  # enough to outweigh the model
+    served = plain.plan(described, "O-1", VASE)
+    assert graph.place(served.goal) == graph.place(other.goal) != graph.place(greedy.goal)
+    assert any("instructions known on this map" in w for w in served.warnings)
+    driven_only = _described(navmap, *[(route, None)] * 30)
+    assert plain.plan(driven_only, "O-1", VASE).path == greedy.path
+    off = Translator.load(tiny_folder, landmark_goals=False)
+    assert off.plan(described, "O-1", VASE).path == greedy.path
+
+
+def test_a_routes_instruction_is_bounded_and_named() -> None:
+    doc = {**fixture_map().model_dump(exclude_none=True),
+           "routes": [{"plan": "O-1 oor C-1", "instruction": "x" * (MAX_ROUTE_WORDS + 1)}]}
+    with pytest.raises(ValidationError, match=r"routes\.0\.instruction"):
+        NavMap.model_validate(doc)
+
+
+def test_described_halves_carry_their_instructions() -> None:
+    examples = fixture_examples()
+    navmap = fixture_map()
+    scored, given = split_for_routes(examples, {navmap.id: navmap}, per_map=2, described=True)
+    routes = given[navmap.id].routes or []
+    assert len(routes) == 2 and len(scored) == len(examples) - len(examples) // 2
+    by_plan = {format_answer(e.start, e.plan): e.instruction for e in examples}
+    assert all(r.instruction == by_plan[r.plan] for r in routes)
+    _, bare = split_for_routes(examples, {navmap.id: navmap}, per_map=2)
+    assert all(r.instruction is None for r in bare[navmap.id].routes or [])

@@ -30,8 +30,10 @@ __all__ = ["split_for_routes"]
 
 
 def split_for_routes(examples: Sequence[Example], maps: Mapping[str, NavMap], *,
-                     per_map: int, seed: int = 0) -> tuple[list[Example], dict[str, NavMap]]:
-    """The examples to score, and the maps with up to ``per_map`` driven routes each."""
+                     per_map: int, seed: int = 0, described: bool = False
+                     ) -> tuple[list[Example], dict[str, NavMap]]:
+    """The examples to score, and the maps with up to ``per_map`` driven routes each;
+    ``described`` routes carry their example's instruction too."""
     if per_map < 0:
         raise ValueError(f"routes per map must be 0 or more, got {per_map}")
     by_map: dict[str, list[Example]] = {}
@@ -45,7 +47,9 @@ def split_for_routes(examples: Sequence[Example], maps: Mapping[str, NavMap], *,
         rng.shuffle(group)
         half = len(group) // 2
         scored.extend(group[half:])
-        driven = [Route(plan=format_answer(ex.start, ex.plan)) for ex in group[:half][:per_map]]
+        driven = [Route(plan=format_answer(ex.start, ex.plan),
+                        instruction=ex.instruction if described else None)
+                  for ex in group[:half][:per_map]]
         if driven:
             own = list(maps[map_id].routes or ())
             out[map_id] = maps[map_id].model_copy(update={"routes": own + driven})

@@ -26,12 +26,12 @@ from typing import TypeVar
 
 from app.maps.schema import NavMap
 
-__all__ = ["content_fingerprint", "map_fingerprint", "routes_fingerprint"]
+__all__ = ["content_fingerprint", "map_fingerprint", "per_object", "routes_fingerprint"]
 
 T = TypeVar("T")
 
 
-def _per_object(compute: Callable[[NavMap], T]) -> Callable[[NavMap], T]:
+def per_object(compute: Callable[[NavMap], T]) -> Callable[[NavMap], T]:
     """``compute(navmap)`` once per live map object."""
     cache: dict[int, T] = {}
     lock = threading.Lock()
@@ -54,7 +54,7 @@ def _per_object(compute: Callable[[NavMap], T]) -> Callable[[NavMap], T]:
     return cached
 
 
-@_per_object
+@per_object
 def map_fingerprint(navmap: NavMap) -> tuple[str, int]:
     """Id plus a hash of the nodes, edges and driven routes."""
     edges = tuple((e.source, e.attr_token(), e.target) for e in navmap.edges)
@@ -63,13 +63,13 @@ def map_fingerprint(navmap: NavMap) -> tuple[str, int]:
     return navmap.id, hash((nodes, edges, routes))
 
 
-@_per_object
+@per_object
 def routes_fingerprint(navmap: NavMap) -> int:
     """A hash of the map's driven routes (0 for none)."""
     return hash(tuple(r.plan for r in navmap.routes)) if navmap.routes else 0
 
 
-@_per_object
+@per_object
 def content_fingerprint(navmap: NavMap) -> str:
     """A digest of everything the map holds, layout and attributes included (what a map
     derived from its coordinates, such as a layout twin, depends on)."""

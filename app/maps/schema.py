@@ -72,6 +72,7 @@ MAX_NODES = 5_000
 MAX_EDGES = 20_000
 MAX_ROUTES = 10_000
 MAX_ROUTE_CHARS = 4_000
+MAX_ROUTE_WORDS = 2_000  # characters of a route's instruction, as of a plan request's
 ID_PATTERN = r"^[A-Za-z0-9_.:@#\-]{1,64}$"
 
 Identifier = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-")]
@@ -132,10 +133,13 @@ class Route(_Strict):
 
     On a place-level map a corridor is one node, so the map cannot say how many
     ``cf`` steps lie between two of its doors; routes driven on it can, and the
-    edge-pointer translator reads those counts when it plans on the map.
+    edge-pointer translator reads those counts when it plans on the map. ``instruction``,
+    where known, holds the directions a person gave for the route: the landmark goals read
+    where such words lead on the map (:mod:`app.translator.landmark_goals`).
     """
 
     plan: Annotated[str, Field(min_length=1, max_length=MAX_ROUTE_CHARS)]
+    instruction: Annotated[str, Field(min_length=1, max_length=MAX_ROUTE_WORDS)] | None = None
 
     def tokens(self) -> list[str]:
         return self.plan.split()

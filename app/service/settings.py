@@ -64,9 +64,10 @@ class Settings(BaseSettings):
         "Room-8): its goal in the last sentence, its stops on the way in order, when a beam "
         "of 4 or 16 holds such a plan")
     landmark_goals: bool = Field(
-        default=True, description="where the model folder has landmark goals: a plan whose last "
-        "sentence names no room but a landmark may end where that word's training "
-        "instructions ended on the same map, when a beam of 4 holds such a plan")
+        default=True, description="a plan whose last sentence names no room but a landmark may "
+        "end where that word's instructions ended on the same map (the model folder's "
+        "training instructions, the map's routes that carry theirs), when a beam of 4 holds "
+        "such a plan")
     model_store: Path = Field(default=ROOT / "model_store", description="model folders")
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",

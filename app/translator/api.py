@@ -40,7 +40,7 @@ from app.translator.errors import (
 )
 from app.translator.featurizer import _LRU, Featurizer, graph_cache
 from app.translator.goals import honour_named_goals
-from app.translator.landmark_goals import prefer_landmark_goals
+from app.translator.landmark_goals import LandmarkGoals, prefer_landmark_goals
 from app.translator.models.edge_pointer import DecodingStages, EdgePointerModel, plan_edges
 from app.translator.models.ensemble import EnsembleModel
 from app.translator.plans import (
@@ -139,8 +139,10 @@ class Translator:
                  landmark_goals: bool = True):
         self.model = model.eval()
         self.named_goals = named_goals  # hold plans to the room the words name (goals.py)
-        # prefer the goals the landmark words ended at in training (landmark_goals.py)
-        self.landmark_goals = stored.landmark_goals if landmark_goals else None
+        # prefer the goals the landmark words ended at in training, or in the map's own
+        # described routes (landmark_goals.py); a folder without a table reads the routes
+        self.landmark_goals = (stored.landmark_goals or LandmarkGoals({})
+                               ) if landmark_goals else None
         self.featurizer = featurizer
         self.stored = stored
         self.name = stored.name

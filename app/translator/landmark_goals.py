@@ -12,8 +12,10 @@ and the plan with the highest
     log P(plan | words) + weight * log P(goal place | map, landmark words)
 
 is served, the second term smoothed over the places the words were seen to end at (and
-one more for every other place). A map the table does not hold, and so every map a user
-uploads, is planned as before.
+one more for every other place). A map's own driven routes that carry the instruction
+given for them (``Route.instruction``) are counted the same way (:func:`route_goals`), so
+a building a user has described routes in gains too; a map neither knows is planned as
+before.
 
 >>> sorted(landmark_words("Exit office 2. Enter the door after the two Vases on your left"))
 ['vase']
@@ -33,13 +35,14 @@ from typing import Any
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
+from app.maps.fingerprints import per_object
 from app.maps.schema import LANDMARK_TYPES, NavMap
 from app.translator.goals import Named, last_sentence
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals",
-           "landmark_words", "prefer_landmark_goals"]
+__all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "asked",
+           "landmark_words", "prefer_landmark_goals", "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
@@ -126,19 +129,39 @@ def asked(job: PlanJob) -> bool:
     return named is None or (named.goal is None and named.kind is None)
 
 
+@per_object
+def route_goals(navmap: NavMap) -> dict[str, Counter[str]]:
+    """Landmark word -> goal place -> how many of the map's routes with an instruction
+    whose last sentence names no room but the word (:func:`asked`) end there."""
+    out: defaultdict[str, Counter[str]] = defaultdict(Counter)
+    index = navmap.node_index()
+    for route in navmap.routes or ():
+        tokens = route.tokens()
+        if (route.instruction is None or tokens[-1] not in index
+                or not asked(PlanJob(navmap, tokens[0], route.instruction))):
+            continue
+        for word in landmark_words(route.instruction):
+            out[word][index[tokens[-1]].place_id] += 1
+    return dict(out)
+
+
 def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult],
                           replan: Callable[[list[PlanJob]], list[PlanResult]],
                           goals: LandmarkGoals, graph: Callable[[NavMap], BehavioralGraph]
                           ) -> list[PlanResult]:
-    """``results`` with each plan the table is asked about (:func:`asked`) and knows the
-    map and words of replaced by the plan of a :data:`BEAM` search that scores highest
+    """``results`` with each plan the table (or its map's described routes,
+    :func:`route_goals`) is asked about (:func:`asked`) and knows the map and words of
+    replaced by the plan of a :data:`BEAM` search that scores highest
     with the prior, unless it already ends in the words' likeliest place; a plan held to
     the rooms the words name on the way stays held."""
     votes: dict[int, tuple[Counter[str], BehavioralGraph]] = {}
     for i, job in enumerate(requests):
         if asked(job):
             g = graph(job.map)
-            v = goals.votes(map_key(g), landmark_words(job.instruction))
+            words = landmark_words(job.instruction)
+            own = route_goals(job.map)
+            v = goals.votes(map_key(g), words) + sum((own[w] for w in words if w in own),
+                                                     Counter())
             if v and v.most_common(1)[0][0] != g.place(results[i].goal):  # else it can only
                 votes[i] = (v, g)  # favour the plan it has
     if not votes:
@@ -164,7 +187,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
         out[i] = replace(best, warnings=[
             *results[i].warnings,
-            f"ends in {place}: of the training instructions on this map whose last sentence "
+            f"ends in {place}: of the instructions known on this map whose last sentence "
             f"mentions a {words}, {v.get(place, 0)} of {sum(v.values())} ended there; the "
             f"model's likeliest plan ended in {results[i].goal}"],
             alternatives=others[: len(results[i].alternatives)]

@@ -202,5 +202,5 @@ def test_landmark_goals_follow_their_setting(make_settings: Callable[..., Settin
     assert (r.json()["goal"] == target) is landmark_goals
     assert r.json()["path"] == (Translator.load(model).plan(navmap, "O-1", text).path
                                 if landmark_goals else greedy.path)
-    assert any("training instructions on this map" in w
+    assert any("instructions known on this map" in w
                for w in r.json()["warnings"]) is landmark_goals
