@@ -42,7 +42,7 @@ from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
 __all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "asked",
-           "landmark_words", "prefer_landmark_goals", "route_goals"]
+           "known_votes", "landmark_words", "prefer_landmark_goals", "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
@@ -145,6 +145,15 @@ def route_goals(navmap: NavMap) -> dict[str, Counter[str]]:
     return dict(out)
 
 
+def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> Counter[str]:
+    """The goal places the job's landmark words led to on its map: in the table's
+    training instructions and in the map's described routes, summed."""
+    words = landmark_words(job.instruction)
+    own = route_goals(job.map)
+    return goals.votes(map_key(graph), words) + sum((own[w] for w in words if w in own),
+                                                    Counter())
+
+
 def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult],
                           replan: Callable[[list[PlanJob]], list[PlanResult]],
                           goals: LandmarkGoals, graph: Callable[[NavMap], BehavioralGraph]
@@ -158,10 +167,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
     for i, job in enumerate(requests):
         if asked(job):
             g = graph(job.map)
-            words = landmark_words(job.instruction)
-            own = route_goals(job.map)
-            v = goals.votes(map_key(g), words) + sum((own[w] for w in words if w in own),
-                                                     Counter())
+            v = known_votes(goals, job, g)
             if v and v.most_common(1)[0][0] != g.place(results[i].goal):  # else it can only
                 votes[i] = (v, g)  # favour the plan it has
     if not votes:
@@ -182,13 +188,13 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         best = max(candidates, key=score)
         if best is results[i] or best.path == results[i].path:
             continue
-        words = " or ".join(sorted(landmark_words(requests[i].instruction)))
+        said = " or ".join(sorted(landmark_words(requests[i].instruction)))
         place = g.place(best.goal)
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
         out[i] = replace(best, warnings=[
             *results[i].warnings,
             f"ends in {place}: of the instructions known on this map whose last sentence "
-            f"mentions a {words}, {v.get(place, 0)} of {sum(v.values())} ended there; the "
+            f"mentions a {said}, {v.get(place, 0)} of {sum(v.values())} ended there; the "
             f"model's likeliest plan ended in {results[i].goal}"],
             alternatives=others[: len(results[i].alternatives)]
             if requests[i].beam_size > 1 else [])
