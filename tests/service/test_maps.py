@@ -322,3 +322,18 @@ def test_route_edits_with_if_match_apply_to_that_version_only(client: TestClient
     now = client.delete("/maps/floor-6/routes", params={"index": 0},
                         headers={"If-Match": r.json()["etag"]})
     assert now.status_code == 200 and now.json()["routes"] == 0
+
+
+def test_described_routes_keep_their_words_and_overlong_words_change_nothing(
+        client: TestClient) -> None:
+    assert client.post("/maps", json=floor("floor-9")).status_code == 201
+    described = {"plan": "O-1 oor C-1 lt C-2 iol K-1",
+                 "instruction": "go out right, turn left at the end. the door past the sofa"}
+    r = client.post("/maps/floor-9/routes", json={"routes": [described]})
+    assert r.status_code == 200, r.text
+    assert client.get("/maps/floor-9").json()["routes"] == [described]
+    long = {**described, "instruction": "x" * 2001}
+    bad = client.post("/maps/floor-9/routes", json={"routes": [long]})
+    assert bad.status_code == 422
+    assert "instruction" in bad.text and "2000" in bad.text
+    assert client.get("/maps/floor-9").json()["routes"] == [described]  # unchanged
