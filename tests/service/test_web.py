@@ -134,11 +134,13 @@ def test_driven_routes_are_listed_added_saved_from_a_plan_and_removed(page) -> N
     page.wait_for_function("document.getElementById('driven-count').textContent === '2'")
     plans = page.locator("#driven-list code").all_inner_texts()
     assert plans == ["O-1 oor C-1 lt C-2 iol K-1", "O-1 oor C-1 cf C-1 ior O-2"]  # the plan shown
+    words = "go out of the office and take the door on the right"
+    assert page.locator("#driven-list .words").all_inner_texts() == [words]  # saved with it
     page.click('#driven-list button[aria-label="remove route 1"]')
     page.wait_for_function("document.getElementById('driven-count').textContent === '1'")
     assert page.locator("#driven-list code").all_inner_texts() == ["O-1 oor C-1 cf C-1 ior O-2"]
     stored = page.request.get(f"{base}/maps/floor-r").json()["routes"]
-    assert stored == [{"plan": "O-1 oor C-1 cf C-1 ior O-2"}]
+    assert stored == [{"plan": "O-1 oor C-1 cf C-1 ior O-2", "instruction": words}]
 
 
 def test_bundled_maps_show_their_routes_read_only(page) -> None:  # type: ignore[no-untyped-def]

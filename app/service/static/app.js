@@ -137,9 +137,10 @@ function showRoutes() {
   $("driven-count").textContent = String(routes.length);
   $("driven-hint").textContent = readOnly
     ? "Bundled maps are read-only; upload a map to add routes to it."
-    : routes.length ? "Their corridor counts guide the plans on this map."
+    : routes.length ? "Their corridor counts, and the words saved with them, guide the plans on this map."
       : "None yet. Add routes the robot drove here, and plans take this map's corridor counts from them.";
   $("driven-list").replaceChildren(...routes.map((r, i) => el("li", {}, el("code", {}, r.plan),
+    ...(r.instruction ? [el("q", { class: "words" }, r.instruction)] : []),
     ...(readOnly ? [] : [el("button", { type: "button", class: "remove", title: "remove this route",
                                         "aria-label": `remove route ${i + 1}`, onclick: () => removeRoute(i) }, "×")]))));
   $("driven-form").hidden = readOnly;
@@ -168,10 +169,11 @@ async function writeRoutes(path, options, done) {
   }
 }
 
-async function addRoutes(plans) {
+async function addRoutes(plans, instruction) {
   if (!plans.length) return showMessage("Type a route first: the start, then behavior and place, e.g. O-3 oor C-0 iol K-0.");
+  const routes = plans.map((plan) => (instruction ? { plan, instruction } : { plan }));
   await writeRoutes(`${mapPath(state.mapId)}/routes`, {
-    method: "POST", body: JSON.stringify({ routes: plans.map((plan) => ({ plan })) }),
+    method: "POST", body: JSON.stringify({ routes }),
   }, (s) => `Added ${plans.length} route${plans.length === 1 ? "" : "s"}; ${s.id} has ${s.routes}.`);
 }
 
@@ -185,7 +187,9 @@ async function addTypedRoutes(event) {
 
 async function keepRoute() {
   const { behaviors, path } = state.shown;
-  await addRoutes([[path[0], ...behaviors.flatMap((b, i) => [b, path[i + 1]])].join(" ")]);
+  // with the words it was planned from: the landmark goals read where such words lead
+  await addRoutes([[path[0], ...behaviors.flatMap((b, i) => [b, path[i + 1]])].join(" ")],
+                  state.words);
 }
 
 async function removeRoute(i) {
@@ -281,6 +285,7 @@ async function plan(event) {
     });
     state.result = result;
     state.shown = result;
+    state.words = instruction;  // kept with the route if it is saved as driven
     showResult(result);
     showRoutes();
     await draw(result.behaviors, result.path);
