@@ -8,9 +8,11 @@ from map_factory import fine_grained_doc, navmap
 from translator_fixture import fixture_map, same_plans, save_tiny
 
 from app.graph.behavioral import BehavioralGraph, PlanError
+from app.maps.schema import Route
 from app.maps.validate import load_map
 from app.refine.orient import refine_layout
 from app.translator.api import Translator
+from app.translator.landmark_goals import route_goals
 from app.translator.pair import LAYOUT_NOTE, TranslatorPair, layout_twin
 from app.translator.plans import PlanJob, PlanResult
 
@@ -76,3 +78,17 @@ def test_a_twin_plan_that_cannot_run_on_the_place_level_map_falls_back(tmp_path:
     assert cached is not None and cached.map == twin
     got = pair._on_place_map(job, across, cached)
     same_plans(got, place.plan(floor, "K-0", "cross to office 0"))
+
+
+def test_a_twin_carries_the_maps_described_routes_lifted_onto_its_nodes() -> None:
+    floor = load_map(MAPS / "office-floor.json")
+    words = "go out left, one door on. the door past the vase on your right"
+    described = floor.model_copy(update={"routes": [
+        Route(plan="O-1 ool C-0 cf C-0 ior O-5", instruction=words),
+        Route(plan="C-0 ior O-5", instruction=words),  # a corridor start: no twin node
+        Route(plan="O-1 ool C-0 cf C-0 ior O-5")]})  # no words: only its counts matter
+    twin = layout_twin(described)
+    assert twin is not None and twin.routes == [
+        Route(plan="O-1 ool C-0@1:E cf C-0@2:E ior O-5", instruction=words)]
+    assert route_goals(twin) == {"vase": {"O-5": 1}}
+    assert (layout_twin(floor) or floor).routes is None

@@ -1,4 +1,4 @@
-"""Goals remembered by landmark words, on the maps a model was trained on.
+"""Goals remembered by landmark words: where a map's instructions that mention one ended.
 
 The dataset's maps carry no landmarks, yet an instruction whose last sentence names no
 room mostly finds its door by one ("enter the door just past the vase"). On a map that
@@ -46,7 +46,7 @@ __all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
-BEAM = 4  # the beam a plan is searched again with; 8 scored the same on dev
+BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
@@ -137,7 +137,7 @@ def route_goals(navmap: NavMap) -> dict[str, Counter[str]]:
     index = navmap.node_index()
     for route in navmap.routes or ():
         tokens = route.tokens()
-        if (route.instruction is None or tokens[-1] not in index
+        if (route.instruction is None or not tokens or tokens[-1] not in index
                 or not asked(PlanJob(navmap, tokens[0], route.instruction))):
             continue
         for word in landmark_words(route.instruction):

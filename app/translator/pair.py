@@ -12,7 +12,8 @@ map its layout refines into (:func:`app.refine.orient.refine_layout`), and the p
 answered in the place-level map's nodes. A request whose start the twin lacks (a
 corridor), a map whose layout does not refine, or a plan that does not run on the
 place-level map (a twin has ``oio`` between every two facing doors) goes to the
-place-level model as before.
+place-level model as before. A twin carries the place-level map's described routes
+(those with an instruction), lifted onto its nodes, so the landmark goals read them there.
 """
 
 from __future__ import annotations
@@ -22,15 +23,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+from app.data.dataset import format_answer
 from app.graph.behavioral import BehavioralGraph, PlanError, Step
 from app.maps.fingerprints import content_fingerprint
-from app.maps.schema import NavMap
+from app.maps.schema import NavMap, Route
 from app.maps.validate import MapInvalid
 from app.refine.orient import refine_layout
 from app.translator.api import Translator
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["LAYOUT_NOTE", "TranslatorPair", "drawn_to_scale", "layout_twin"]
+__all__ = ["LAYOUT_NOTE", "TranslatorPair", "described_on", "drawn_to_scale", "layout_twin"]
 
 LAYOUT_NOTE = ("planned on the fine-grained map this map's x/y layout gives: the attention "
                "is over that map's triplets")
@@ -45,13 +47,33 @@ def drawn_to_scale(navmap: NavMap) -> bool:
 
 def layout_twin(navmap: NavMap) -> NavMap | None:
     """The fine map a place-level map's layout refines into, or None: not drawn to scale,
-    or a layout (with the map's driven routes) that does not refine."""
+    or a layout (with the map's driven routes) that does not refine. It carries the map's
+    described routes (:func:`described_on`)."""
     if not drawn_to_scale(navmap):
         return None
     try:
-        return refine_layout(navmap).map
+        return described_on(refine_layout(navmap).map, navmap)
     except MapInvalid:
         return None
+
+
+def described_on(fine: NavMap, navmap: NavMap) -> NavMap:
+    """``fine`` with the routes of ``navmap`` that carry an instruction, each lifted onto
+    ``fine``'s nodes; one that does not run there is left out."""
+    described = [r for r in navmap.routes or () if r.instruction is not None]
+    if not described:
+        return fine
+    graph = BehavioralGraph(fine)
+    routes = []
+    for route in described:
+        tokens = route.tokens()
+        steps = [Step(tokens[k], tokens[k + 1]) for k in range(1, len(tokens) - 1, 2)]
+        try:
+            lifted = graph.lift(tokens[0], steps)
+        except PlanError:
+            continue
+        routes.append(Route(plan=format_answer(tokens[0], lifted), instruction=route.instruction))
+    return fine.model_copy(update={"routes": routes or None})
 
 
 @dataclass(frozen=True)
