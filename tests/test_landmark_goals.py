@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -127,6 +128,11 @@ def test_a_plan_gives_way_to_the_beam_plan_the_prior_favours() -> None:
                                     "whose last sentence mentions a vase, 6 of 7 ended there;"
                                     " the model's likeliest plan ended in O-2"]
     assert out[1] is plain[1] and out[2] is plain[2]
+    wide = [_plan("O-2", -0.2, _plan("O-3", -0.9))]  # a beam of its own: not searched again
+    held = prefer_landmark_goals([replace(jobs[0], beam_size=BEAM)], wide, replan, goals,
+                                 BehavioralGraph)
+    assert held[0].goal == "O-3" and len(asked_jobs) == 1
+    assert [a.goal for a in held[0].alternatives] == ["O-2"]  # the beam keeps its size
     at_top = [_plan("O-3", -0.5)]  # already where the words ended most often: kept
     assert prefer_landmark_goals(jobs[:1], at_top, replan, goals, BehavioralGraph)[0] is \
         at_top[0] and len(asked_jobs) == 1

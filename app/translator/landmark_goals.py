@@ -172,11 +172,12 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
                 votes[i] = (v, g)  # favour the plan it has
     if not votes:
         return results
-    idx = list(votes)
-    wider = replan([replace(requests[i], beam_size=max(BEAM, requests[i].beam_size))
-                    for i in idx])
+    narrow = [i for i in votes if requests[i].beam_size < BEAM]  # a wide one has its beam
+    wider = dict(zip(narrow, replan([replace(requests[i], beam_size=BEAM) for i in narrow])
+                     if narrow else [], strict=True))
     out = list(results)
-    for i, beam in zip(idx, wider, strict=True):
+    for i in votes:
+        beam = wider.get(i, results[i])
         v, g = votes[i]
         named = Named.of(requests[i])
         candidates = [c for c in (results[i], beam, *beam.alternatives)
