@@ -170,11 +170,16 @@ def test_a_folders_landmark_goals_load_and_change_its_version(tiny_folder: Path,
     assert stored.version != before.version
     assert stored.metrics["landmark_goals"] == {"split": "train",
                                                 "figures_measured_on": before.version}
+    card = (out / "MODEL_CARD.md").read_text()
+    assert card.endswith(f"- Landmark goals: 1 maps, 1 (map, word) pairs in {FILE}, weight 2, "
+                         "smoothing 0.25 (app/translator/landmark_goals.py).\n")
     kept = repack_model(out, tmp_path / "int8", "int8")
     assert load_model(kept)[2].landmark_goals == goals  # repacking keeps them
+    assert (kept / "MODEL_CARD.md").read_text().count("- Landmark goals:") == 1
     dropped = repack_model(out, tmp_path / "without", landmark_goals=None)
     assert not (dropped / FILE).exists() and load_model(dropped)[2].version == before.version
     assert "landmark_goals" not in load_model(dropped)[2].metrics
+    assert "Landmark goals" not in (dropped / "MODEL_CARD.md").read_text()
 
 
 def test_a_broken_landmark_goals_file_is_named(tiny_folder: Path, tmp_path: Path) -> None:

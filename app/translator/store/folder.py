@@ -69,13 +69,24 @@ _NOTES = {"float16": "float16.",
                   "or more; the rest in float16."}
 
 
-def card_with_weights(card: str, weights_dtype: str) -> str:
-    """``card`` with its line on how the weights are stored (:data:`WEIGHTS_NOTE`) replaced
-    by, or ended with, the one for ``weights_dtype``."""
-    lines = [line for line in card.rstrip("\n").split("\n") if not line.startswith(WEIGHTS_NOTE)]
+GOALS_NOTE = "- Landmark goals: "
+
+
+def card_with_notes(card: str, weights_dtype: str, goals: LandmarkGoals | None = None) -> str:
+    """``card`` with its lines on how the weights are stored (:data:`WEIGHTS_NOTE`) and on
+    its landmark goals (:data:`GOALS_NOTE`) replaced by, or ended with, those of
+    ``weights_dtype`` and ``goals`` (none without them)."""
+    lines = [line for line in card.rstrip("\n").split("\n")
+             if not line.startswith((WEIGHTS_NOTE, GOALS_NOTE))]
     while lines and not lines[-1].strip():
         lines.pop()
-    return "\n".join([*lines, "", WEIGHTS_NOTE + _NOTES[weights_dtype], ""])
+    notes = [WEIGHTS_NOTE + _NOTES[weights_dtype]]
+    if goals is not None:
+        pairs = sum(len(by) for by in goals.counts.values())
+        notes.append(f"{GOALS_NOTE}{len(goals.counts)} maps, {pairs} (map, word) pairs in "
+                     f"{LANDMARKS_FILE}, weight {goals.weight:g}, smoothing "
+                     f"{goals.smoothing:g} (app/translator/landmark_goals.py).")
+    return "\n".join([*lines, "", *notes, ""])
 
 
 def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featurizer,
@@ -104,7 +115,8 @@ def save_model(directory: str | Path, model: torch.nn.Module, featurizer: Featur
         "vocab.json": _dump({"words": fz["words"], "graph_tokens": fz["graph_tokens"]}),
         "preprocess.json": _dump(fz["preprocess"]),
         "metrics.json": _dump(dict(metrics or {})),
-        "MODEL_CARD.md": card_with_weights(card or f"# {name}\n", weights_dtype).encode("utf-8"),
+        "MODEL_CARD.md": card_with_notes(card or f"# {name}\n", weights_dtype,
+                                         landmark_goals).encode("utf-8"),
     }
     (out / LANDMARKS_FILE).unlink(missing_ok=True)
     if landmark_goals is not None:
