@@ -168,7 +168,8 @@ class Translator:
         Runtime (:mod:`app.translator.compiled`); ``named_goals`` ends a plan in the room
         the instruction's last sentence names where a small beam allows
         (:mod:`app.translator.goals`); ``landmark_goals`` uses the folder's landmark goals
-        where it has them (:mod:`app.translator.landmark_goals`)."""
+        where it has them, and the maps' described routes
+        (:mod:`app.translator.landmark_goals`)."""
         model, featurizer, stored = load_model(directory)
         return cls(model, featurizer, stored, compiled=compiled, named_goals=named_goals,
                    landmark_goals=landmark_goals)
@@ -186,8 +187,8 @@ class Translator:
         With ``named_goals``, a plan that misses the room its instruction names is
         searched again (:func:`app.translator.goals.honour_named_goals`); with landmark
         goals, one whose last sentence names no room but a landmark is searched again and
-        may end where that word's instructions ended in training
-        (:func:`app.translator.landmark_goals.prefer_landmark_goals`)."""
+        may end where that word's instructions ended, in training or in the map's described
+        routes (:func:`app.translator.landmark_goals.prefer_landmark_goals`)."""
         check_requests(requests)
         results = self._searched(requests)
         if self.named_goals:
