@@ -248,7 +248,9 @@ def test_driven_routes_that_run_on_the_map_are_kept_and_counted() -> None:
     doc["routes"] = [{"plan": "O-1 oor C-1 cf C-1 cf C-1 iol O-3"}, {"plan": "O-1"}]
     navmap = load_map(doc)
     assert [r.plan for r in navmap.routes or []] == [r["plan"] for r in doc["routes"]]
-    assert summarize(navmap)["routes"] == 2
+    assert summarize(navmap)["routes"] == 2 and summarize(navmap)["described_routes"] == 0
+    doc["routes"][0]["instruction"] = "go right, on past the vase. the door on the left"
+    assert summarize(load_map(doc))["described_routes"] == 1
     assert summarize(load_map(place_level_doc()))["routes"] == 0
     assert "routes" not in load_map(place_level_doc()).model_dump(exclude_none=True)
 

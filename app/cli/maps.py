@@ -64,7 +64,9 @@ def _load(path: Path) -> tuple[NavMap, ValidationReport]:
 
 
 def _counts(m: NavMap) -> str:
+    described = sum(r.instruction is not None for r in m.routes or ())
     routes = f", {len(m.routes)} driven routes" if m.routes else ""
+    routes += f" ({described} with their instructions)" if described else ""
     return f"{len(m.nodes)} nodes, {len(m.edges)} edges{routes}"
 
 

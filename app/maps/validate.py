@@ -255,4 +255,5 @@ def summarize(m: NavMap) -> dict[str, Any]:
         "node_types": dict(Counter(n.type for n in m.nodes)),
         "behaviors": dict(Counter(e.behavior for e in m.edges)),
         "routes": len(m.routes or ()),
+        "described_routes": sum(r.instruction is not None for r in m.routes or ()),
     }

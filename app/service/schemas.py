@@ -184,6 +184,8 @@ class MapSummary(_Out):
     node_types: dict[str, int]
     behaviors: dict[str, int]
     routes: int = Field(0, description="driven routes whose cf counts the translator reads")
+    described_routes: int = Field(0, description="of them, routes that carry the instruction "
+                                  "given for them, whose landmark words the translator reads")
     granularity: str
     read_only: bool = Field(description="bundled with the service")
     etag: str

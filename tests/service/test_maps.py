@@ -331,6 +331,7 @@ def test_described_routes_keep_their_words_and_overlong_words_change_nothing(
                  "instruction": "go out right, turn left at the end. the door past the sofa"}
     r = client.post("/maps/floor-9/routes", json={"routes": [described]})
     assert r.status_code == 200, r.text
+    assert (r.json()["routes"], r.json()["described_routes"]) == (1, 1)
     assert client.get("/maps/floor-9").json()["routes"] == [described]
     long = {**described, "instruction": "x" * 2001}
     bad = client.post("/maps/floor-9/routes", json={"routes": [long]})

@@ -41,7 +41,7 @@ def summary(rec: MapRecord) -> MapSummary:
     counts = summarize(rec.map)
     return MapSummary(id=rec.id, nodes=counts["nodes"], edges=counts["edges"],
                       node_types=counts["node_types"], behaviors=counts["behaviors"],
-                      routes=counts["routes"],
+                      routes=counts["routes"], described_routes=counts["described_routes"],
                       granularity=rec.granularity, read_only=rec.read_only, etag=rec.etag,
                       updated_at=rec.updated_at, warnings=rec.warnings)
 
