@@ -141,6 +141,14 @@ def test_driven_routes_are_listed_added_saved_from_a_plan_and_removed(page) -> N
     assert page.locator("#driven-list code").all_inner_texts() == ["O-1 oor C-1 cf C-1 ior O-2"]
     stored = page.request.get(f"{base}/maps/floor-r").json()["routes"]
     assert stored == [{"plan": "O-1 oor C-1 cf C-1 ior O-2", "instruction": words}]
+    typed = "out to the left, then the kitchen door past the sofa"
+    page.fill("#driven-plans", "O-1 oor C-1 lt C-2 iol K-1")
+    page.fill("#driven-words", typed)
+    page.click("#driven-form button[type=submit]")
+    page.wait_for_function("document.getElementById('driven-count').textContent === '2'")
+    assert page.input_value("#driven-words") == ""
+    stored = page.request.get(f"{base}/maps/floor-r").json()["routes"]
+    assert stored[1] == {"plan": "O-1 oor C-1 lt C-2 iol K-1", "instruction": typed}
 
 
 def test_bundled_maps_show_their_routes_read_only(page) -> None:  # type: ignore[no-untyped-def]

@@ -180,9 +180,10 @@ async function addRoutes(plans, instruction) {
 async function addTypedRoutes(event) {
   event.preventDefault();
   const plans = $("driven-plans").value.split("\n").map((l) => l.trim().split(/\s+/).join(" ")).filter(Boolean);
+  const words = $("driven-words").value.trim();
   const before = (state.doc.routes || []).length;
-  await addRoutes(plans);
-  if ((state.doc.routes || []).length > before) $("driven-plans").value = "";
+  await addRoutes(plans, words || null);
+  if ((state.doc.routes || []).length > before) $("driven-plans").value = $("driven-words").value = "";
 }
 
 async function keepRoute() {
