@@ -85,7 +85,8 @@ def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 1
         fine: bool = False, fine_model: Path | None = None, named_goals: bool = True
         ) -> list[Outcome]:
     translator = load_translator(model, "torch", fine_model, layout_twins=True,
-                                 named_goals=named_goals)  # as the service loads them
+                                 named_goals=named_goals,  # as the service loads them; off,
+                                 landmark_goals=named_goals)  # the model's own plans
     maps: dict[str, NavMap] = {}
     graphs: dict[str, BehavioralGraph] = {}
     suffix = "-fine" if fine else ""

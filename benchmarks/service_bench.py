@@ -239,7 +239,7 @@ def in_process(pairs: list[tuple[str, str]], repeats: int, directory: Path, thre
     s = Settings()  # the service's defaults: the model for fine maps beside the one given
     fine = resolve_fine_model_dir(s.fine_model_dir, s.model_store)
     translator = load_translator(directory, s.engine, fine, layout_twins=s.layout_twins,
-                                 named_goals=s.named_goals)
+                                 named_goals=s.named_goals, landmark_goals=s.landmark_goals)
     navmap = load_map(maps_dir / f"{MAP_ID}.json")
     steps = [translator.plan(navmap, start, text).decode_steps  # the service's warm pass
              for start, text in pairs]
