@@ -49,6 +49,9 @@ def test_validate_counts_driven_routes_and_names_one_that_cannot_run(tmp_path: P
     doc["routes"] = [{"plan": "O-1 oor C-1 cf C-1 iol O-3"}]
     ok = run("validate", str(write(tmp_path, "routes.json", doc)))
     assert "OK (place-level, 7 nodes, 15 edges, 1 driven routes)" in ok.stdout
+    doc["routes"][0]["instruction"] = "go out right and on. the door after the vase"
+    said = run("validate", str(write(tmp_path, "said.json", doc)))
+    assert "1 driven routes (1 with their instructions))" in said.stdout
     doc["routes"].append({"plan": "O-1 oor C-1 cf C-9"})
     bad = run("validate", str(write(tmp_path, "bad.json", doc)))
     assert bad.exit_code == 1
