@@ -61,6 +61,7 @@ def test_a_missed_named_room_takes_the_likeliest_beam_plan_ending_there() -> Non
     assert [len(a) for a in asked] == [1] and asked[0][0].beam_size == RERANK_BEAMS[0]
     assert out[0].goal == "O-3" and out[0].score == -3.0 and out[0].alternatives == []
     assert out[0].warnings[0] == "w" and "O-3" in out[0].warnings[1]
+    assert out[0].held == ("named_goals",) and plain[0].held == ()
     assert out[1:] == plain[1:]  # already in the named room; no room named
 
 

@@ -127,6 +127,7 @@ def test_a_plan_gives_way_to_the_beam_plan_the_prior_favours() -> None:
     assert out[0].warnings == ["w", "ends in O-3: of the instructions known on this map "
                                     "whose last sentence mentions a vase, 6 of 7 ended there;"
                                     " the model's likeliest plan ended in O-2"]
+    assert out[0].held == ("landmark_goals",)
     assert out[1] is plain[1] and out[2] is plain[2]
     wide = [_plan("O-2", -0.2, _plan("O-3", -0.9))]  # a beam of its own: not searched again
     held = prefer_landmark_goals([replace(jobs[0], beam_size=BEAM)], wide, replan, goals,

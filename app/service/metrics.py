@@ -1,9 +1,9 @@
 """Prometheus metrics of the service, on a registry of its own (one per app).
 
 Labels carry only route templates (``/maps/{map_id}``), methods from a fixed
-set, status codes and the model's name and version: never a map id or an
-instruction. No ``*_created`` series: they double the output and say nothing
-a scraper needs.
+set, status codes, the names of the word rules that hold plans and the model's name and
+version: never a map id or an instruction. No ``*_created`` series: they double the
+output and say nothing a scraper needs.
 
 Under ``navplan serve --workers N`` each worker process counts on its own, into files of
 a directory the supervisor names in ``PROMETHEUS_MULTIPROC_DIR`` (prometheus_client's
@@ -21,7 +21,7 @@ False
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from prometheus_client import (
     CONTENT_TYPE_LATEST,
@@ -66,6 +66,8 @@ class ServiceMetrics:
         self.decode_steps = Histogram("navplan_plan_decode_steps",
                                       "Decoder steps of one plan.", buckets=STEP_BUCKETS,
                                       registry=r)
+        self.held = Counter("navplan_plans_held", "Plans a word rule chose over the model's "
+                            "likeliest (named_goals, landmark_goals).", ["rule"], registry=r)
         self.maps_loaded = Gauge("navplan_maps_loaded", "Maps the service can plan on.",
                                  registry=r, multiprocess_mode="mostrecent")
         self.model_info = Gauge("navplan_model_info", "The loaded translator (value 1).",
@@ -75,9 +77,11 @@ class ServiceMetrics:
         self.requests.labels(route=route, method=method, status=str(status)).inc()
         self.duration.labels(route=route).observe(seconds)
 
-    def observe_plan(self, seconds: float, decode_steps: int) -> None:
+    def observe_plan(self, seconds: float, decode_steps: int, held: Sequence[str] = ()) -> None:
         self.inference.observe(seconds)
         self.decode_steps.observe(decode_steps)
+        for rule in held:
+            self.held.labels(rule=rule).inc()
 
     def track_maps(self, count: Callable[[], int]) -> None:
         """Report ``count()`` as the maps gauge, read at each scrape."""

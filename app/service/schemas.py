@@ -147,6 +147,9 @@ class PlanResponse(_Out):
     map_id: str
     warnings: list[str] = Field(default_factory=list,
                                 description="e.g. a truncated instruction or map")
+    held_by: list[str] = Field(default_factory=list, description=(
+        "the rules that chose this plan over the model's likeliest, in order: named_goals "
+        "(the rooms the instruction names), landmark_goals (where its landmark words led)"))
     decode_steps: int = 0
 
 

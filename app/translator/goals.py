@@ -293,5 +293,5 @@ def honour_named_goals(requests: Sequence[PlanJob], results: list[PlanResult],
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
         out[i] = replace(best, warnings=[*source.warnings, held.note(results[i])],
                          alternatives=others[: len(results[i].alternatives)]
-                         if requests[i].beam_size > 1 else [])
+                         if requests[i].beam_size > 1 else [], held=("named_goals",))
     return out

@@ -198,5 +198,5 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
             f"mentions a {said}, {v.get(place, 0)} of {sum(v.values())} ended there; the "
             f"model's likeliest plan ended in {results[i].goal}"],
             alternatives=others[: len(results[i].alternatives)]
-            if requests[i].beam_size > 1 else [])
+            if requests[i].beam_size > 1 else [], held=(*results[i].held, "landmark_goals"))
     return out

@@ -67,6 +67,9 @@ class PlanResult:
     # Edge pointers: per step (rows as in ``attention``), the probability that the step
     # takes each triplet (a cf run's mass on the edge that ends it); empty for the others.
     choices: Rows = field(default_factory=list)
+    # The rules that chose this plan over the model's likeliest, in the order they ran:
+    # "named_goals" (app/translator/goals.py), "landmark_goals" (landmark_goals.py).
+    held: tuple[str, ...] = ()
 
 
 def edge_plan(start: str, edges: Sequence[Edge]) -> tuple[list[str], list[str] | None]:

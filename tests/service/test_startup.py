@@ -159,11 +159,14 @@ def test_named_goals_follow_their_setting(make_settings: Callable[..., Settings]
         wait_ready(c)
         r = c.post("/plan", json={"map": place_level_doc(), "start": "O-1",
                                   "instruction": text})
+        counted = c.get("/metrics").text
     assert r.status_code == 200, r.text
     want = Translator.load(model, named_goals=named_goals).plan(
         NavMap.model_validate(place_level_doc()), "O-1", text)
     assert (r.json()["goal"] == "O-3") is named_goals and r.json()["path"] == want.path
     assert any("office 3" in w or "O-3" in w for w in r.json()["warnings"]) is named_goals
+    assert r.json()["held_by"] == (["named_goals"] if named_goals else [])
+    assert ('navplan_plans_held_total{rule="named_goals"} 1.0' in counted) is named_goals
 
 
 @pytest.mark.parametrize("landmark_goals", [True, False])
@@ -204,3 +207,4 @@ def test_landmark_goals_follow_their_setting(make_settings: Callable[..., Settin
                                 if landmark_goals else greedy.path)
     assert any("instructions known on this map" in w
                for w in r.json()["warnings"]) is landmark_goals
+    assert r.json()["held_by"] == (["landmark_goals"] if landmark_goals else [])

@@ -90,14 +90,15 @@ def to_response(result: PlanResult, record: MapRecord, model: str, *, attention:
         alternatives=[Alternative(behaviors=a.behaviors, path=a.path, goal=a.goal, score=a.score)
                       for a in result.alternatives],
         model=model, map_id=record.id, warnings=list(result.warnings),
-        decode_steps=result.decode_steps)
+        held_by=list(result.held), decode_steps=result.decode_steps)
 
 
 async def run_plan(req: PlanRequest, record: MapRecord, planner: Planner,
                    metrics: ServiceMetrics) -> PlanResponse:
     t0 = time.perf_counter()
     result = await planner.plan(record, req.start, req.instruction, beam_size=req.beam_size)
-    metrics.observe_plan(time.perf_counter() - t0, result.decode_steps or len(result.behaviors))
+    metrics.observe_plan(time.perf_counter() - t0, result.decode_steps or len(result.behaviors),
+                         result.held)
     return to_response(result, record, planner.info.label, attention=req.attention)
 
 
