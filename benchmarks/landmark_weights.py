@@ -52,7 +52,7 @@ def main() -> None:
     again = [i for i, job in enumerate(jobs) if asked(job)]
     beams = dict(zip(again, translator.plan_batch([replace(jobs[i], beam_size=BEAM)
                                                    for i in again]), strict=True))
-    by_job = {id(jobs[i]): beams[i] for i in again}
+    by_job = {_key(jobs[i]): beams[i] for i in again}
     ids = sorted(maps)
     fold = [ids.index(e.map_id) % 2 for e in examples]
     plain = sum(r.behaviors == list(e.behaviors) for r, e in zip(served, examples, strict=True))
@@ -79,14 +79,16 @@ def main() -> None:
     print(f"two-fold estimate: EM {100 * total / len(examples):.2f}")
 
 
+def _key(job: PlanJob) -> tuple[str, str, str]:
+    return job.map.id, job.start, job.instruction
+
+
 def prefer_all(jobs: list[PlanJob], served: list[PlanResult], goals: LandmarkGoals,
-               translator: Translator, by_job: dict[int, PlanResult]) -> list[PlanResult]:
-    originals = {(j.map.id, j.start, j.instruction): id(j) for j in jobs}
-
-    def replan(wider: list[PlanJob]) -> list[PlanResult]:
-        return [by_job[originals[(j.map.id, j.start, j.instruction)]] for j in wider]
-
-    return prefer_landmark_goals(jobs, served, replan, goals, translator.featurizer.graph)
+               translator: Translator, by_job: dict[tuple[str, str, str], PlanResult]
+               ) -> list[PlanResult]:
+    """``prefer_landmark_goals`` on ``served``, its searches answered from ``by_job``."""
+    return prefer_landmark_goals(jobs, served, lambda wider: [by_job[_key(j)] for j in wider],
+                                 goals, translator.featurizer.graph)
 
 
 if __name__ == "__main__":

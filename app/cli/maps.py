@@ -17,7 +17,7 @@ from app.graph.trace import count_paths, parse_behaviors, trace_behaviors
 from app.graph.triplets import encode_triplets
 from app.maps.notation import format_edge
 from app.maps.schema import NavMap
-from app.maps.validate import MapInvalid, Problem, ValidationReport, validate_map
+from app.maps.validate import MapInvalid, Problem, ValidationReport, summarize, validate_map
 from app.refine import refine_map
 from app.refine.orient import refine_layout
 
@@ -64,7 +64,7 @@ def _load(path: Path) -> tuple[NavMap, ValidationReport]:
 
 
 def _counts(m: NavMap) -> str:
-    described = sum(r.instruction is not None for r in m.routes or ())
+    described = summarize(m)["described_routes"]
     routes = f", {len(m.routes)} driven routes" if m.routes else ""
     routes += f" ({described} with their instructions)" if described else ""
     return f"{len(m.nodes)} nodes, {len(m.edges)} edges{routes}"

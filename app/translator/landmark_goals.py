@@ -71,17 +71,17 @@ class LandmarkGoals:
               **settings: float) -> LandmarkGoals:
         """Count the goal places of ``examples`` whose last sentence names no room of the
         map but mentions a landmark (the instructions the table is asked about)."""
-        graphs = {k: BehavioralGraph(m) for k, m in maps.items()}
-        counts: defaultdict[int, defaultdict[str, Counter[str]]] = defaultdict(
-            lambda: defaultdict(Counter))
+        by_map: defaultdict[str, list[Example]] = defaultdict(list)
         for e in examples:
-            graph = graphs[e.map_id]
-            if not asked(PlanJob(graph.map, e.start, e.instruction)):
-                continue
-            for word in landmark_words(e.instruction):
-                counts[map_key(graph)][word][graph.place(e.goal)] += 1
-        return cls({k: {w: dict(c) for w, c in by.items()} for k, by in counts.items()},
-                   **settings)
+            by_map[e.map_id].append(e)
+        counts: dict[int, dict[str, dict[str, int]]] = {}
+        for map_id, group in by_map.items():
+            graph = BehavioralGraph(maps[map_id])
+            tally = _tally((PlanJob(graph.map, e.start, e.instruction), graph.place(e.goal))
+                           for e in group)
+            if tally:
+                counts[map_key(graph)] = {w: dict(c) for w, c in tally.items()}
+        return cls(counts, **settings)
 
     def votes(self, key: int, words: Iterable[str]) -> Counter[str]:
         """The goal places the words were seen to end at on the map of ``key``, summed."""
@@ -129,20 +129,26 @@ def asked(job: PlanJob) -> bool:
     return named is None or (named.goal is None and named.kind is None)
 
 
+def _tally(ended: Iterable[tuple[PlanJob, str]]) -> dict[str, Counter[str]]:
+    """Landmark word -> goal place -> how many of the (instruction, place it ended in)
+    pairs the table is asked about (:func:`asked`) mention the word and end there."""
+    out: defaultdict[str, Counter[str]] = defaultdict(Counter)
+    for job, place in ended:
+        if asked(job):
+            for word in landmark_words(job.instruction):
+                out[word][place] += 1
+    return dict(out)
+
+
 @per_object
 def route_goals(navmap: NavMap) -> dict[str, Counter[str]]:
-    """Landmark word -> goal place -> how many of the map's routes with an instruction
-    whose last sentence names no room but the word (:func:`asked`) end there."""
-    out: defaultdict[str, Counter[str]] = defaultdict(Counter)
+    """:func:`_tally` of the map's routes that carry an instruction, by the place each
+    ends in."""
     index = navmap.node_index()
-    for route in navmap.routes or ():
-        tokens = route.tokens()
-        if (route.instruction is None or not tokens or tokens[-1] not in index
-                or not asked(PlanJob(navmap, tokens[0], route.instruction))):
-            continue
-        for word in landmark_words(route.instruction):
-            out[word][index[tokens[-1]].place_id] += 1
-    return dict(out)
+    described = [(r.tokens(), r.instruction) for r in navmap.routes or ()
+                 if r.instruction is not None]
+    return _tally((PlanJob(navmap, tokens[0], words), index[tokens[-1]].place_id)
+                  for tokens, words in described if tokens and tokens[-1] in index)
 
 
 def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> Counter[str]:

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from app.data.dataset import format_answer
+from app.data.dataset import DatasetError, format_answer, parse_answer
 from app.graph.behavioral import BehavioralGraph, PlanError, Step
 from app.maps.fingerprints import content_fingerprint
 from app.maps.schema import NavMap, Route
@@ -66,13 +66,12 @@ def described_on(fine: NavMap, navmap: NavMap) -> NavMap:
     graph = BehavioralGraph(fine)
     routes = []
     for route in described:
-        tokens = route.tokens()
-        steps = [Step(tokens[k], tokens[k + 1]) for k in range(1, len(tokens) - 1, 2)]
         try:
-            lifted = graph.lift(tokens[0], steps)
-        except PlanError:
+            start, steps = parse_answer(route.plan)
+            lifted = graph.lift(start, steps)
+        except (DatasetError, PlanError):
             continue
-        routes.append(Route(plan=format_answer(tokens[0], lifted), instruction=route.instruction))
+        routes.append(Route(plan=format_answer(start, lifted), instruction=route.instruction))
     return fine.model_copy(update={"routes": routes or None})
 
 
