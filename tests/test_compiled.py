@@ -13,7 +13,7 @@ from translator_fixture import fixture_data, same_plans, save_tiny
 from app.translator.api import Translator
 from app.translator.compiled import CompiledStages
 from app.translator.decoding.constraints import STOP, EdgeConstraint, RunConstraint
-from app.translator.decoding.search import GreedyRun, State, beam_pick, select_state
+from app.translator.decoding.search import BeamRun, GreedyRun, State, beam_pick, select_state
 from app.translator.errors import ModelStoreError
 from app.translator.plans import PlanJob
 
@@ -126,7 +126,7 @@ def test_the_compiled_run_is_the_eager_run(tmp_path: Path, cf_runs: bool) -> Non
 
 
 @pytest.mark.parametrize("cf_runs", [False, True])
-def test_the_compiled_beam_step_is_the_eager_one(tmp_path: Path, cf_runs: bool) -> None:
+def test_the_compiled_beam_run_is_the_eager_one(tmp_path: Path, cf_runs: bool) -> None:
     stages, first, first_constraint = _first_step(tmp_path, cf_runs, 2)
     k = 3
     index = torch.arange(2).repeat_interleave(k)
@@ -135,17 +135,39 @@ def test_the_compiled_beam_step_is_the_eager_one(tmp_path: Path, cf_runs: bool) 
     scores = torch.tensor([[0.0, -1e12, -1e12]] * 2)
     prev = torch.zeros(2 * k, dtype=torch.long)
     done = torch.zeros(2 * k, dtype=torch.bool)
-    for _ in range(3):
+    steps = stages.beam_pick.steps
+    assert steps > 1
+    for _ in range(2):
         fused = stages.beam_pick(stages.step, state, constraint, prev, done, scores)
-        eager = beam_pick(stages.step, state, constraint, prev, done, scores)
-        for i in (1, 2, 5):  # src, tok, done
+        eager = BeamRun(steps)(stages.step, state, constraint, prev, done, scores)
+        assert fused[1].shape == fused[2].shape == (2 * k, steps)
+        for i in (1, 2, 5):  # each step's sources and tokens, the rows done
             assert fused[i].tolist() == eager[i].tolist()
         torch.testing.assert_close(fused[0], eager[0], atol=1e-3, rtol=1e-4)
         torch.testing.assert_close(fused[4], eager[4], atol=1e-4, rtol=1e-4)
         torch.testing.assert_close(fused[6]["h"], eager[6]["h"], atol=1e-4, rtol=1e-4)
         assert fused[6]["edges"] is state["edges"]  # read-only state stays where it is
         assert fused[7].current.tolist() == eager[7].current.tolist()
-        scores, _, prev, _, _, done, state, constraint = fused
+        scores, prev, done, state, constraint = (fused[0], fused[2][:, -1], fused[5], fused[6],
+                                                 fused[7])
+
+
+def test_a_beam_run_is_its_steps_one_at_a_time(tmp_path: Path) -> None:
+    stages, first, first_constraint = _first_step(tmp_path, False, 2)
+    index = torch.arange(2).repeat_interleave(2)
+    state, constraint = select_state(first, index), first_constraint.select(index)
+    scores = torch.tensor([[0.0, -1e12]] * 2)
+    prev = torch.zeros(4, dtype=torch.long)
+    done = torch.zeros(4, dtype=torch.bool)
+    run = BeamRun(3)(stages.step, state, constraint, prev, done, scores)
+    for t in range(3):
+        scores, src, tok, logp, attn, done, state, constraint = beam_pick(
+            stages.step, state, constraint, prev, done, scores)
+        assert run[1][:, t].tolist() == src.tolist() and run[2][:, t].tolist() == tok.tolist()
+        assert torch.equal(run[3][:, t], logp) and torch.equal(run[4][:, t], attn)
+        prev = tok
+    assert torch.equal(run[0], scores) and run[5].tolist() == done.tolist()
+    assert torch.equal(run[6]["h"], state["h"])
 
 
 def test_a_compiled_run_refuses_a_constraint_of_another_kind(tmp_path: Path) -> None:

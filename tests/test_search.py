@@ -4,7 +4,9 @@ only the state a step replaced. Both must leave every plan as it was."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 import torch
 from translator_fixture import fixture_data, save_tiny
@@ -12,6 +14,7 @@ from translator_fixture import fixture_data, save_tiny
 from app.translator.api import Translator
 from app.translator.decoding.constraints import STOP, EdgeConstraint, NoConstraint
 from app.translator.decoding.search import (
+    BeamRun,
     BeamSearch,
     GreedyRun,
     GreedySearch,
@@ -85,16 +88,20 @@ def test_reorder_state_moves_only_what_the_step_replaced() -> None:
     assert out["h"].flatten().tolist() == [3.0, 3.0, 1.0]
 
 
+def _tiny_model_and_batch(tmp_path: Path) -> tuple[Any, Any]:
+    """A tiny edge pointer saved and loaded, and a batch of every fixture request."""
+    translator = Translator.load(save_tiny(tmp_path, "edge-pointer", cf_runs=False))
+    examples, maps = fixture_data()
+    assert translator.edge_model is not None
+    return translator.edge_model, translator.featurizer.batch(
+        [(maps[e.map_id], e.start, e.instruction) for e in examples])
+
+
 def test_beam_search_on_a_real_model_plans_as_when_every_tensor_is_moved(
         tmp_path: Path) -> None:
     """A step that returns fresh copies of every tensor makes the beam move them all: the
     hypotheses must be the same as when the unchanged ones stay in place."""
-    translator = Translator.load(save_tiny(tmp_path, "edge-pointer", cf_runs=False))
-    examples, maps = fixture_data()
-    model = translator.edge_model
-    assert model is not None
-    batch = translator.featurizer.batch([(maps[e.map_id], e.start, e.instruction)
-                                         for e in examples])
+    model, batch = _tiny_model_and_batch(tmp_path)
     def fresh(state: State, prev: torch.Tensor, allowed: torch.Tensor
               ) -> tuple[torch.Tensor, torch.Tensor, State]:
         logits, attention, new = model.step(state, prev, allowed)
@@ -109,3 +116,22 @@ def test_beam_search_on_a_real_model_plans_as_when_every_tensor_is_moved(
                 max_steps=12, start_token=STOP)
     assert found["kept"] == found["moved"]
     assert any(len(hyps) > 1 for hyps in found["kept"])
+
+
+@pytest.mark.parametrize("steps", [2, 3, 5])
+def test_beam_search_in_runs_of_steps_finds_the_hypotheses_of_single_steps(
+        tmp_path: Path, steps: int) -> None:
+    """Runs of several beam steps a call (as the compiled engine takes them) give the same
+    hypotheses as single steps, a run that would pass max_steps ending one step at a time."""
+    model, batch = _tiny_model_and_batch(tmp_path)
+    with torch.inference_mode():
+        found = {k: BeamSearch(3, BeamRun(k)).search(
+            model.step, model.initial_state(batch),
+            EdgeConstraint.start(batch.gt, batch.starts), rows=batch.size, max_steps=7,
+            start_token=STOP) for k in (1, steps)}
+    assert [[h.tokens for h in hyps] for hyps in found[steps]] == \
+        [[h.tokens for h in hyps] for hyps in found[1]]
+    for run, single in zip(found[steps], found[1], strict=True):
+        for a, b in zip(run, single, strict=True):
+            assert a.score == pytest.approx(b.score, abs=1e-5) and a.stopped == b.stopped
+            assert np.allclose(a.attention, b.attention, atol=1e-6)

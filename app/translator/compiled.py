@@ -37,6 +37,7 @@ from torch import nn
 
 from app.translator.compiled_picks import (
     BEAM,
+    BEAM_RUN_STEPS,
     GREEDY,
     RUN_STEPS,
     CompiledPick,
@@ -46,7 +47,7 @@ from app.translator.compiled_picks import (
     leaves,
 )
 from app.translator.decoding.constraints import EdgeConstraint, RunConstraint
-from app.translator.decoding.search import GreedyRun, State
+from app.translator.decoding.search import BeamRun, GreedyRun, State
 from app.translator.models.edge_pointer import EDGE_INPUTS
 
 __all__ = ["CompiledStages", "OPSET", "compile_stages"]
@@ -152,11 +153,11 @@ class CompiledStages:
         return out[0], out[1], dict(state, **dict(zip(self.updated, out[2:], strict=True)))
 
 
-def compile_stages(model: Any, batch: Any, *, threads: int = 1,
-                   run_steps: int = RUN_STEPS) -> CompiledStages:
+def compile_stages(model: Any, batch: Any, *, threads: int = 1, run_steps: int = RUN_STEPS,
+                   beam_steps: int = BEAM_RUN_STEPS) -> CompiledStages:
     """Export ``model``'s stages (traced on ``batch``, an inference batch of two rows or
     more) and open them in ONNX Runtime; greedy search's graph takes ``run_steps`` steps
-    a run."""
+    a run, beam search's ``beam_steps``."""
     t0 = time.perf_counter()
     model.eval()
     with torch.no_grad():
@@ -171,7 +172,8 @@ def compile_stages(model: Any, batch: Any, *, threads: int = 1,
         word_names = [f"w{i}" for i in range(len(words))]
         updated = [k for k in keys if _is_updated(k)]
         picks = []
-        for kind in (dataclasses.replace(GREEDY, fn=GreedyRun(run_steps)), BEAM):
+        for kind in (dataclasses.replace(GREEDY, fn=GreedyRun(run_steps)),
+                     dataclasses.replace(BEAM, fn=BeamRun(beam_steps))):
             example, kind_constraint = example_inputs(kind, state, constraint, keys, batch.size)
             module = PickModule(kind, model, keys, updated, kind_constraint, example)
             parts = leaves(kind_constraint)

@@ -5,7 +5,8 @@ step, the pick and the constraint's advance (:func:`greedy_pick`,
 :func:`beam_pick`). Exported as one graph (:class:`PickModule`, traced from those
 very functions), a decoding step is one ONNX Runtime run with no torch operations
 around it. Greedy search's graph holds a run of :data:`RUN_STEPS` steps
-(:class:`GreedyRun`), so that the steps of a run pay one call's cost between them.
+(:class:`GreedyRun`), and beam search's a run of :data:`BEAM_RUN_STEPS`
+(:class:`BeamRun`), so that the steps of a run pay one call's cost between them.
 :class:`CompiledPick` runs a graph with the same arguments and results as the
 function it was traced from, so a search cannot tell them apart.
 
@@ -24,10 +25,10 @@ from typing import Any
 import torch
 from torch import nn
 
-from app.translator.decoding.search import GreedyRun, State, StepFunction, beam_pick
+from app.translator.decoding.search import BeamRun, GreedyRun, State, StepFunction
 
-__all__ = ["BEAM", "GREEDY", "RUN_STEPS", "CompiledPick", "PickKind", "PickModule",
-           "every_edge", "example_inputs", "input_name", "leaves", "with_leaves"]
+__all__ = ["BEAM", "BEAM_RUN_STEPS", "GREEDY", "RUN_STEPS", "CompiledPick", "PickKind",
+           "PickModule", "every_edge", "example_inputs", "input_name", "leaves", "with_leaves"]
 
 Run = Callable[[Any, Sequence[str], Sequence[torch.Tensor]], list[torch.Tensor]]
 
@@ -39,15 +40,16 @@ class PickKind:
     constraint."""
 
     name: str
-    fn: Callable[..., Any]
+    fn: GreedyRun | BeamRun
     extra: tuple[str, ...]
     outputs: tuple[str, ...]
 
 
 RUN_STEPS = 4  # greedy steps one compiled run takes; see docs/speed.md for the measure
+BEAM_RUN_STEPS = 4  # and beam steps
 GREEDY = PickKind("pick", GreedyRun(RUN_STEPS), (),
                   ("tok", "gain", "logp", "attention", "new_done"))
-BEAM = PickKind("beam_pick", beam_pick, ("scores",),
+BEAM = PickKind("beam_pick", BeamRun(BEAM_RUN_STEPS), ("scores",),
                 ("new_scores", "src", "tok", "logp", "attention", "new_done"))
 
 
@@ -132,7 +134,7 @@ def example_inputs(kind: PickKind, state: State, constraint: Any, keys: Sequence
     """Inputs to trace ``kind`` on (but the constraint's), from a first decoding state of
     ``rows`` rows (a beam of two for :data:`BEAM`), and the constraint of those rows."""
     extras: list[torch.Tensor] = []
-    if kind is BEAM:
+    if kind.name == BEAM.name:
         index = torch.arange(rows).repeat_interleave(2)
         state = {k: v.index_select(0, index) for k, v in state.items()}
         constraint = constraint.select(index)
@@ -149,7 +151,7 @@ class CompiledPick:
 
     def __init__(self, module: PickModule, session: Any, run: Run):
         self.kind, self.session, self.run = module.kind, session, run
-        self.steps = getattr(module.kind.fn, "steps", 1)  # a greedy run's; a beam's is 1
+        self.steps: int = module.kind.fn.steps  # how many steps a run takes
         self.keys, self.updated, self.advanced = module.keys, module.updated, module.advanced
         self.constraint_type = type(module.template)
         self._parts = [operator.attrgetter(name) for name in module.parts]

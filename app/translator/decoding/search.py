@@ -33,9 +33,9 @@ import torch
 
 from app.translator.decoding.constraints import NEG_INF, STOP, Constraint, apply_mask
 
-__all__ = ["BeamPickFunction", "BeamSearch", "GreedyRun", "GreedySearch", "Hypothesis",
-           "PickFunction", "Search", "State", "StepFunction", "beam_pick", "greedy_pick",
-           "make_search", "reorder_state", "select_state"]
+__all__ = ["BeamPickFunction", "BeamRun", "BeamSearch", "GreedyRun", "GreedySearch",
+           "Hypothesis", "PickFunction", "Search", "State", "StepFunction", "beam_pick",
+           "greedy_pick", "make_search", "reorder_state", "select_state"]
 
 State = dict[str, torch.Tensor]
 
@@ -154,8 +154,39 @@ def beam_pick(step: StepFunction, state: State, constraint: Constraint, prev: to
             constraint.reorder(src).advance(tok))
 
 
+@dataclass(frozen=True)
+class BeamRun:
+    """``steps`` beam steps one after another (:func:`beam_pick`) in one call: the scores
+    after the last, each step's sources and tokens ``(n, steps)``, masked log-probabilities
+    ``(n, steps, V)`` and attention ``(n, steps, M)``, the rows done after the last step,
+    the state and the constraint. A hypothesis done within the run extends with stop for
+    the rest of it, at no cost. A compiled engine exports a run whole, as it does a
+    :class:`GreedyRun`.
+    """
+
+    steps: int = 1
+
+    def __call__(self, step: StepFunction, state: State, constraint: Constraint,
+                 prev: torch.Tensor, done: torch.Tensor, scores: torch.Tensor
+                 ) -> BeamPicked:
+        srcs, toks, logps, attns = [], [], [], []
+        for _ in range(self.steps):
+            scores, src, tok, logp, attn, done, state, constraint = beam_pick(
+                step, state, constraint, prev, done, scores)
+            srcs.append(src)
+            toks.append(tok)
+            logps.append(logp)
+            attns.append(attn)
+            prev = tok
+        return (scores, torch.stack(srcs, 1), torch.stack(toks, 1), torch.stack(logps, 1),
+                torch.stack(attns, 1), done, state, constraint)
+
+
 class BeamPickFunction(Protocol):
-    """:func:`beam_pick`, or the same step compiled around ``step``."""
+    """A :class:`BeamRun`, or the same run compiled around ``step``."""
+
+    @property
+    def steps(self) -> int: ...
 
     def __call__(self, step: StepFunction, state: State, constraint: Constraint,
                  prev: torch.Tensor, done: torch.Tensor, scores: torch.Tensor
@@ -256,9 +287,11 @@ class GreedySearch:
 
 
 class BeamSearch:
-    """Keep the ``beam_size`` best partial plans; finished ones only extend with stop (cost 0)."""
+    """Keep the ``beam_size`` best partial plans; finished ones only extend with stop (cost
+    0). ``pick.steps`` steps a call; where a run would pass ``max_steps``, the last steps go
+    one at a time."""
 
-    def __init__(self, beam_size: int, pick: BeamPickFunction = beam_pick):
+    def __init__(self, beam_size: int, pick: BeamPickFunction = BeamRun()):
         if beam_size < 1:
             raise ValueError(f"beam_size must be >= 1, got {beam_size}")
         self.beam_size = beam_size
@@ -275,11 +308,12 @@ class BeamSearch:
         done = torch.zeros(rows * k, dtype=torch.bool)
         prev = torch.full((rows * k,), start_token, dtype=torch.long)
         steps: list[tuple[torch.Tensor, ...]] = []  # (src, tok, attention, log-probs) a step
-        for _ in range(max_steps):
-            scores, src, tok, lp, a, done, state, constraint = self.pick(
-                step, state, constraint, prev, done, scores)
-            steps.append((src, tok, a, lp))
-            prev = tok
+        while len(steps) < max_steps:
+            pick = self.pick if len(steps) + self.pick.steps <= max_steps else BeamRun()
+            scores, src, tok, lp, a, done, state, constraint = pick(
+                step, state, constraint, prev, done, scores)  # (n, s) sources, tokens, ...
+            steps += [(src[:, t], tok[:, t], a[:, t], lp[:, t]) for t in range(tok.shape[1])]
+            prev = tok[:, -1]
             if bool(done.all()):
                 break
         toks, attns, logps = _histories(steps)
@@ -308,8 +342,8 @@ def _histories(steps: list[tuple[torch.Tensor, ...]]) -> tuple[torch.Tensor, ...
 def make_search(beam_size: int, pick: PickFunction | None = None,
                 beam: BeamPickFunction | None = None) -> Search:
     """Greedy for beam 1 is the same search as a beam of one; keep the cheaper one.
-    ``pick`` and ``beam`` are the steps to use (:class:`GreedyRun` and :func:`beam_pick`
+    ``pick`` and ``beam`` are the runs to use (:class:`GreedyRun` and :class:`BeamRun`
     unless compiled ones)."""
     if beam_size == 1:
         return GreedySearch(pick or GreedyRun())
-    return BeamSearch(beam_size, beam or beam_pick)
+    return BeamSearch(beam_size, beam or BeamRun())
