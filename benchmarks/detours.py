@@ -4,6 +4,8 @@
     .venv/bin/python benchmarks/detours.py --fine                # model_store/default-fine
     .venv/bin/python benchmarks/detours.py --as-served           # both, as the service pairs them
     .venv/bin/python benchmarks/detours.py --fine --no-named-goals   # the model's own plans
+    .venv/bin/python benchmarks/detours.py --fine --set tests/landmarks/landmarks.jsonl \
+        --no-landmark-goals                                      # the landmark sets, without
 
 With ``--fine`` the items with a ``fine_plan`` are planned on the maps' fine-grained twins
 (maps/<id>-fine.json) and judged against that plan. With ``--as-served`` the place-level
@@ -82,11 +84,11 @@ def judge(item: dict[str, str], graph: BehavioralGraph, behaviors: list[str],
 
 
 def run(model: Path, items: list[dict[str, str]], maps_dir: Path, batch: int = 16, *,
-        fine: bool = False, fine_model: Path | None = None, named_goals: bool = True
-        ) -> list[Outcome]:
+        fine: bool = False, fine_model: Path | None = None, named_goals: bool = True,
+        landmark_goals: bool = True) -> list[Outcome]:
     translator = load_translator(model, "torch", fine_model, layout_twins=True,
-                                 named_goals=named_goals,  # as the service loads them; off,
-                                 landmark_goals=named_goals)  # the model's own plans
+                                 named_goals=named_goals,  # as the service loads them; both
+                                 landmark_goals=named_goals and landmark_goals)  # off: own
     maps: dict[str, NavMap] = {}
     graphs: dict[str, BehavioralGraph] = {}
     suffix = "-fine" if fine else ""
@@ -143,7 +145,12 @@ def main(argv: list[str] | None = None) -> int:
                              "does: maps drawn to scale are planned on their layout twins")
     parser.add_argument("--named-goals", action=argparse.BooleanOptionalAction, default=True,
                         help="end plans in the room the last sentence names, as the service "
-                             "does by default (app/translator/goals.py)")
+                             "does by default (app/translator/goals.py); off, landmark goals "
+                             "are off too: the model's own plans")
+    parser.add_argument("--landmark-goals", action=argparse.BooleanOptionalAction,
+                        default=True, help="end plans by the landmarks the last sentence "
+                        "mentions, as the service does by default "
+                        "(app/translator/landmark_goals.py)")
     args = parser.parse_args(argv)
     items = load_set(args.set_path)
     if args.fine:
@@ -154,9 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     fine_model = DEFAULT_FINE_MODEL if args.as_served else None
     began = time.perf_counter()
     outcomes = run(model, items, args.maps, fine=args.fine, fine_model=fine_model,
-                   named_goals=args.named_goals)
+                   named_goals=args.named_goals, landmark_goals=args.landmark_goals)
     shown = f"{model} with {fine_model} for maps drawn to scale" if fine_model else str(model)
     shown += "" if args.named_goals else " (--no-named-goals)"
+    shown += "" if args.landmark_goals or not args.named_goals else " (--no-landmark-goals)"
     print(report(shown, outcomes, time.perf_counter() - began))
     return 0
 

@@ -53,7 +53,7 @@ def _example(i: int, text: str, goal: str) -> Example:
 
 def test_landmark_words_are_the_last_sentences_types_singular() -> None:
     assert landmark_words("Pass the sofa. Enter the door after two Vases and a T.V") == {
-        "vase", "t.v"}
+        "vase", "tv"}
     assert landmark_words("Pass the sofa. Enter office 3.") == frozenset()
     assert landmark_words("walk past the bookshelf and the shoes") == {"bookshelf", "shoe"}
 

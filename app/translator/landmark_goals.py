@@ -14,7 +14,9 @@ and the plan with the highest
 is served, the second term smoothed over the places the words were seen to end at (and
 one more for every other place). A map's own driven routes that carry the instruction
 given for them (``Route.instruction``) are counted the same way (:func:`route_goals`), so
-a building a user has described routes in gains too; a map neither knows is planned as
+a building a user has described routes in gains too. A map that carries landmarks on its
+edges counts as well the places by each landmark it marks (:func:`marked_goals`), so a
+new building gains from its map alone; a map none of the three knows is planned as
 before.
 
 >>> sorted(landmark_words("Exit office 2. Enter the door after the two Vases on your left"))
@@ -36,13 +38,14 @@ from typing import Any
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.maps.fingerprints import per_object
-from app.maps.schema import LANDMARK_TYPES, NavMap
+from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, NavMap
 from app.translator.goals import Named, last_sentence
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "asked",
-           "known_votes", "landmark_words", "prefer_landmark_goals", "route_goals"]
+__all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "Votes", "asked",
+           "known_votes", "landmark_words", "marked_goals", "prefer_landmark_goals",
+           "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
@@ -51,10 +54,15 @@ WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
 
+def _word(text: str) -> str:
+    """A landmark word or type as the tables key it: lower case, singular, no dots."""
+    return text.lower().replace(".", "").removesuffix("s")
+
+
 def landmark_words(text: str) -> frozenset[str]:
-    """The landmark types the last sentence of ``text`` mentions, singular and lower case."""
-    return frozenset(m.group(0).lower().removesuffix("s")
-                     for m in LANDMARK.finditer(last_sentence(text)))
+    """The landmark types the last sentence of ``text`` mentions, as :func:`_word` keys
+    them."""
+    return frozenset(_word(m.group(0)) for m in LANDMARK.finditer(last_sentence(text)))
 
 
 @dataclass(frozen=True)
@@ -88,9 +96,11 @@ class LandmarkGoals:
         by_word = self.counts.get(key, {})
         return sum((Counter(by_word[w]) for w in words if w in by_word), Counter())
 
-    def log_prior(self, votes: Counter[str], place: str) -> float:
+    def log_prior(self, votes: Counter[str], place: str, unmarked: int = 0) -> float:
+        """The smoothed log-probability of ``place`` under ``votes``, less ``unmarked`` of
+        its own votes."""
         k, seen = self.smoothing, len(votes) + 1  # the places seen, and one for the rest
-        return math.log((votes.get(place, 0) + k) / (sum(votes.values()) + k * seen))
+        return math.log((votes.get(place, 0) - unmarked + k) / (sum(votes.values()) + k * seen))
 
     def to_dict(self) -> dict[str, Any]:
         return {"weight": self.weight, "smoothing": self.smoothing,
@@ -151,13 +161,83 @@ def route_goals(navmap: NavMap) -> dict[str, Counter[str]]:
                   for tokens, words in described if tokens and tokens[-1] in index)
 
 
-def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> Counter[str]:
+@per_object
+def marked_goals(navmap: NavMap) -> dict[str, Counter[str]]:
+    """Landmark word -> the places by each landmark the map marks on its edges: the rooms
+    an edge that passes one enters or leaves and, on a fine-grained map, the rooms whose
+    doors open at either end of a corridor edge that passes one."""
+    rooms = {n.id: n.place_id for n in navmap.nodes if n.type in ROOM_TYPES}
+    doors: defaultdict[str, set[str]] = defaultdict(set)  # position -> rooms opening there
+    for e in navmap.edges:
+        for here, there in ((e.source, e.target), (e.target, e.source)):
+            if there in rooms and here not in rooms:
+                doors[here].add(rooms[there])
+    out: defaultdict[str, Counter[str]] = defaultdict(Counter)
+    for e in navmap.edges:
+        by = {rooms[n] for n in (e.source, e.target) if n in rooms}
+        if not by and navmap.declares_places:
+            by = doors[e.source] | doors[e.target]
+        for landmark in e.landmarks if by else ():
+            out[_word(landmark.type)].update(by)
+    return dict(out)
+
+
+SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
+ENTERS = {"iol": "left", "ior": "right"}  # the side a plan that ends so enters its goal on
+
+
+def named_side(text: str) -> str | None:
+    """The one side ("left" or "right") the last sentence of ``text`` names, if one."""
+    sides = {m.group(0).lower() for m in SIDE.finditer(last_sentence(text))}
+    return sides.pop() if len(sides) == 1 else None
+
+
+@dataclass(frozen=True)
+class Votes:
+    """The goal places a job's landmark words lead to on its map: ``remembered`` where
+    instructions that mention them ended (the table's and the map's described routes'),
+    ``marked`` by the landmarks the map marks (:func:`marked_goals`), and the side the
+    last sentence names."""
+
+    remembered: Counter[str]
+    marked: Counter[str]
+    side: str | None = None
+
+    @property
+    def total(self) -> Counter[str]:
+        return self.remembered + self.marked
+
+    def unmarked(self, plan: PlanResult, place: str) -> int:
+        """The votes for ``place`` that do not weigh ``plan``, which ends there: the map's
+        marks by a door the plan enters on the other side than the one the sentence
+        names."""
+        entered = ENTERS.get(plan.behaviors[-1]) if plan.behaviors else None
+        return 0 if self.side is None or entered in (None, self.side) else \
+            self.marked.get(place, 0)
+
+    def why(self, place: str, said: str) -> str:
+        """Why a plan was held to end in ``place``, for its warning."""
+        parts = []
+        if self.remembered:
+            parts.append(f"of the instructions known on this map whose last sentence "
+                         f"mentions a {said}, {self.remembered.get(place, 0)} of "
+                         f"{sum(self.remembered.values())} ended there")
+        if self.marked:
+            parts.append(f"the map marks a {said} by it" if place in self.marked else
+                         f"the map marks a {said} by {', '.join(sorted(self.marked))}")
+        return "; ".join(parts)
+
+
+def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> Votes:
     """The goal places the job's landmark words led to on its map: in the table's
-    training instructions and in the map's described routes, summed."""
+    training instructions and in the map's described routes, summed, and by the
+    landmarks the map marks."""
     words = landmark_words(job.instruction)
-    own = route_goals(job.map)
-    return goals.votes(map_key(graph), words) + sum((own[w] for w in words if w in own),
-                                                    Counter())
+    own, marked = route_goals(job.map), marked_goals(job.map)
+    return Votes(goals.votes(map_key(graph), words)
+                 + sum((own[w] for w in words if w in own), Counter()),
+                 sum((marked[w] for w in words if w in marked), Counter()),
+                 named_side(job.instruction))
 
 
 def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult],
@@ -165,17 +245,18 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
                           goals: LandmarkGoals, graph: Callable[[NavMap], BehavioralGraph]
                           ) -> list[PlanResult]:
     """``results`` with each plan the table (or its map's described routes,
-    :func:`route_goals`) is asked about (:func:`asked`) and knows the map and words of
-    replaced by the plan of a :data:`BEAM` search that scores highest
-    with the prior, unless it already ends in the words' likeliest place; a plan held to
-    the rooms the words name on the way stays held."""
-    votes: dict[int, tuple[Counter[str], BehavioralGraph]] = {}
+    :func:`route_goals`, or the landmarks it marks, :func:`marked_goals`) is asked about
+    (:func:`asked`) and knows the map and words of replaced by the plan of a :data:`BEAM`
+    search that scores highest with the prior, unless it already ends in the words'
+    likeliest place; a plan held to the rooms the words name on the way stays held."""
+    votes: dict[int, tuple[Votes, BehavioralGraph]] = {}
     for i, job in enumerate(requests):
         if asked(job):
             g = graph(job.map)
             v = known_votes(goals, job, g)
-            if v and v.most_common(1)[0][0] != g.place(results[i].goal):  # else it can only
-                votes[i] = (v, g)  # favour the plan it has
+            total = v.total
+            if total and total.most_common(1)[0][0] != g.place(results[i].goal):  # else it
+                votes[i] = (v, g)  # can only favour the plan it has
     if not votes:
         return results
     narrow = [i for i in votes if requests[i].beam_size < BEAM]  # a wide one has its beam
@@ -189,8 +270,10 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         candidates = [c for c in (results[i], beam, *beam.alternatives)
                       if named is None or named.met_by(c) or c is results[i]]
 
-        def score(c: PlanResult, v: Counter[str] = v, g: BehavioralGraph = g) -> float:
-            return c.score + goals.weight * goals.log_prior(v, g.place(c.goal))
+        def score(c: PlanResult, v: Votes = v, g: BehavioralGraph = g) -> float:
+            place = g.place(c.goal)
+            return c.score + goals.weight * goals.log_prior(v.total, place,
+                                                            v.unmarked(c, place))
 
         best = max(candidates, key=score)
         if best is results[i] or best.path == results[i].path:
@@ -200,9 +283,8 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
         out[i] = replace(best, warnings=[
             *results[i].warnings,
-            f"ends in {place}: of the instructions known on this map whose last sentence "
-            f"mentions a {said}, {v.get(place, 0)} of {sum(v.values())} ended there; the "
-            f"model's likeliest plan ended in {results[i].goal}"],
+            f"ends in {place}: {v.why(place, said)}; the model's likeliest plan ended in "
+            f"{results[i].goal}"],
             alternatives=others[: len(results[i].alternatives)]
             if requests[i].beam_size > 1 else [], held=(*results[i].held, "landmark_goals"))
     return out

@@ -1,0 +1,117 @@
+"""Landmark goals from the landmarks a map marks on its edges: the places by each one, and
+the served plans that prefer them."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+from app.graph.behavioral import BehavioralGraph
+from app.maps import load_map
+from app.translator.landmark_goals import (
+    BEAM,
+    LandmarkGoals,
+    Votes,
+    known_votes,
+    marked_goals,
+    named_side,
+    prefer_landmark_goals,
+)
+from app.translator.plans import PlanJob, PlanResult
+
+MAPS = Path(__file__).resolve().parent.parent / "maps"
+FINE = load_map(MAPS / "office-floor-fine.json")
+PRINTER = "Leave office 4 turning right. Take the door on your left just before the printer."
+
+
+def test_marked_goals_are_the_rooms_by_each_landmark() -> None:
+    marked = marked_goals(FINE)
+    # a printer on the corridor between the doors of offices 3 and 6 (both ways), and on
+    # the edge out of office 6
+    assert marked["printer"] == Counter({"O-6": 3, "O-3": 2})
+    assert marked["table"] == Counter({"K-0": 1})  # on the edge into the kitchen
+    assert "photo" not in marked  # at a corner with no door
+    place_level = marked_goals(load_map(MAPS / "office-floor.json"))
+    assert place_level["printer"] == Counter({"O-6": 1})  # a corridor node is every door
+    assert "bookshelf" not in place_level
+
+
+def test_the_side_is_the_one_the_last_sentence_names() -> None:
+    assert named_side("Go right. Enter the door on your LEFT by the vase.") == "left"
+    assert named_side("Enter the door on your left, then turn right.") is None
+    assert named_side("Turn left. Enter the door by the vase.") is None
+
+
+def _plan(behaviors: list[str], path: list[str], score: float,
+          *alternatives: PlanResult) -> PlanResult:
+    return PlanResult(behaviors=behaviors, path=path, goal=path[-1], score=score, triplets=[],
+                      attention=[], alternatives=list(alternatives))
+
+
+def test_a_mark_by_a_door_entered_on_the_other_side_does_not_weigh() -> None:
+    votes = Votes(Counter({"O-6": 1}), Counter({"O-6": 3, "O-3": 2}), "left")
+    right = _plan(["oor", "ior"], ["O-4", "C-0@7:E", "O-6"], -1.0)
+    left = _plan(["oor", "iol"], ["O-4", "C-0@7:W", "O-6"], -1.0)
+    assert votes.unmarked(right, "O-6") == 3 and votes.unmarked(left, "O-6") == 0
+    assert Votes(Counter(), Counter({"O-6": 3}), None).unmarked(right, "O-6") == 0
+    assert votes.total == Counter({"O-6": 4, "O-3": 2})
+
+
+def test_known_votes_add_the_maps_marks_to_what_is_remembered() -> None:
+    job = PlanJob(FINE, "O-4", PRINTER)
+    votes = known_votes(LandmarkGoals({}), job, BehavioralGraph(FINE))
+    assert votes.remembered == Counter() and votes.marked == Counter({"O-6": 3, "O-3": 2})
+    assert votes.side == "left"
+
+
+def test_a_map_with_landmarks_holds_the_plan_by_the_one_named() -> None:
+    own = _plan(["oor", "cf", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "C-0@5:W", "O-5"],
+                -0.4)
+    by_printer = _plan(["oor", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "O-6"], -1.2)
+    wrong_side = _plan(["ool", "cf", "ior"], ["O-4", "C-0@7:E", "C-0@6:E", "O-6"], -0.5)
+    asked_jobs: list[list[PlanJob]] = []
+
+    def replan(jobs: list[PlanJob]) -> list[PlanResult]:
+        asked_jobs.append(jobs)
+        return [_plan(own.behaviors, own.path, own.score, by_printer, wrong_side)]
+
+    out = prefer_landmark_goals([PlanJob(FINE, "O-4", PRINTER)], [own], replan,
+                                LandmarkGoals({}), BehavioralGraph)
+    assert [[j.beam_size for j in js] for js in asked_jobs] == [[BEAM]]
+    assert out[0].path == by_printer.path and out[0].held == ("landmark_goals",)
+    assert out[0].warnings == ["ends in O-6: the map marks a printer by it; the model's "
+                               "likeliest plan ended in O-5"]
+    # the same candidates, the door by the printer entered on the right: the sentence
+    # names the left, so the mark does not hold it
+    def replan_right(jobs: list[PlanJob]) -> list[PlanResult]:
+        return [_plan(own.behaviors, own.path, own.score, wrong_side)]
+
+    kept = prefer_landmark_goals([PlanJob(FINE, "O-4", PRINTER)], [own], replan_right,
+                                 LandmarkGoals({}), BehavioralGraph)
+    assert kept[0] is own
+
+
+def test_a_map_without_landmarks_is_planned_as_before() -> None:
+    bare = FINE.model_copy(update={"edges": [e.model_copy(update={"landmarks": []})
+                                             for e in FINE.edges]})
+    own = _plan(["oor", "iol"], ["O-4", "C-0@7:W", "O-5"], -0.4)
+    out = prefer_landmark_goals([PlanJob(bare, "O-4", PRINTER)], [own],
+                                lambda jobs: [own], LandmarkGoals({}), BehavioralGraph)
+    assert out[0] is own
+
+
+def test_the_fine_default_plans_to_the_door_the_map_marks() -> None:
+    """End to end with the committed fine default: its own plan misses the printer's door,
+    the served one takes it and says why."""
+    from app.translator.api import Translator
+    from app.translator.store.files import resolve_model_dir
+
+    folder = resolve_model_dir(MAPS.parent / "model_store" / "default-fine")
+    text = ("Leave office 4 turning right and walk back along the hallway. Take the door on "
+            "your left just before the printer.")  # an item of tests/landmarks/landmarks.jsonl
+    own = Translator.load(folder, landmark_goals=False).plan(FINE, "O-4", text)
+    served = Translator.load(folder).plan(FINE, "O-4", text)
+    assert own.goal != "O-6"
+    assert served.goal == "O-6" and served.behaviors[-1] == "iol"
+    assert "landmark_goals" in served.held
+    assert any("the map marks a printer by it" in w for w in served.warnings)
