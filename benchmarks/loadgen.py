@@ -60,7 +60,7 @@ class RawConnection:
             self.writer.close()
             await self.writer.wait_closed()
 
-    async def post(self, path: str, body: dict[str, str]) -> int:
+    async def post(self, path: str, body: dict[str, object]) -> int:
         """POST ``body`` as JSON; the response's status, its body read and dropped."""
         assert self.reader is not None and self.writer is not None
         data = json.dumps(body).encode()
@@ -92,7 +92,7 @@ class HttpxConnection:
     async def __aexit__(self, *exc: object) -> None:
         await self.client.aclose()
 
-    async def post(self, path: str, body: dict[str, str]) -> int:
+    async def post(self, path: str, body: dict[str, object]) -> int:
         return (await self.client.post(path, json=body)).status_code
 
 

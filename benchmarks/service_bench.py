@@ -7,6 +7,7 @@
         --database-url postgresql://postgres@127.0.0.1:5432/postgres
     .venv/bin/python benchmarks/service_bench.py --url http://127.0.0.1:8000
     .venv/bin/python benchmarks/service_bench.py --clients httpx,raw   # two load generators
+    .venv/bin/python benchmarks/service_bench.py --attention on,off    # answers without the rows
 
 The service runs on its own defaults (:class:`Settings`: one worker process,
 the SQLite store, ...) except for what ``--workers``, ``--stores`` and
@@ -170,30 +171,33 @@ def service(setup: Setup, model_dir: Path) -> Iterator[tuple[str, int | None]]:
 
 async def run_level(url: str, pairs: list[tuple[str, str]], concurrency: int,
                     max_requests: int, max_seconds: float, server: int | None,
-                    client_kind: str = "httpx") -> Level:
+                    client_kind: str = "httpx", extra: dict[str, object] | None = None
+                    ) -> Level:
     """``concurrency`` workers, each with its own keep-alive connection (one client each:
-    a shared httpx pool spends more CPU than the server at 32 connections)."""
+    a shared httpx pool spends more CPU than the server at 32 connections); ``extra``
+    joins every request's body."""
     latencies: list[float] = []
     errors = 0
     sent = 0
+
+    def body(start: str, text: str) -> dict[str, object]:
+        return {"map_id": MAP_ID, "start": start, "instruction": text, **(extra or {})}
+
     async with httpx.AsyncClient(base_url=url, timeout=30) as client:
         for start, text in pairs:  # warm the per-start caches
-            await client.post("/plan", json={"map_id": MAP_ID, "start": start,
-                                             "instruction": text})
+            await client.post("/plan", json=body(start, text))
     t_end = time.perf_counter() + max_seconds
 
     async def worker() -> None:
         nonlocal sent, errors
         async with CLIENTS[client_kind](url) as client:
-            start, text = pairs[0]  # warms the worker this connection landed on
-            await client.post("/plan", {"map_id": MAP_ID, "start": start, "instruction": text})
+            await client.post("/plan", body(*pairs[0]))  # warms the worker it landed on
             await ready.wait()
             while sent < max_requests and time.perf_counter() < t_end:
                 start, text = pairs[sent % len(pairs)]
                 sent += 1
                 t0 = time.perf_counter()
-                status = await client.post("/plan", {"map_id": MAP_ID, "start": start,
-                                                     "instruction": text})
+                status = await client.post("/plan", body(start, text))
                 if status == 200:
                     latencies.append((time.perf_counter() - t0) * 1000)
                 else:
@@ -299,6 +303,9 @@ def _arguments() -> argparse.Namespace:
     ap.add_argument("--clients", default="httpx",
                     help="load generators to compare (comma-separated: httpx,raw); raw is a "
                     "bare asyncio HTTP/1.1 client that leaves more of the cores to the server")
+    ap.add_argument("--attention", default="on",
+                    help="attention rows in the answers to compare (comma-separated: on,off); "
+                    "off sends attention: false")
     ap.add_argument("--requests", type=int, default=400, help="most requests per level")
     ap.add_argument("--seconds", type=float, default=20.0, help="most seconds per level")
     ap.add_argument("--repeat", type=int, default=1,
@@ -310,6 +317,8 @@ def _arguments() -> argparse.Namespace:
     args = ap.parse_args()
     if "postgres" in args.stores.split(",") and not args.database_url:
         ap.error("--stores postgres needs --database-url postgresql://...")
+    if set(args.attention.split(",")) - {"on", "off"}:
+        ap.error(f"--attention {args.attention!r}: want on, off or on,off")
     unknown = set(args.clients.split(",")) - set(CLIENTS)
     if unknown:
         ap.error(f"--clients: {', '.join(sorted(unknown))}; want some of {', '.join(CLIENTS)}")
@@ -372,10 +381,14 @@ def main() -> None:
             ctx = service(setup, directory) if setup is not None else _given(label)
             with ctx as (live, pid):
                 upload(live, token, maps_dir)
-                for kind in args.clients.split(","):
+                for kind, attention in itertools.product(args.clients.split(","),
+                                                         args.attention.split(",")):
+                    extra = {} if attention == "on" else {"attention": False}
                     results = [asyncio.run(run_level(live, pairs, c, args.requests,
-                                                     args.seconds, pid, kind)) for c in levels]
-                    title = f"{label}, {kind} client"
+                                                     args.seconds, pid, kind, extra))
+                               for c in levels]
+                    title = f"{label}, {kind} client" + (
+                        "" if attention == "on" else ", attention off")
                     report(f"HTTP /plan, {title}" + (f" (round {round_ + 1})"
                                                       if args.repeat > 1 else ""),
                            results, base)
