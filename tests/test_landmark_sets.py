@@ -12,12 +12,13 @@ import pytest
 from app.data.dataset import parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
-from app.translator.landmark_goals import asked, landmark_words, marked_goals
+from app.translator.landmark_goals import asked, landmark_words
+from app.translator.landmark_marks import map_marks
 from app.translator.plans import PlanJob
 
 ROOT = Path(__file__).resolve().parent.parent
 SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
-        for name in ("landmarks", "landmarks-second")}
+        for name in ("landmarks", "landmarks-second", "landmarks-third")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -40,7 +41,7 @@ def _graph(map_id: str) -> BehavioralGraph:
 
 def test_set_sizes_spread_and_no_repeats() -> None:
     sizes = {name: sum(n == name for n, _ in ITEMS) for name in SETS}
-    assert sizes == {"landmarks": 24, "landmarks-second": 12}
+    assert sizes == {"landmarks": 24, "landmarks-second": 12, "landmarks-third": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)
@@ -67,7 +68,7 @@ def test_the_last_sentence_finds_the_goal_by_a_landmark_the_map_marks(
         name: str, item: dict[str, str]) -> None:
     navmap = _graph(f"{item['map']}-fine").map
     assert asked(PlanJob(navmap, item["start"], item["instruction"]))  # no room named
-    assert landmark_words(item["instruction"]) & set(marked_goals(navmap))
+    assert map_marks(navmap).votes(landmark_words(item["instruction"]))
 
 
 def test_some_goals_are_not_by_the_landmark_the_sentence_mentions() -> None:
@@ -75,8 +76,8 @@ def test_some_goals_are_not_by_the_landmark_the_sentence_mentions() -> None:
     away = []
     for _, item in ITEMS:
         navmap = _graph(f"{item['map']}-fine").map
-        marked = marked_goals(navmap)
+        marked = map_marks(navmap).votes(landmark_words(item["instruction"]))
         goal = parse_answer(item["fine_plan"])[1][-1].target
-        if not any(goal in marked.get(w, {}) for w in landmark_words(item["instruction"])):
+        if goal not in marked:
             away.append(item["start"])
-    assert len(away) >= 6
+    assert len(away) >= 10

@@ -15,9 +15,9 @@ is served, the second term smoothed over the places the words were seen to end a
 one more for every other place). A map's own driven routes that carry the instruction
 given for them (``Route.instruction``) are counted the same way (:func:`route_goals`), so
 a building a user has described routes in gains too. A map that carries landmarks on its
-edges counts as well the places by each landmark it marks (:func:`marked_goals`), so a
-new building gains from its map alone; a map none of the three knows is planned as
-before.
+edges counts as well the places by each landmark it marks, where the plan agrees with
+what the last sentence says of the door (:mod:`app.translator.landmark_marks`), so a new
+building gains from its map alone; a map none of the three knows is planned as before.
 
 >>> sorted(landmark_words("Exit office 2. Enter the door after the two Vases on your left"))
 ['vase']
@@ -33,19 +33,20 @@ import re
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.maps.fingerprints import per_object
-from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, NavMap
+from app.maps.schema import LANDMARK_TYPES, NavMap
 from app.translator.goals import Named, last_sentence
+from app.translator.landmark_marks import Marks, Reading, landmark_key, map_marks, reading
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
 __all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "Votes", "asked",
-           "known_votes", "landmark_words", "marked_goals", "prefer_landmark_goals",
-           "route_goals"]
+           "known_votes", "landmark_words", "prefer_landmark_goals", "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
@@ -54,15 +55,10 @@ WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
 
-def _word(text: str) -> str:
-    """A landmark word or type as the tables key it: lower case, singular, no dots."""
-    return text.lower().replace(".", "").removesuffix("s")
-
-
 def landmark_words(text: str) -> frozenset[str]:
-    """The landmark types the last sentence of ``text`` mentions, as :func:`_word` keys
-    them."""
-    return frozenset(_word(m.group(0)) for m in LANDMARK.finditer(last_sentence(text)))
+    """The landmark types the last sentence of ``text`` mentions, as
+    :func:`~app.translator.landmark_marks.landmark_key` keys them."""
+    return frozenset(landmark_key(m.group(0)) for m in LANDMARK.finditer(last_sentence(text)))
 
 
 @dataclass(frozen=True)
@@ -161,59 +157,36 @@ def route_goals(navmap: NavMap) -> dict[str, Counter[str]]:
                   for tokens, words in described if tokens and tokens[-1] in index)
 
 
-@per_object
-def marked_goals(navmap: NavMap) -> dict[str, Counter[str]]:
-    """Landmark word -> the places by each landmark the map marks on its edges: the rooms
-    an edge that passes one enters or leaves and, on a fine-grained map, the rooms whose
-    doors open at either end of a corridor edge that passes one."""
-    rooms = {n.id: n.place_id for n in navmap.nodes if n.type in ROOM_TYPES}
-    doors: defaultdict[str, set[str]] = defaultdict(set)  # position -> rooms opening there
-    for e in navmap.edges:
-        for here, there in ((e.source, e.target), (e.target, e.source)):
-            if there in rooms and here not in rooms:
-                doors[here].add(rooms[there])
-    out: defaultdict[str, Counter[str]] = defaultdict(Counter)
-    for e in navmap.edges:
-        by = {rooms[n] for n in (e.source, e.target) if n in rooms}
-        if not by and navmap.declares_places:
-            by = doors[e.source] | doors[e.target]
-        for landmark in e.landmarks if by else ():
-            out[_word(landmark.type)].update(by)
-    return dict(out)
-
-
-SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
-ENTERS = {"iol": "left", "ior": "right"}  # the side a plan that ends so enters its goal on
-
-
-def named_side(text: str) -> str | None:
-    """The one side ("left" or "right") the last sentence of ``text`` names, if one."""
-    sides = {m.group(0).lower() for m in SIDE.finditer(last_sentence(text))}
-    return sides.pop() if len(sides) == 1 else None
-
-
 @dataclass(frozen=True)
 class Votes:
-    """The goal places a job's landmark words lead to on its map: ``remembered`` where
+    """The goal places a job's landmark ``words`` lead to on its map: ``remembered`` where
     instructions that mention them ended (the table's and the map's described routes'),
-    ``marked`` by the landmarks the map marks (:func:`marked_goals`), and the side the
-    last sentence names."""
+    and by the landmarks the map ``marks`` (:mod:`app.translator.landmark_marks`), which
+    weigh only the plans that agree with what the last sentence ``said``."""
 
     remembered: Counter[str]
-    marked: Counter[str]
-    side: str | None = None
+    marks: Marks
+    words: frozenset[str]
+    said: Reading
 
-    @property
+    @cached_property
+    def marked(self) -> Counter[str]:
+        return self.marks.votes(self.words)
+
+    @cached_property
     def total(self) -> Counter[str]:
         return self.remembered + self.marked
 
+    def weighs(self, plan: PlanResult, place: str) -> int:
+        """The votes for ``place`` that weigh ``plan``, which ends there."""
+        return self.total.get(place, 0) - self.unmarked(plan, place)
+
     def unmarked(self, plan: PlanResult, place: str) -> int:
         """The votes for ``place`` that do not weigh ``plan``, which ends there: the map's
-        marks by a door the plan enters on the other side than the one the sentence
-        names."""
-        entered = ENTERS.get(plan.behaviors[-1]) if plan.behaviors else None
-        return 0 if self.side is None or entered in (None, self.side) else \
-            self.marked.get(place, 0)
+        marks by it that the plan does not agree with (:meth:`Marks.weighing`)."""
+        if place not in self.marked:
+            return 0
+        return self.marked[place] - self.marks.weighing(self.words, self.said, plan, place)
 
     def why(self, place: str, said: str) -> str:
         """Why a plan was held to end in ``place``, for its warning."""
@@ -233,11 +206,10 @@ def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> V
     training instructions and in the map's described routes, summed, and by the
     landmarks the map marks."""
     words = landmark_words(job.instruction)
-    own, marked = route_goals(job.map), marked_goals(job.map)
+    own = route_goals(job.map)
     return Votes(goals.votes(map_key(graph), words)
                  + sum((own[w] for w in words if w in own), Counter()),
-                 sum((marked[w] for w in words if w in marked), Counter()),
-                 named_side(job.instruction))
+                 map_marks(job.map), words, reading(job.instruction))
 
 
 def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult],
@@ -245,7 +217,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
                           goals: LandmarkGoals, graph: Callable[[NavMap], BehavioralGraph]
                           ) -> list[PlanResult]:
     """``results`` with each plan the table (or its map's described routes,
-    :func:`route_goals`, or the landmarks it marks, :func:`marked_goals`) is asked about
+    :func:`route_goals`, or the landmarks it marks) is asked about
     (:func:`asked`) and knows the map and words of replaced by the plan of a :data:`BEAM`
     search that scores highest with the prior, unless it already ends in the words'
     likeliest place; a plan held to the rooms the words name on the way stays held."""
@@ -254,8 +226,8 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         if asked(job):
             g = graph(job.map)
             v = known_votes(goals, job, g)
-            total = v.total
-            if total and total.most_common(1)[0][0] != g.place(results[i].goal):  # else it
+            place = g.place(results[i].goal)
+            if v.total and v.weighs(results[i], place) < max(v.total.values()):  # else it
                 votes[i] = (v, g)  # can only favour the plan it has
     if not votes:
         return results

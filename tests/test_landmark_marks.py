@@ -1,5 +1,5 @@
-"""Landmark goals from the landmarks a map marks on its edges: the places by each one, and
-the served plans that prefer them."""
+"""The landmarks a map marks on its edges (app/translator/landmark_marks.py): the rooms by
+each one, what the last sentence says of the door, and the served plans that prefer them."""
 
 from __future__ import annotations
 
@@ -13,10 +13,9 @@ from app.translator.landmark_goals import (
     LandmarkGoals,
     Votes,
     known_votes,
-    marked_goals,
-    named_side,
     prefer_landmark_goals,
 )
+from app.translator.landmark_marks import Reading, landmark_key, map_marks, reading
 from app.translator.plans import PlanJob, PlanResult
 
 MAPS = Path(__file__).resolve().parent.parent / "maps"
@@ -24,22 +23,28 @@ FINE = load_map(MAPS / "office-floor-fine.json")
 PRINTER = "Leave office 4 turning right. Take the door on your left just before the printer."
 
 
-def test_marked_goals_are_the_rooms_by_each_landmark() -> None:
-    marked = marked_goals(FINE)
-    # a printer on the corridor between the doors of offices 3 and 6 (both ways), and on
-    # the edge out of office 6
-    assert marked["printer"] == Counter({"O-6": 3, "O-3": 2})
-    assert marked["table"] == Counter({"K-0": 1})  # on the edge into the kitchen
-    assert "photo" not in marked  # at a corner with no door
-    place_level = marked_goals(load_map(MAPS / "office-floor.json"))
-    assert place_level["printer"] == Counter({"O-6": 1})  # a corridor node is every door
-    assert "bookshelf" not in place_level
+def test_the_marks_are_the_rooms_by_each_landmark() -> None:
+    marks = map_marks(FINE)
+    # a printer on the edge out of office 6, and on the corridor between the doors of
+    # offices 3 and 6 (both ways)
+    assert marks.at["printer"] == Counter({"O-6": 1})
+    assert marks.along["printer"] == Counter({"O-6": 2, "O-3": 2})
+    assert marks.passed["printer"] == {("C-0@5:E", "C-0@6:E"), ("C-0@6:W", "C-0@5:W")}
+    assert marks.votes({"printer"}) == Counter({"O-6": 3, "O-3": 2})
+    assert marks.at["table"] == Counter({"K-0": 1})  # on the edge into the kitchen
+    assert "photo" not in marks.at and "photo" not in marks.along  # a corner, no door
+    place_level = map_marks(load_map(MAPS / "office-floor.json"))
+    assert place_level.votes({"printer"}) == Counter({"O-6": 1})  # a corridor is every door
+    assert place_level.along == {} and place_level.passed == {}
+    assert landmark_key("T.V.s") == "tv" and landmark_key("Shoes") == "shoe"
 
 
-def test_the_side_is_the_one_the_last_sentence_names() -> None:
-    assert named_side("Go right. Enter the door on your LEFT by the vase.") == "left"
-    assert named_side("Enter the door on your left, then turn right.") is None
-    assert named_side("Turn left. Enter the door by the vase.") is None
+def test_the_reading_is_the_side_and_order_the_last_sentence_names() -> None:
+    assert reading("Go right. Enter the door on your LEFT just past the vase.") == \
+        Reading("left", "after")
+    assert reading("Enter the door on your left, then turn right.") == Reading(None, None)
+    assert reading("Turn left. Enter the door before the vase.") == Reading(None, "before")
+    assert reading("After the sofa and before the vase").order is None
 
 
 def _plan(behaviors: list[str], path: list[str], score: float,
@@ -48,20 +53,37 @@ def _plan(behaviors: list[str], path: list[str], score: float,
                       attention=[], alternatives=list(alternatives))
 
 
-def test_a_mark_by_a_door_entered_on_the_other_side_does_not_weigh() -> None:
-    votes = Votes(Counter({"O-6": 1}), Counter({"O-6": 3, "O-3": 2}), "left")
-    right = _plan(["oor", "ior"], ["O-4", "C-0@7:E", "O-6"], -1.0)
-    left = _plan(["oor", "iol"], ["O-4", "C-0@7:W", "O-6"], -1.0)
-    assert votes.unmarked(right, "O-6") == 3 and votes.unmarked(left, "O-6") == 0
-    assert Votes(Counter(), Counter({"O-6": 3}), None).unmarked(right, "O-6") == 0
+BEFORE = _plan(["oor", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "O-6"], -1.0)
+PASSING = _plan(["oor", "cf", "cf", "ior"], ["O-4", "C-0@7:W", "C-0@6:W", "C-0@5:W", "O-3"],
+                -1.0)
+RIGHT_SIDE = _plan(["ool", "cf", "ior"], ["O-4", "C-0@7:E", "C-0@6:E", "O-6"], -1.0)
+
+
+def test_a_mark_weighs_the_plans_that_agree_with_the_sentence() -> None:
+    marks, words = map_marks(FINE), frozenset({"printer"})
+    assert marks.weighing(words, Reading(None, None), BEFORE, "O-6") == 3
+    assert marks.weighing(words, Reading("left", None), RIGHT_SIDE, "O-6") == 0  # other side
+    assert marks.weighing(words, Reading("right", None), RIGHT_SIDE, "O-6") == 3
+    # the door before the printer: the plan stops short of the printer's corridor edge
+    assert marks.weighing(words, Reading(None, "before"), BEFORE, "O-6") == 3
+    assert marks.weighing(words, Reading(None, "after"), BEFORE, "O-6") == 1  # the exit's
+    assert marks.weighing(words, Reading(None, "after"), PASSING, "O-3") == 2
+    assert marks.weighing(words, Reading(None, "before"), PASSING, "O-3") == 0
+
+
+def test_votes_leave_out_the_marks_a_plan_does_not_agree_with() -> None:
+    votes = Votes(Counter({"O-6": 1}), map_marks(FINE), frozenset({"printer"}),
+                  Reading("left", "before"))
     assert votes.total == Counter({"O-6": 4, "O-3": 2})
+    assert votes.unmarked(BEFORE, "O-6") == 0 and votes.unmarked(RIGHT_SIDE, "O-6") == 3
+    assert votes.unmarked(PASSING, "O-3") == 2 and votes.unmarked(PASSING, "O-5") == 0
 
 
 def test_known_votes_add_the_maps_marks_to_what_is_remembered() -> None:
     job = PlanJob(FINE, "O-4", PRINTER)
     votes = known_votes(LandmarkGoals({}), job, BehavioralGraph(FINE))
     assert votes.remembered == Counter() and votes.marked == Counter({"O-6": 3, "O-3": 2})
-    assert votes.side == "left"
+    assert votes.said == Reading("left", "before")
 
 
 def test_a_map_with_landmarks_holds_the_plan_by_the_one_named() -> None:
