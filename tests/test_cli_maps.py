@@ -38,20 +38,22 @@ def good(tmp_path: Path) -> Path:
 def test_validate_ok_prints_granularity_and_counts(good: Path) -> None:
     result = run("validate", str(good), *map(str, BUNDLED))
     assert result.exit_code == 0, result.output
-    assert f"{good}: OK (place-level, 7 nodes, 15 edges)" in result.stdout
+    assert f"{good}: OK (place-level, 7 nodes, 15 edges, 2 landmarks)" in result.stdout
     fine = [p for p in BUNDLED if p.stem.endswith("-fine")]
     assert result.stdout.count(": OK (place-level") == 1 + len(BUNDLED) - len(fine)
     assert result.stdout.count(": OK (fine-grained") == len(fine) >= 2
+    assert "office-floor-fine.json: OK (fine-grained, 42 nodes, 86 edges, 19 landmarks)" in \
+        result.stdout
 
 
 def test_validate_counts_driven_routes_and_names_one_that_cannot_run(tmp_path: Path) -> None:
     doc = place_level_doc()
     doc["routes"] = [{"plan": "O-1 oor C-1 cf C-1 iol O-3"}]
     ok = run("validate", str(write(tmp_path, "routes.json", doc)))
-    assert "OK (place-level, 7 nodes, 15 edges, 1 driven routes)" in ok.stdout
+    assert "OK (place-level, 7 nodes, 15 edges, 1 driven routes, 2 landmarks)" in ok.stdout
     doc["routes"][0]["instruction"] = "go out right and on. the door after the vase"
     said = run("validate", str(write(tmp_path, "said.json", doc)))
-    assert "1 driven routes (1 with their instructions))" in said.stdout
+    assert "1 driven routes (1 with their instructions), 2 landmarks)" in said.stdout
     doc["routes"].append({"plan": "O-1 oor C-1 cf C-9"})
     bad = run("validate", str(write(tmp_path, "bad.json", doc)))
     assert bad.exit_code == 1
@@ -98,7 +100,7 @@ def test_show_prints_triplets(good: Path) -> None:
     result = run("show", str(good))
     assert result.exit_code == 0
     lines = result.stdout.splitlines()
-    assert lines[0] == "two-halls: place-level, 7 nodes, 15 edges"
+    assert lines[0] == "two-halls: place-level, 7 nodes, 15 edges, 2 landmarks"
     body = [line.strip() for line in lines[1:]]
     assert body == sorted(body) and "C-1 cf[vase-l] C-1" in body and len(body) == 15
 

@@ -238,6 +238,11 @@ def test_summarize_counts() -> None:
     s = summarize(load_map(place_level_doc()))
     assert s["nodes"] == 7 and s["edges"] == 15
     assert s["node_types"]["corridor"] == 2 and s["behaviors"]["iol"] == 3
+    doc = place_level_doc()
+    assert s["landmarks"] == sum(len(e.get("landmarks", [])) for e in doc["edges"]) == 2
+    doc["edges"][0]["landmarks"] = [*doc["edges"][0].get("landmarks", []),
+                                    {"type": "lamp", "side": "right", "count": 2}]
+    assert summarize(load_map(doc))["landmarks"] == 3
 
 
 # --- driven routes ----------------------------------------------------------------

@@ -64,9 +64,11 @@ def _load(path: Path) -> tuple[NavMap, ValidationReport]:
 
 
 def _counts(m: NavMap) -> str:
-    described = summarize(m)["described_routes"]
+    counts = summarize(m)
+    described, marks = counts["described_routes"], counts["landmarks"]
     routes = f", {len(m.routes)} driven routes" if m.routes else ""
     routes += f" ({described} with their instructions)" if described else ""
+    routes += f", {marks} landmarks" if marks else ""
     return f"{len(m.nodes)} nodes, {len(m.edges)} edges{routes}"
 
 

@@ -256,4 +256,5 @@ def summarize(m: NavMap) -> dict[str, Any]:
         "behaviors": dict(Counter(e.behavior for e in m.edges)),
         "routes": len(m.routes or ()),
         "described_routes": sum(r.instruction is not None for r in m.routes or ()),
+        "landmarks": sum(len(e.landmarks) for e in m.edges),
     }

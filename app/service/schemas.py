@@ -189,6 +189,8 @@ class MapSummary(_Out):
     routes: int = Field(0, description="driven routes whose cf counts the translator reads")
     described_routes: int = Field(0, description="of them, routes that carry the instruction "
                                   "given for them, whose landmark words the translator reads")
+    landmarks: int = Field(0, description="landmarks marked on edges: the translator prefers "
+                           "the rooms by one an instruction finds its door by")
     granularity: str
     read_only: bool = Field(description="bundled with the service")
     etag: str

@@ -23,6 +23,7 @@ def test_list_shows_bundled_maps_read_only(client: TestClient) -> None:
     assert summary["nodes"] == 5 and summary["edges"] == 8
     assert summary["node_types"] == {"office": 2, "corridor": 2, "kitchen": 1}
     assert summary["granularity"] == "place-level"  # C-1 cf C-1 is a self-loop
+    assert summary["landmarks"] == 1 and summary["described_routes"] == 0
 
 
 def test_get_returns_the_document_with_an_etag(client: TestClient) -> None:

@@ -42,6 +42,7 @@ def summary(rec: MapRecord) -> MapSummary:
     return MapSummary(id=rec.id, nodes=counts["nodes"], edges=counts["edges"],
                       node_types=counts["node_types"], behaviors=counts["behaviors"],
                       routes=counts["routes"], described_routes=counts["described_routes"],
+                      landmarks=counts["landmarks"],
                       granularity=rec.granularity, read_only=rec.read_only, etag=rec.etag,
                       updated_at=rec.updated_at, warnings=rec.warnings)
 
