@@ -308,6 +308,24 @@ def test_places_no_route_touches_are_left_out_and_counted() -> None:
     assert refined.summary().endswith("; 1 places no route touches left out")
 
 
+def test_landmarks_a_fine_map_cannot_place_are_counted_and_the_rest_kept() -> None:
+    doc = place_map(["O-1 oor C-1 iol R-1"]).model_dump(exclude_none=True)
+    marks = {("C-1", "cf"): [{"type": "vase", "side": "left"}, {"type": "lamp", "side": "right"}],
+             ("O-1", "oor"): [{"type": "printer", "side": "right"}]}
+    doc["edges"] = [*doc["edges"], {"source": "C-1", "behavior": "cf", "target": "C-1"}]
+    for e in doc["edges"]:
+        e["landmarks"] = marks.get((e["source"], e["behavior"]), [])
+    refined = refine_map(NavMap.model_validate(doc))
+    assert refined.loop_marks == 2
+    assert refined.notes() == ["2 landmarks on corridor loops (cf) left out: a loop says "
+                               "no position along its corridor; mark them on the edge into "
+                               "or out of the room they stand by"]
+    assert refined.summary().endswith(refined.notes()[0])
+    kept = [(e.source, lm.type) for e in refined.map.edges for lm in e.landmarks]
+    assert kept == [("O-1", "printer")]
+    assert refine_map(place_map(["O-1 oor C-1 iol R-1"])).notes() == []
+
+
 # -- the command ------------------------------------------------------------------------
 
 runner = CliRunner()

@@ -43,15 +43,24 @@ class Refined:
     groups: int
     rooms: int
     left_out: tuple[str, ...]  # places of the input that no route touches
+    loop_marks: int = 0  # landmarks on the input's cf loops, which no position can hold
+
+    def notes(self) -> list[str]:
+        """What the fine map could not keep of the input's landmarks, for its warnings."""
+        n = self.loop_marks
+        return [f"{n} landmark{'s' if n > 1 else ''} on corridor loops (cf) left out: a loop "
+                "says no position along its corridor; mark them on the edge into or out of "
+                "the room they stand by"] if n else []
 
     def summary(self) -> str:
         split = self.groups - self.corridors
         parts = f" ({split} split by unlinked doors)" if split else ""
         left = f"; {len(self.left_out)} places no route touches left out" \
             if self.left_out else ""
+        notes = "".join(f"; {n}" for n in self.notes())
         return (f"{len(self.map.nodes)} nodes, {len(self.map.edges)} edges from {self.routes} "
                 f"routes: {self.corridors} corridors as {self.groups} groups{parts}, "
-                f"{self.rooms} rooms{left}")
+                f"{self.rooms} rooms{left}{notes}")
 
 
 def _check(navmap: NavMap) -> None:
@@ -132,5 +141,7 @@ def refine_map(navmap: NavMap) -> Refined:
     used = {n.place_id for n in nodes}
     left_out = tuple(sorted(n.id for n in navmap.nodes if n.id not in used))
     corridors = {gr.corridor for gr in by_att.values()}
+    loop_marks = sum(len(e.landmarks) for e in navmap.edges
+                     if e.behavior == "cf" and e.source == e.target)
     return Refined(report.map, len(navmap.routes or ()), len(corridors),
-                   len(set(by_att.values())), len(rooms), left_out)
+                   len(set(by_att.values())), len(rooms), left_out, loop_marks)

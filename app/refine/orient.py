@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
+from dataclasses import replace
 
 from app.maps.schema import NavMap, Route
 from app.refine.build import Refined, refine_map
@@ -95,5 +96,4 @@ def refine_layout(navmap: NavMap) -> Refined:
     routes = own + [Route(plan=p) for p in plans]
     refined = refine_map(navmap.model_copy(update={"routes": routes}))
     best = max(range(4), key=lambda k: _agreement(refined.map, navmap, k))
-    return Refined(turned(refined.map, best), refined.routes, refined.corridors,
-                   refined.groups, refined.rooms, refined.left_out)
+    return replace(refined, map=turned(refined.map, best))

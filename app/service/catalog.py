@@ -264,15 +264,15 @@ class MapCatalog:
         return self._parsed(self.store.update(map_id, change))
 
     def refine(self, map_id: str, new_id: str | None = None, *, from_layout: bool = False
-               ) -> MapRecord:
+               ) -> tuple[MapRecord, Sequence[str]]:
         """Store the fine-grained map that ``map_id``'s driven routes (and, ``from_layout``,
-        its x/y layout) describe, as ``new_id`` (``<map_id>-fine`` without it); raise
-        MapInvalid (no routes, routes that contradict, a layout without routes in it) or
-        MapExists, changing nothing."""
+        its x/y layout) describe, as ``new_id`` (``<map_id>-fine`` without it), and say
+        what it could not keep; raise MapInvalid (no routes, routes that contradict, a
+        layout without routes in it) or MapExists, changing nothing."""
         source = self.get(map_id).map
-        fine = (refine_layout(source) if from_layout else refine_map(source)).map
-        return self.create({**fine.model_dump(exclude_none=True),
-                            "id": new_id or f"{map_id}-fine"})
+        refined = refine_layout(source) if from_layout else refine_map(source)
+        return self.create({**refined.map.model_dump(exclude_none=True),
+                            "id": new_id or f"{map_id}-fine"}), refined.notes()
 
     def delete(self, map_id: str) -> None:
         if map_id in self.bundled:

@@ -49,7 +49,7 @@ def test_refine_stores_the_fine_map_under_id_fine(client: TestClient) -> None:
     assert r.headers["location"] == "/maps/floor-r-fine"
     body = r.json()
     assert body["id"] == "floor-r-fine" and body["granularity"] == "fine-grained"
-    assert body["routes"] == 0 and body["read_only"] is False
+    assert body["routes"] == 0 and body["read_only"] is False and body["warnings"] == []
     stored = client.get("/maps/floor-r-fine").json()
     want = refine_map(NavMap.model_validate(doc)).map.model_dump(exclude_none=True)
     assert stored == {**want, "id": "floor-r-fine"}
@@ -186,3 +186,16 @@ def test_the_page_offers_refine_from_the_layout_on_a_map_drawn_to_scale(
         page.wait_for_function("document.getElementById('message').textContent"
                                ".startsWith('Made office-floor-fine from the layout')")
         page.wait_for_selector('#drawing svg[data-granularity=fine-grained]')
+
+
+def test_refine_says_which_landmarks_the_fine_map_cannot_place(client: TestClient) -> None:
+    doc = floor_with_routes("floor-m", ROUTES)
+    loop = next(e for e in doc["edges"] if e["behavior"] == "cf" and e["source"] == e["target"])
+    loop["landmarks"] = [{"type": "vase", "side": "left"}]
+    assert client.post("/maps", json=doc).status_code == 201
+    r = client.post("/maps/floor-m/refine")
+    assert r.status_code == 201, r.text
+    assert r.json()["warnings"] == [
+        "1 landmark on corridor loops (cf) left out: a loop says no position along its "
+        "corridor; mark them on the edge into or out of the room they stand by"]
+    assert client.get("/maps/floor-m-fine").json()["id"] == "floor-m-fine"

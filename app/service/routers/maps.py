@@ -190,9 +190,11 @@ async def refine(map_id: MapIdPath, response: Response, catalog: CatalogDep,
                      description="also read the corridors off the map's x/y layout (every "
                      "node needs x and y; driven routes are then optional)")] = False
                  ) -> MapSummary:
-    rec = await asyncio.to_thread(catalog.refine, map_id, new_id, from_layout=from_layout)
+    rec, notes = await asyncio.to_thread(catalog.refine, map_id, new_id,
+                                         from_layout=from_layout)
     response.headers["Location"] = f"/maps/{rec.id}"
-    return summary(rec)
+    done = summary(rec)
+    return done.model_copy(update={"warnings": [*done.warnings, *notes]})
 
 
 @router.delete("/{map_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response,
