@@ -32,8 +32,8 @@ from app.translator.plans import PlanResult
 __all__ = ["ENTERS", "Marks", "Reading", "landmark_key", "map_marks", "reading"]
 
 SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
-ORDER = re.compile(r"\b(before|after|past|beyond)\b", re.IGNORECASE)
-AFTER = frozenset({"after", "past", "beyond"})
+ORDER = re.compile(r"\b(before|after|past|beyond|pass(?:es|ed|ing)?)\b", re.IGNORECASE)
+AFTER = frozenset({"after", "past", "beyond", "pass", "passes", "passed", "passing"})
 ENTERS = {"iol": "left", "ior": "right"}  # the side a plan that ends so enters its goal on
 
 
@@ -57,8 +57,9 @@ def _one(found: Iterable[str]) -> str | None:
 
 
 def reading(text: str) -> Reading:
-    """The one side (left or right) and the one order (before or after: past and beyond
-    are after) the last sentence of ``text`` names; None where it names none or both."""
+    """The one side (left or right) and the one order (before or after: past, beyond and
+    passing are after) the last sentence of ``text`` names; None where it names none or
+    both."""
     sentence = last_sentence(text)
     return Reading(_one(m.group(0).lower() for m in SIDE.finditer(sentence)),
                    _one("after" if m.group(0).lower() in AFTER else "before"
