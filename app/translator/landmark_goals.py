@@ -219,8 +219,9 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
     """``results`` with each plan the table (or its map's described routes,
     :func:`route_goals`, or the landmarks it marks) is asked about
     (:func:`asked`) and knows the map and words of replaced by the plan of a :data:`BEAM`
-    search that scores highest with the prior, unless it already ends in the words'
-    likeliest place; a plan held to the rooms the words name on the way stays held."""
+    search that scores highest with the prior, unless the votes that weigh it are already
+    as many as any place has; a plan held to the rooms the words name on the way stays
+    held."""
     votes: dict[int, tuple[Votes, BehavioralGraph]] = {}
     for i, job in enumerate(requests):
         if asked(job):
