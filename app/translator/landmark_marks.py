@@ -13,7 +13,7 @@ door lies after it, and does not when it lies before.
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
 Reading(side='left', order='after')
->>> reading("Stop before the vase; the door is on the left or the right")
+>>> reading("Stop at the door before the vase, on the left or the right")
 Reading(side=None, order='before')
 """
 
