@@ -33,6 +33,7 @@ def test_the_marks_are_the_rooms_by_each_landmark() -> None:
     assert marks.votes({"printer"}) == Counter({"O-6": 3, "O-3": 2})
     assert marks.at["table"] == Counter({"K-0": 1})  # on the edge into the kitchen
     assert "photo" not in marks.at and "photo" not in marks.along  # a corner, no door
+    assert marks.passed["photo"] == {("C-0@8:E", "C-1@0:N")}  # but a plan can pass it
     place_level = map_marks(load_map(MAPS / "office-floor.json"))
     assert place_level.votes({"printer"}) == Counter({"O-6": 1})  # a corridor is every door
     assert place_level.along == {} and place_level.passed == {}

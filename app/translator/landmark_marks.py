@@ -117,9 +117,10 @@ def map_marks(navmap: NavMap) -> Marks:
         by = {rooms[n] for n in (e.source, e.target) if n in rooms}
         corridor = not by and navmap.declares_places
         near = doors[e.source] | doors[e.target] if corridor else by
-        for landmark in e.landmarks if near else ():
+        for landmark in e.landmarks:
             word = landmark_key(landmark.type)
-            (along if corridor else at)[word].update(near)
-            if corridor:
+            if corridor:  # passed, whether or not a door opens by it
                 passed[word].add((e.source, e.target))
+            if near:
+                (along if corridor else at)[word].update(near)
     return Marks(dict(at), dict(along), {w: frozenset(s) for w, s in passed.items()})
