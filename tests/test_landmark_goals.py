@@ -24,7 +24,7 @@ from app.data.dataset import Example, format_answer
 from app.data.driven import split_for_routes
 from app.graph.behavioral import BehavioralGraph, Step
 from app.maps import NavMap
-from app.maps.schema import MAX_ROUTE_WORDS, Route
+from app.maps.schema import MAX_INSTRUCTION_CHARS, Route
 from app.translator.api import PlanJob, Translator
 from app.translator.errors import ModelStoreError
 from app.translator.landmark_goals import (
@@ -293,7 +293,7 @@ def test_a_folder_without_a_table_serves_from_the_maps_described_routes(
 
 def test_a_routes_instruction_is_bounded_and_named() -> None:
     doc = {**fixture_map().model_dump(exclude_none=True),
-           "routes": [{"plan": "O-1 oor C-1", "instruction": "x" * (MAX_ROUTE_WORDS + 1)}]}
+           "routes": [{"plan": "O-1 oor C-1", "instruction": "x" * (MAX_INSTRUCTION_CHARS + 1)}]}
     with pytest.raises(ValidationError, match=r"routes\.0\.instruction"):
         NavMap.model_validate(doc)
 

@@ -64,7 +64,7 @@ def test_the_fine_plan_runs_and_projects_onto_the_place_level_plan(
 
 
 @pytest.mark.parametrize(("name", "item"), ITEMS, ids=IDS)
-def test_the_last_sentence_finds_the_goal_by_a_landmark_the_map_marks(
+def test_the_last_sentence_names_no_room_but_a_landmark_the_map_marks(
         name: str, item: dict[str, str]) -> None:
     navmap = _graph(f"{item['map']}-fine").map
     assert asked(PlanJob(navmap, item["start"], item["instruction"]))  # no room named

@@ -75,6 +75,5 @@ def landmark_goals(
         written = repack_model(source, out or source, landmark_goals=goals, learned=learned)
     except errors() as err:
         fail(str(err))
-    words = sum(len(by) for by in goals.counts.values())
-    typer.echo(f"wrote {written}: landmark goals of {len(goals.counts)} maps, {words} "
+    typer.echo(f"wrote {written}: landmark goals of {len(goals.counts)} maps, {goals.pairs} "
                f"(map, word) pairs, from {len(examples)} examples of {split}")

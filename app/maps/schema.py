@@ -72,7 +72,7 @@ MAX_NODES = 5_000
 MAX_EDGES = 20_000
 MAX_ROUTES = 10_000
 MAX_ROUTE_CHARS = 4_000
-MAX_ROUTE_WORDS = 2_000  # characters of a route's instruction, as of a plan request's
+MAX_INSTRUCTION_CHARS = 2_000  # a route's instruction, as long as a plan request's
 ID_PATTERN = r"^[A-Za-z0-9_.:@#\-]{1,64}$"
 
 Identifier = Annotated[str, Field(pattern=ID_PATTERN, description="1-64 of A-Z a-z 0-9 _.:@#-")]
@@ -139,7 +139,7 @@ class Route(_Strict):
     """
 
     plan: Annotated[str, Field(min_length=1, max_length=MAX_ROUTE_CHARS)]
-    instruction: Annotated[str, Field(min_length=1, max_length=MAX_ROUTE_WORDS)] | None = None
+    instruction: Annotated[str, Field(min_length=1, max_length=MAX_INSTRUCTION_CHARS)] | None = None
 
     def tokens(self) -> list[str]:
         return self.plan.split()

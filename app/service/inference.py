@@ -92,7 +92,8 @@ def load_translator(directory: Path, engine: str = "onnx", fine_dir: Path | None
     scale, :mod:`app.translator.pair`); ``engine`` onnx compiles an edge pointer's stages
     (a behavior decoder runs eager torch either way); ``named_goals`` holds plans to the
     room an instruction names (:mod:`app.translator.goals`); ``landmark_goals`` uses a
-    folder's landmark goals (:mod:`app.translator.landmark_goals`)."""
+    folder's landmark goals, the maps' described routes and the landmarks they mark
+    (:mod:`app.translator.landmark_goals`)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
 

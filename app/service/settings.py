@@ -66,8 +66,8 @@ class Settings(BaseSettings):
     landmark_goals: bool = Field(
         default=True, description="a plan whose last sentence names no room but a landmark may "
         "end where that word's instructions ended on the same map (the model folder's "
-        "training instructions, the map's routes that carry theirs), when a beam of 4 holds "
-        "such a plan")
+        "training instructions, the map's routes that carry theirs) or by the landmarks the "
+        "map marks on its edges, when a beam of 4 holds such a plan")
     model_store: Path = Field(default=ROOT / "model_store", description="model folders")
     maps_dir: Path = Field(default=ROOT / "maps", description="bundled read-only maps, *.json")
     db_path: Path = Field(default=ROOT / "var" / "navplan.sqlite3",

@@ -139,8 +139,9 @@ class Translator:
                  landmark_goals: bool = True):
         self.model = model.eval()
         self.named_goals = named_goals  # hold plans to the room the words name (goals.py)
-        # prefer the goals the landmark words ended at in training, or in the map's own
-        # described routes (landmark_goals.py); a folder without a table reads the routes
+        # prefer the goals the landmark words ended at in training or in the map's own
+        # described routes, or the rooms by the landmarks the map marks (landmark_goals.py);
+        # a folder without a table reads the maps alone
         self.landmark_goals = (stored.landmark_goals or LandmarkGoals({})
                                ) if landmark_goals else None
         self.featurizer = featurizer
@@ -168,7 +169,7 @@ class Translator:
         Runtime (:mod:`app.translator.compiled`); ``named_goals`` ends a plan in the room
         the instruction's last sentence names where a small beam allows
         (:mod:`app.translator.goals`); ``landmark_goals`` uses the folder's landmark goals
-        where it has them, and the maps' described routes
+        where it has them, the maps' described routes and the landmarks they mark
         (:mod:`app.translator.landmark_goals`)."""
         model, featurizer, stored = load_model(directory)
         return cls(model, featurizer, stored, compiled=compiled, named_goals=named_goals,
@@ -188,7 +189,8 @@ class Translator:
         searched again (:func:`app.translator.goals.honour_named_goals`); with landmark
         goals, one whose last sentence names no room but a landmark is searched again and
         may end where that word's instructions ended, in training or in the map's described
-        routes (:func:`app.translator.landmark_goals.prefer_landmark_goals`)."""
+        routes, or by the landmarks the map marks
+        (:func:`app.translator.landmark_goals.prefer_landmark_goals`)."""
         check_requests(requests)
         results = self._searched(requests)
         if self.named_goals:

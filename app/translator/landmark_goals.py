@@ -41,7 +41,14 @@ from app.graph.behavioral import BehavioralGraph
 from app.maps.fingerprints import per_object
 from app.maps.schema import LANDMARK_TYPES, NavMap
 from app.translator.goals import Named, last_sentence
-from app.translator.landmark_marks import Marks, Reading, landmark_key, map_marks, reading
+from app.translator.landmark_marks import (
+    Marks,
+    Reading,
+    landmark_key,
+    map_marks,
+    reading,
+    summed,
+)
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
@@ -87,10 +94,14 @@ class LandmarkGoals:
                 counts[map_key(graph)] = {w: dict(c) for w, c in tally.items()}
         return cls(counts, **settings)
 
+    @property
+    def pairs(self) -> int:
+        """How many (map, word) pairs the table counts."""
+        return sum(len(by) for by in self.counts.values())
+
     def votes(self, key: int, words: Iterable[str]) -> Counter[str]:
         """The goal places the words were seen to end at on the map of ``key``, summed."""
-        by_word = self.counts.get(key, {})
-        return sum((Counter(by_word[w]) for w in words if w in by_word), Counter())
+        return summed(self.counts.get(key, {}), words)
 
     def log_prior(self, votes: Counter[str], place: str, unmarked: int = 0) -> float:
         """The smoothed log-probability of ``place`` under ``votes``, less ``unmarked`` of
@@ -206,9 +217,7 @@ def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> V
     training instructions and in the map's described routes, summed, and by the
     landmarks the map marks."""
     words = landmark_words(job.instruction)
-    own = route_goals(job.map)
-    return Votes(goals.votes(map_key(graph), words)
-                 + sum((own[w] for w in words if w in own), Counter()),
+    return Votes(goals.votes(map_key(graph), words) + summed(route_goals(job.map), words),
                  map_marks(job.map), words, reading(job.instruction))
 
 

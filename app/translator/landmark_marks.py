@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import re
 from collections import Counter, defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from app.maps.fingerprints import per_object
@@ -29,7 +29,7 @@ from app.maps.schema import ROOM_TYPES, NavMap
 from app.translator.goals import last_sentence
 from app.translator.plans import PlanResult
 
-__all__ = ["ENTERS", "Marks", "Reading", "landmark_key", "map_marks", "reading"]
+__all__ = ["ENTERS", "Marks", "Reading", "landmark_key", "map_marks", "reading", "summed"]
 
 SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
 ORDER = re.compile(r"\b(before|after|past|beyond|pass(?:es|ed|ing)?)\b", re.IGNORECASE)
@@ -41,6 +41,11 @@ def landmark_key(text: str) -> str:
     """A landmark word or type as the landmark goals key it: lower case, singular, no
     dots ("T.V.s" is "tv")."""
     return text.lower().replace(".", "").removesuffix("s")
+
+
+def summed(by_word: Mapping[str, Mapping[str, int]], words: Iterable[str]) -> Counter[str]:
+    """The place counts of ``words`` in ``by_word`` (word -> place -> count), added up."""
+    return sum((Counter(by_word[w]) for w in words if w in by_word), Counter())
 
 
 @dataclass(frozen=True)
@@ -78,8 +83,8 @@ class Marks:
 
     def votes(self, words: Iterable[str]) -> Counter[str]:
         """The places the marks of ``words`` are by, each once a mark."""
-        return sum((self.at.get(w, Counter()) + self.along.get(w, Counter()) for w in words),
-                   Counter())
+        words = list(words)
+        return summed(self.at, words) + summed(self.along, words)
 
     def weighing(self, words: frozenset[str], said: Reading, plan: PlanResult,
                  place: str) -> int:

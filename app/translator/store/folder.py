@@ -82,8 +82,7 @@ def card_with_notes(card: str, weights_dtype: str, goals: LandmarkGoals | None =
         lines.pop()
     notes = [WEIGHTS_NOTE + _NOTES[weights_dtype]]
     if goals is not None:
-        pairs = sum(len(by) for by in goals.counts.values())
-        notes.append(f"{GOALS_NOTE}{len(goals.counts)} maps, {pairs} (map, word) pairs in "
+        notes.append(f"{GOALS_NOTE}{len(goals.counts)} maps, {goals.pairs} (map, word) pairs in "
                      f"{LANDMARKS_FILE}, weight {goals.weight:g}, smoothing "
                      f"{goals.smoothing:g} (app/translator/landmark_goals.py).")
     return "\n".join([*lines, "", *notes, ""])
