@@ -13,13 +13,13 @@ from app.data.dataset import parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
 from app.translator.landmark_goals import asked, landmark_words
-from app.translator.landmark_marks import map_marks
+from app.translator.landmark_marks import map_marks, reading
 from app.translator.plans import PlanJob
 
 ROOT = Path(__file__).resolve().parent.parent
 SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
         for name in ("landmarks", "landmarks-second", "landmarks-third",
-                     "landmarks-counted")}
+                     "landmarks-counted", "landmarks-counted-second")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -43,7 +43,7 @@ def _graph(map_id: str) -> BehavioralGraph:
 def test_set_sizes_spread_and_no_repeats() -> None:
     sizes = {name: sum(n == name for n, _ in ITEMS) for name in SETS}
     assert sizes == {"landmarks": 24, "landmarks-second": 12, "landmarks-third": 12,
-                     "landmarks-counted": 12}
+                     "landmarks-counted": 12, "landmarks-counted-second": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)
@@ -70,7 +70,8 @@ def test_the_last_sentence_names_no_room_but_a_landmark_the_map_marks(
         name: str, item: dict[str, str]) -> None:
     navmap = _graph(f"{item['map']}-fine").map
     assert asked(PlanJob(navmap, item["start"], item["instruction"]))  # no room named
-    assert map_marks(navmap).votes(landmark_words(item["instruction"]))
+    text = item["instruction"]
+    assert map_marks(navmap).votes(landmark_words(text), reading(text))
 
 
 def test_some_goals_are_not_by_the_landmark_the_sentence_mentions() -> None:

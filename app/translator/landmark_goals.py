@@ -29,7 +29,6 @@ building gains from its map alone; a map none of the three knows is planned as b
 from __future__ import annotations
 
 import math
-import re
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -39,9 +38,11 @@ from typing import Any
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
 from app.maps.fingerprints import per_object
-from app.maps.schema import LANDMARK_TYPES, NavMap
+from app.maps.schema import NavMap
 from app.translator.goals import Named, last_sentence
+from app.translator.landmark_counts import ORDINAL_NAMES
 from app.translator.landmark_marks import (
+    LANDMARK,
     Marks,
     Reading,
     landmark_key,
@@ -56,7 +57,6 @@ __all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "
            "known_votes", "landmark_words", "prefer_landmark_goals", "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
-LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
@@ -182,11 +182,29 @@ class Votes:
 
     @cached_property
     def marked(self) -> Counter[str]:
-        return self.marks.votes(self.words)
+        return self.marks.votes(self.words, self.said)
 
     @cached_property
     def total(self) -> Counter[str]:
         return self.remembered + self.marked
+
+    @cached_property
+    def counts(self) -> bool:
+        """Whether the last sentence counts a door after a landmark the map marks, and
+        the map has such a door (:meth:`Marks.counted`)."""
+        return bool(self.marks.counted(self.words, self.said))
+
+    def ends_counted(self, plan: PlanResult) -> bool:
+        """Whether ``plan`` ends in a door counted as the last sentence says."""
+        return self.counts and self.marks.ends_counted(self.words, self.said, plan)
+
+    def settled(self, plan: PlanResult, place: str) -> bool:
+        """Whether ``plan``, which ends in ``place``, is left as it is: it ends in a door
+        counted as the last sentence says, or, where the sentence counts none, the votes
+        that weigh it are as many as any place has (else a search can only favour it)."""
+        if self.counts:
+            return self.ends_counted(plan)
+        return not self.total or self.weighs(plan, place) >= max(self.total.values())
 
     def weighs(self, plan: PlanResult, place: str) -> int:
         """The votes for ``place`` that weigh ``plan``, which ends there."""
@@ -206,7 +224,13 @@ class Votes:
             parts.append(f"of the instructions known on this map whose last sentence "
                          f"mentions a {said}, {self.remembered.get(place, 0)} of "
                          f"{sum(self.remembered.values())} ended there")
-        if self.marked:
+        if self.marked and self.counts:
+            door = f"door on the {self.said.side} after a {said} the map marks"
+            parts.append(f"it is the {ORDINAL_NAMES[self.said.count or 1]} {door}"
+                         if place in self.marked else
+                         f"the {ORDINAL_NAMES[self.said.count or 1]} {door} is "
+                         f"{' or '.join(sorted(self.marked))}")
+        elif self.marked:
             parts.append(f"the map marks a {said} by it" if place in self.marked else
                          f"the map marks a {said} by {', '.join(sorted(self.marked))}")
         return "; ".join(parts)
@@ -228,17 +252,18 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
     """``results`` with each plan the table (or its map's described routes,
     :func:`route_goals`, or the landmarks it marks) is asked about
     (:func:`asked`) and knows the map and words of replaced by the plan of a :data:`BEAM`
-    search that scores highest with the prior, unless the votes that weigh it are already
-    as many as any place has; a plan held to the rooms the words name on the way stays
-    held."""
+    search that scores highest with the prior, unless it is settled already
+    (:meth:`Votes.settled`); where the last sentence counts a door after a landmark, a
+    plan that ends in the door so counted comes first; a plan held to the rooms the words
+    name on the way stays held."""
     votes: dict[int, tuple[Votes, BehavioralGraph]] = {}
     for i, job in enumerate(requests):
         if asked(job):
             g = graph(job.map)
             v = known_votes(goals, job, g)
             place = g.place(results[i].goal)
-            if v.total and v.weighs(results[i], place) < max(v.total.values()):  # else it
-                votes[i] = (v, g)  # can only favour the plan it has
+            if not v.settled(results[i], place):
+                votes[i] = (v, g)
     if not votes:
         return results
     narrow = [i for i in votes if requests[i].beam_size < BEAM]  # a wide one has its beam
@@ -251,6 +276,8 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         named = Named.of(requests[i])
         candidates = [c for c in (results[i], beam, *beam.alternatives)
                       if named is None or named.met_by(c) or c is results[i]]
+        counted = [c for c in candidates if v.ends_counted(c)]  # the door the words count
+        candidates = counted or candidates
 
         def score(c: PlanResult, v: Votes = v, g: BehavioralGraph = g) -> float:
             place = g.place(c.goal)

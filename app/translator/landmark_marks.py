@@ -9,12 +9,16 @@ the rooms whose doors open at either end of a corridor edge that passes it (``al
 :func:`reading` takes from the last sentence the side the door is on and whether it lies
 before or after the landmark; :meth:`Marks.weighing` counts only the marks a plan agrees
 with: it enters on the side named, and it passes the landmark's corridor edge when the
-door lies after it, and does not when it lies before.
+door lies after it, and does not when it lies before. Where the sentence counts the door
+after the landmark ("the second door on your right past the vase"), the marks vote for
+the doors so counted instead (:mod:`app.translator.landmark_counts`).
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
-Reading(side='left', order='after')
->>> reading("Stop at the door before the vase, on the left or the right")
-Reading(side=None, order='before')
+Reading(side='left', order='after', count=None, seen=())
+>>> reading("Stop at the door before the vase, on the left or the right").order
+'before'
+>>> reading("Pass the vase on your left and take the second door on your right.")
+Reading(side='right', order='after', count=2, seen=(('vase', 'left'),))
 """
 
 from __future__ import annotations
@@ -25,16 +29,27 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from app.maps.fingerprints import per_object
-from app.maps.schema import ROOM_TYPES, NavMap
+from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, NavMap
 from app.translator.goals import last_sentence
+from app.translator.landmark_counts import (
+    AFTER_WORDS,
+    DOOR_SIDES,
+    SIDE_AFTER,
+    Corridors,
+    door_count,
+    map_corridors,
+)
 from app.translator.plans import PlanResult
 
-__all__ = ["ENTERS", "Marks", "Reading", "landmark_key", "map_marks", "reading", "summed"]
+__all__ = ["ENTERS", "LANDMARK", "Marks", "Reading", "landmark_key", "map_marks", "reading",
+           "summed"]
+
+LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
 SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
-ORDER = re.compile(r"\b(before|after|past|beyond|pass(?:es|ed|ing)?)\b", re.IGNORECASE)
-AFTER = frozenset({"after", "past", "beyond", "pass", "passes", "passed", "passing"})
-ENTERS = {"iol": "left", "ior": "right"}  # the side a plan that ends so enters its goal on
+ORDER = re.compile(r"\b(before|" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
+AFTER = frozenset(AFTER_WORDS)
+ENTERS = DOOR_SIDES  # the side a plan that ends so enters its goal on
 
 
 def landmark_key(text: str) -> str:
@@ -50,10 +65,17 @@ def summed(by_word: Mapping[str, Mapping[str, int]], words: Iterable[str]) -> Co
 
 @dataclass(frozen=True)
 class Reading:
-    """Where the last sentence puts the door: on one side, before or after the landmark."""
+    """Where the last sentence puts the door: on one side, before or after the landmark,
+    and which door it is, counted after it (:func:`~app.translator.landmark_counts.door_count`)."""
 
     side: str | None
     order: str | None  # "before" or "after"
+    count: int | None = None
+    seen: tuple[tuple[str, str], ...] = ()  # (landmark word, the side it is said to be on)
+
+    def seen_on(self, word: str) -> str | None:
+        """The side the sentence says the landmark ``word`` is on ("a vase on your left")."""
+        return dict(self.seen).get(word)
 
 
 def _one(found: Iterable[str]) -> str | None:
@@ -63,28 +85,65 @@ def _one(found: Iterable[str]) -> str | None:
 
 def reading(text: str) -> Reading:
     """The one side (left or right) and the one order (before or after: past, beyond and
-    passing are after) the last sentence of ``text`` names; None where it names none or
-    both."""
+    passing are after) the last sentence of ``text`` names, None where it names none or
+    both; and the door it counts after a landmark, if any, with the side said of that
+    door where it says one ("the next room on your left", though it turned right)."""
     sentence = last_sentence(text)
-    return Reading(_one(m.group(0).lower() for m in SIDE.finditer(sentence)),
-                   _one("after" if m.group(0).lower() in AFTER else "before"
-                        for m in ORDER.finditer(sentence)))
+    side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
+    order = _one("after" if m.group(0).lower() in AFTER else "before"
+                 for m in ORDER.finditer(sentence))
+    counted = door_count(sentence)
+    if counted is None:
+        return Reading(side, order)
+    seen = tuple(sorted({(landmark_key(m.group(0)), next_side.group(1).lower())
+                         for m in LANDMARK.finditer(sentence)
+                         if (next_side := SIDE_AFTER.match(sentence, m.end()))}))
+    return Reading(counted[1] or side, order, counted[0], seen)  # the counted door's side
 
 
 @dataclass(frozen=True)
 class Marks:
     """One map's marks by landmark word: ``at`` the rooms an edge with one enters or
     leaves, ``along`` the rooms whose doors open at either end of a corridor edge with one
-    (fine-grained maps), and ``passed`` those corridor edges as (source, target)."""
+    (fine-grained maps), ``passed`` those corridor edges as (source, target), and
+    ``origins`` the steps a door is counted after (:class:`Corridors`)."""
 
     at: dict[str, Counter[str]]
     along: dict[str, Counter[str]]
     passed: dict[str, frozenset[tuple[str, str]]]
+    origins: dict[str, frozenset[tuple[str, str, str]]]  # (source, target, side seen on)
+    corridors: Corridors
 
-    def votes(self, words: Iterable[str]) -> Counter[str]:
-        """The places the marks of ``words`` are by, each once a mark."""
+    def votes(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
+        """The places the marks of ``words`` are by, each once a mark; where ``said``
+        counts a door on one side after the landmark, the places of the doors so counted
+        from each mark instead, if there are any."""
         words = list(words)
-        return summed(self.at, words) + summed(self.along, words)
+        counted = self.counted(words, said)
+        return counted if counted else summed(self.at, words) + summed(self.along, words)
+
+    def counted(self, words: Iterable[str], said: Reading | None) -> Counter[str]:
+        """The places of the doors ``said`` counts after the marks of ``words``, each once
+        a mark; empty where it counts none, names no side, or none is found."""
+        if said is None or said.count is None or said.side is None:
+            return Counter()
+        origins = (o for w in words for o in self._origins(w, said))
+        return self.corridors.counted(origins, said.side, said.count)
+
+    def _origins(self, word: str, said: Reading) -> frozenset[tuple[str, str]]:
+        """The steps that pass a mark of ``word`` on the side ``said`` sees it on, if any."""
+        side = said.seen_on(word)
+        return frozenset((source, target) for source, target, on in self.origins.get(word, ())
+                         if side is None or on == side)
+
+    def ends_counted(self, words: Iterable[str], said: Reading, plan: PlanResult) -> bool:
+        """Whether ``said`` counts a door after the marks of ``words`` and ``plan`` ends
+        in one so counted (:meth:`Corridors.ends_counted`)."""
+        if said.count is None or said.side is None:
+            return False
+        origins = [self._origins(w, said) for w in sorted(words) if w in self.origins]
+        return self.corridors.ends_counted(origins, said.side, said.count, plan.path,
+                                           plan.behaviors)
 
     def weighing(self, words: frozenset[str], said: Reading, plan: PlanResult,
                  place: str) -> int:
@@ -95,6 +154,9 @@ class Marks:
         entered = ENTERS.get(plan.behaviors[-1]) if plan.behaviors else None
         if said.side is not None and entered is not None and entered != said.side:
             return 0
+        counted = self.counted(words, said)
+        if counted:
+            return counted[place] if self.ends_counted(words, said, plan) else 0
         at = sum(self.at[w][place] for w in words if w in self.at)
         along = sum(self.along[w][place] for w in words if w in self.along)
         if along and said.order is not None:
@@ -118,6 +180,8 @@ def map_marks(navmap: NavMap) -> Marks:
     at: defaultdict[str, Counter[str]] = defaultdict(Counter)
     along: defaultdict[str, Counter[str]] = defaultdict(Counter)
     passed: defaultdict[str, set[tuple[str, str]]] = defaultdict(set)
+    origins: defaultdict[str, set[tuple[str, str, str]]] = defaultdict(set)
+    corridors = map_corridors(navmap)
     for e in navmap.edges:
         by = {rooms[n] for n in (e.source, e.target) if n in rooms}
         corridor = not by and navmap.declares_places
@@ -126,6 +190,8 @@ def map_marks(navmap: NavMap) -> Marks:
             word = landmark_key(landmark.type)
             if corridor:  # passed, whether or not a door opens by it
                 passed[word].add((e.source, e.target))
+            origins[word].update(corridors.steps_past(e.source, e.target, landmark.side))
             if near:
                 (along if corridor else at)[word].update(near)
-    return Marks(dict(at), dict(along), {w: frozenset(s) for w, s in passed.items()})
+    return Marks(dict(at), dict(along), {w: frozenset(s) for w, s in passed.items()},
+                 {w: frozenset(s) for w, s in origins.items() if s}, corridors)
