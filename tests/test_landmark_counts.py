@@ -8,7 +8,7 @@ from pathlib import Path
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
 from app.translator.landmark_counts import door_count, map_corridors
-from app.translator.landmark_goals import LandmarkGoals, prefer_landmark_goals
+from app.translator.landmark_goals import LandmarkGoals, known_votes, prefer_landmark_goals
 from app.translator.landmark_marks import Reading, map_marks
 from app.translator.plans import PlanJob, PlanResult
 
@@ -113,3 +113,28 @@ def test_the_fine_default_counts_the_door_of_the_missions_example() -> None:
     assert served.goal == "K-0" and served.behaviors[-1] == "iol"
     assert served.path[-2] == "C-0@0:W" and "landmark_goals" in served.held
     assert any("it is the first door on the left after a vase" in w for w in served.warnings)
+
+
+def test_past_several_landmarks_the_count_starts_at_the_last() -> None:
+    """"Past the TV and the sofa": from the sofa, not the TV. "Past the vases": the plan
+    that passes more of them comes first, and a plan is searched again even where it
+    ends in a door counted from the first."""
+    two = load_map(MAPS / "two-corridors-fine.json")
+    path = ["O-9", "C-3@5:W", "C-3@4:W", "C-3@3:W", "C-3@2:W"]
+    o7 = _plan(["oor", "cf", "cf", "cf", "ior"], [*path, "O-7"])
+    b2 = _plan(["oor", "cf", "cf", "cf", "cf", "ior"], [*path, "C-3@1:W", "B-2"])
+    marks, said = map_marks(two), Reading("right", "after", 2)
+    assert not marks.ends_counted({"tv", "sofa"}, said, o7)  # the second after the TV
+    assert marks.ends_counted({"tv", "sofa"}, said, b2)
+    assert marks.ends_counted({"tv"}, said, o7)
+    walk = ["O-2", "C-0@3:W", "C-0@2:W"]
+    o5 = _plan(["oor", "cf", "iol"], [*walk, "O-5"])  # past the vase by office 2's door
+    k0 = _plan(["oor", "cf", "cf", "cf", "iol"], [*walk, "C-0@1:W", "C-0@0:W", "K-0"])
+    text = "Turn right out of office 2. Go down past the vases and take the next door on your left."
+    votes = known_votes(LandmarkGoals({}), PlanJob(FINE, "O-2", text), BehavioralGraph(FINE))
+    assert votes.said.plural and votes.ends_counted(o5) and votes.ends_counted(k0)
+    assert votes.counted_first([o5, k0]) == [k0]
+    assert not votes.settled(o5, "O-5")
+    singular = known_votes(LandmarkGoals({}), PlanJob(FINE, "O-2", text.replace("vases", "vase")),
+                           BehavioralGraph(FINE))
+    assert singular.counted_first([o5, k0]) == [o5, k0] and singular.settled(o5, "O-5")

@@ -107,17 +107,21 @@ class Corridors:
         return Counter(self.rooms[r] for r in found if r is not None)
 
     def ends_counted(self, origins: Sequence[frozenset[tuple[str, str]]], side: str,
-                     count: int, path: Sequence[str], behaviors: Sequence[str]) -> bool:
+                     count: int, path: Sequence[str], behaviors: Sequence[str], *,
+                     last: bool = False) -> bool:
         """Whether a plan (its node ``path`` and ``behaviors``) passes one of each set of
-        ``origins`` (one set a landmark word) and, from one it passes, follows the
-        corridor to the ``count``-th door on ``side`` and enters it there."""
+        ``origins`` (one set a landmark word) and, from one it passes of the word it
+        passes last ("past the TV and the sofa"; with ``last``, the last one: "past the
+        vases"), follows the corridor to the ``count``-th door on ``side`` and enters it
+        there."""
         if not origins or not behaviors or DOOR_SIDES.get(behaviors[-1]) != side:
             return False
         steps = list(zip(path, path[1:], strict=False))
-        passed = [{i for i, s in enumerate(steps) if s in of_word} for of_word in origins]
+        passed = [sorted(i for i, s in enumerate(steps) if s in of_word) for of_word in origins]
         if not all(passed):
             return False
-        for i in sorted(set().union(*passed)):
+        starts = max(passed, key=lambda p: p[-1])
+        for i in starts[-1:] if last else starts:
             if all(b == "cf" for b in behaviors[i + 1:-1]) and \
                     self.door(path[i + 1], side, count) == path[-1]:
                 return True

@@ -198,12 +198,24 @@ class Votes:
         """Whether ``plan`` ends in a door counted as the last sentence says."""
         return self.counts and self.marks.ends_counted(self.words, self.said, plan)
 
+    def counted_first(self, plans: Sequence[PlanResult]) -> list[PlanResult]:
+        """Those of ``plans`` that end in a door counted as the last sentence says (where
+        it names a landmark in the plural, those that pass the most of its marks), or
+        all of them where none does."""
+        counted = [p for p in plans if self.ends_counted(p)]
+        if counted and self.said.plural:
+            most = max(self.marks.passes(self.words, self.said, p) for p in counted)
+            counted = [p for p in counted if self.marks.passes(self.words, self.said, p) == most]
+        return counted or list(plans)
+
     def settled(self, plan: PlanResult, place: str) -> bool:
         """Whether ``plan``, which ends in ``place``, is left as it is: it ends in a door
-        counted as the last sentence says, or, where the sentence counts none, the votes
-        that weigh it are as many as any place has (else a search can only favour it)."""
+        counted as the last sentence says (past a landmark named in the singular: past
+        several, a plan that passes more may count from a later one), or, where the
+        sentence counts none, the votes that weigh it are as many as any place has (else
+        a search can only favour it)."""
         if self.counts:
-            return self.ends_counted(plan)
+            return self.ends_counted(plan) and not self.said.plural
         return not self.total or self.weighs(plan, place) >= max(self.total.values())
 
     def weighs(self, plan: PlanResult, place: str) -> int:
@@ -276,8 +288,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         named = Named.of(requests[i])
         candidates = [c for c in (results[i], beam, *beam.alternatives)
                       if named is None or named.met_by(c) or c is results[i]]
-        counted = [c for c in candidates if v.ends_counted(c)]  # the door the words count
-        candidates = counted or candidates
+        candidates = v.counted_first(candidates)  # the door the words count, if any
 
         def score(c: PlanResult, v: Votes = v, g: BehavioralGraph = g) -> float:
             place = g.place(c.goal)

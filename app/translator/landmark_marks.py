@@ -14,11 +14,11 @@ after the landmark ("the second door on your right past the vase"), the marks vo
 the doors so counted instead (:mod:`app.translator.landmark_counts`).
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
-Reading(side='left', order='after', count=None, seen=())
+Reading(side='left', order='after', count=None, seen=(), plural=False)
 >>> reading("Stop at the door before the vase, on the left or the right").order
 'before'
 >>> reading("Pass the vase on your left and take the second door on your right.")
-Reading(side='right', order='after', count=2, seen=(('vase', 'left'),))
+Reading(side='right', order='after', count=2, seen=(('vase', 'left'),), plural=False)
 """
 
 from __future__ import annotations
@@ -72,6 +72,7 @@ class Reading:
     order: str | None  # "before" or "after"
     count: int | None = None
     seen: tuple[tuple[str, str], ...] = ()  # (landmark word, the side it is said to be on)
+    plural: bool = False  # a landmark named in the plural: "past the vases"
 
     def seen_on(self, word: str) -> str | None:
         """The side the sentence says the landmark ``word`` is on ("a vase on your left")."""
@@ -87,7 +88,8 @@ def reading(text: str) -> Reading:
     """The one side (left or right) and the one order (before or after: past, beyond and
     passing are after) the last sentence of ``text`` names, None where it names none or
     both; and the door it counts after a landmark, if any, with the side said of that
-    door where it says one ("the next room on your left", though it turned right)."""
+    door where it says one ("the next room on your left", though it turned right), the
+    sides said of the landmarks, and whether one is named in the plural."""
     sentence = last_sentence(text)
     side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
     order = _one("after" if m.group(0).lower() in AFTER else "before"
@@ -95,10 +97,13 @@ def reading(text: str) -> Reading:
     counted = door_count(sentence)
     if counted is None:
         return Reading(side, order)
-    seen = tuple(sorted({(landmark_key(m.group(0)), next_side.group(1).lower())
-                         for m in LANDMARK.finditer(sentence)
+    found = list(LANDMARK.finditer(sentence))
+    seen = tuple(sorted({(landmark_key(m.group(0)), next_side.group(1).lower()) for m in found
                          if (next_side := SIDE_AFTER.match(sentence, m.end()))}))
-    return Reading(counted[1] or side, order, counted[0], seen)  # the counted door's side
+    plural = any(m.group(0).lower().endswith("s") and m.group(0).lower() not in LANDMARK_TYPES
+                 for m in found)
+    return Reading(counted[1] or side, order, counted[0], seen,  # the counted door's side
+                   plural)
 
 
 @dataclass(frozen=True)
@@ -143,7 +148,13 @@ class Marks:
             return False
         origins = [self._origins(w, said) for w in sorted(words) if w in self.origins]
         return self.corridors.ends_counted(origins, said.side, said.count, plan.path,
-                                           plan.behaviors)
+                                           plan.behaviors, last=said.plural)
+
+    def passes(self, words: Iterable[str], said: Reading, plan: PlanResult) -> int:
+        """How many of the steps that pass a mark of ``words`` (on the side ``said``)
+        ``plan`` takes."""
+        marked = frozenset().union(*(self._origins(w, said) for w in words))
+        return sum(step in marked for step in zip(plan.path, plan.path[1:], strict=False))
 
     def weighing(self, words: frozenset[str], said: Reading, plan: PlanResult,
                  place: str) -> int:
