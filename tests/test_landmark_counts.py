@@ -7,7 +7,7 @@ from pathlib import Path
 
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
-from app.translator.landmark_counts import door_count, map_corridors
+from app.translator.landmark_counts import LAST, door_count, map_corridors
 from app.translator.landmark_goals import LandmarkGoals, known_votes, prefer_landmark_goals
 from app.translator.landmark_marks import Reading, map_marks
 from app.translator.plans import PlanJob, PlanResult
@@ -36,6 +36,8 @@ def test_the_count_is_the_ordinal_door_after_a_landmark() -> None:
     assert door_count("Go past the bookshelf and take the 2nd door on your left") == (2, "left")
     assert door_count("After you pass the lamp, enter the next room") == (1, None)
     assert door_count("Turn right, then past the vase take the third doorway") == (3, None)
+    assert door_count("Pass the sofa and the TV, and enter the last door on your left at "
+                      "the end") == (LAST, "left")
     assert door_count("Take the second door on your right") is None  # from no landmark
     assert door_count("Take the door after the printer") is None  # no count
     # a turn after passing: the count starts round the corner, not at the landmark
@@ -48,6 +50,8 @@ def test_doors_are_counted_along_the_corridor_from_a_position() -> None:
     assert corridors.door("C-0@2:E", "right", 2) == "B-0"
     assert corridors.door("C-0@4:W", "left", 3) == "K-0"  # B-0, O-5, then the kitchen
     assert corridors.door("C-0@7:E", "left", 2) is None  # the corridor turns first
+    assert corridors.door("C-0@2:E", "left", LAST) == "O-4"  # the last before the corner
+    assert corridors.door("C-0@8:E", "left", LAST) is None
     place_level = map_corridors(load_map(MAPS / "office-floor.json"))
     assert place_level.ahead == {} and place_level.steps_past("C-0", "C-0", "left") == []
 

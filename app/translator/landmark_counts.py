@@ -31,12 +31,13 @@ from dataclasses import dataclass
 from app.maps.fingerprints import per_object
 from app.maps.schema import ROOM_TYPES, NavMap
 
-__all__ = ["AFTER_WORDS", "DOOR_SIDES", "ORDINALS", "ORDINAL_NAMES", "SIDE_AFTER", "Corridors",
-           "door_count", "map_corridors"]
+__all__ = ["AFTER_WORDS", "DOOR_SIDES", "LAST", "ORDINALS", "ORDINAL_NAMES", "SIDE_AFTER",
+           "Corridors", "door_count", "map_corridors"]
 
+LAST = -1  # the count of "the last door": the last on its side before the corridor ends
 ORDINALS = {"first": 1, "next": 1, "1st": 1, "second": 2, "2nd": 2, "third": 3, "3rd": 3,
-            "fourth": 4, "4th": 4, "fifth": 5, "5th": 5}
-ORDINAL_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
+            "fourth": 4, "4th": 4, "fifth": 5, "5th": 5, "last": LAST}
+ORDINAL_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", LAST: "last"}
 COUNTED = re.compile(r"\b(" + "|".join(ORDINALS)
                      + r")\s+(?:door|doorway|entrance|opening|room|one)s?\b", re.IGNORECASE)
 SIDE_AFTER = re.compile(r"\s+(?:on|to)\s+(?:your|the)\s+(left|right)\b", re.IGNORECASE)
@@ -88,17 +89,20 @@ class Corridors:
 
     def door(self, start: str, side: str, count: int) -> str | None:
         """The room of the ``count``-th door on ``side`` from position ``start`` on
-        (``start`` included), walking ``cf`` steps; None where the corridor ends first."""
+        (``start`` included), walking ``cf`` steps, or of the last one where ``count`` is
+        :data:`LAST`; None where the corridor ends first."""
         here: str | None = start
         seen: set[str] = set()
+        last = None
         while here is not None and here not in seen:
             seen.add(here)
             rooms = self.doors.get((here, side), ())
-            if count <= len(rooms):
+            if 0 < count <= len(rooms):
                 return rooms[count - 1]
-            count -= len(rooms)
+            count -= len(rooms) if count > 0 else 0
+            last = rooms[-1] if rooms else last
             here = self.ahead.get(here)
-        return None
+        return last if count == LAST else None
 
     def counted(self, origins: Iterable[tuple[str, str]], side: str, count: int
                 ) -> Counter[str]:
