@@ -8,7 +8,13 @@ from pathlib import Path
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
 from app.translator.landmark_counts import LAST, door_count, map_corridors
-from app.translator.landmark_goals import LandmarkGoals, known_votes, prefer_landmark_goals
+from app.translator.landmark_goals import (
+    BEAM,
+    COUNTED_BEAM,
+    LandmarkGoals,
+    known_votes,
+    prefer_landmark_goals,
+)
 from app.translator.landmark_marks import Reading, map_marks
 from app.translator.plans import PlanJob, PlanResult
 
@@ -33,25 +39,33 @@ FIRST = _plan(["ool", "cf", "ior"], ["O-1", "C-0@1:E", "C-0@2:E", "O-5"], -0.2)
 
 
 def test_the_count_is_the_ordinal_door_after_a_landmark() -> None:
-    assert door_count("Go past the bookshelf and take the 2nd door on your left") == (2, "left")
-    assert door_count("After you pass the lamp, enter the next room") == (1, None)
-    assert door_count("Turn right, then past the vase take the third doorway") == (3, None)
+    assert door_count("Go past the bookshelf and take the 2nd door on your left") == \
+        (2, "left", False)
+    assert door_count("After you pass the lamp, enter the next room") == (1, None, False)
+    assert door_count("Turn right, then past the vase take the third doorway") == \
+        (3, None, False)
+    # before the landmark: the order word after the ordinal says so
+    assert door_count("Walk past the vase and take the second door on your left before the "
+                      "printer") == (2, "left", True)
+    assert door_count("Take the first door after the sofa") == (1, None, False)
     assert door_count("Pass the sofa and the TV, and enter the last door on your left at "
-                      "the end") == (LAST, "left")
+                      "the end") == (LAST, "left", False)
     assert door_count("Take the second door on your right") is None  # from no landmark
     assert door_count("Take the door after the printer") is None  # no count
+    assert door_count("Take the second door on your right") is None
     # a turn after passing: the count starts round the corner, not at the landmark
     assert door_count("Pass the shoes, turn left at the end and take the first door") is None
 
 
 def test_doors_are_counted_along_the_corridor_from_a_position() -> None:
     corridors = map_corridors(FINE)
-    assert corridors.door("C-0@2:E", "right", 1) == "O-5"  # the start position counts
-    assert corridors.door("C-0@2:E", "right", 2) == "B-0"
-    assert corridors.door("C-0@4:W", "left", 3) == "K-0"  # B-0, O-5, then the kitchen
+    assert corridors.door("C-0@2:E", "right", 1) == ("C-0@2:E", "O-5")  # the start counts
+    assert corridors.door("C-0@2:E", "right", 2) == ("C-0@4:E", "B-0")
+    assert corridors.door("C-0@4:W", "left", 3) == ("C-0@0:W", "K-0")  # B-0, O-5, kitchen
     assert corridors.door("C-0@7:E", "left", 2) is None  # the corridor turns first
-    assert corridors.door("C-0@2:E", "left", LAST) == "O-4"  # the last before the corner
+    assert corridors.door("C-0@2:E", "left", LAST) == ("C-0@7:E", "O-4")  # before the corner
     assert corridors.door("C-0@8:E", "left", LAST) is None
+    assert corridors.door("C-0@5:E", "right", 2, back=True) == ("C-0@2:E", "O-5")
     place_level = map_corridors(load_map(MAPS / "office-floor.json"))
     assert place_level.ahead == {} and place_level.steps_past("C-0", "C-0", "left") == []
 
@@ -59,13 +73,20 @@ def test_doors_are_counted_along_the_corridor_from_a_position() -> None:
 def test_a_mark_is_passed_by_its_edge_or_by_walking_on_from_its_door() -> None:
     corridors = map_corridors(FINE)
     assert corridors.steps_past("C-0@5:E", "C-0@6:E", "right") == [
-        ("C-0@5:E", "C-0@6:E", "right")]
+        ("C-0@5:E", "C-0@6:E", "right", False)]
     # the vase by office 2's door: walking on from it either way, seen on the other side
     # facing back
     assert corridors.steps_past("C-0@3:E", "O-2", "left") == [
-        ("C-0@3:E", "C-0@4:E", "left"), ("C-0@3:W", "C-0@2:W", "right")]
+        ("C-0@3:E", "C-0@4:E", "left", True), ("C-0@3:W", "C-0@2:W", "right", True)]
     assert corridors.steps_past("O-6", "C-0@6:E", "right") == [
-        ("C-0@6:E", "C-0@7:E", "right"), ("C-0@6:W", "C-0@5:W", "left")]
+        ("C-0@6:E", "C-0@7:E", "right", True), ("C-0@6:W", "C-0@5:W", "left", True)]
+    # counted before a mark: back from its step's source, or from behind a door's
+    assert corridors.counted_door(("C-0@5:E", "C-0@6:E", False), "left", 1, True) == \
+        ("C-0@5:E", "O-3")
+    assert corridors.counted_door(("C-0@3:E", "C-0@4:E", True), "left", 1, True) == \
+        ("C-0@1:E", "O-1")
+    assert corridors.counted_door(("C-0@5:E", "C-0@6:E", False), "right", LAST, True) == \
+        ("C-0@4:E", "B-0")
 
 
 def test_a_plan_ends_counted_from_a_mark_it_passes_without_turning() -> None:
@@ -142,3 +163,30 @@ def test_past_several_landmarks_the_count_starts_at_the_last() -> None:
     singular = known_votes(LandmarkGoals({}), PlanJob(FINE, "O-2", text.replace("vases", "vase")),
                            BehavioralGraph(FINE))
     assert singular.counted_first([o5, k0]) == [o5, k0] and singular.settled(o5, "O-5")
+
+
+def test_a_door_counted_before_a_landmark_is_one_the_plan_stops_short_of() -> None:
+    marks, printer = map_marks(FINE), frozenset({"printer"})
+    said = Reading("right", "before", 2, counted_before=True)
+    walk = ["O-0", "C-0@0:E", "C-0@1:E", "C-0@2:E"]
+    o5 = _plan(["ool", "cf", "cf", "ior"], [*walk, "O-5"])  # B-0 is the first, back from it
+    b0 = _plan(["ool", "cf", "cf", "cf", "cf", "ior"],
+               [*walk, "C-0@3:E", "C-0@4:E", "B-0"])
+    assert marks.counted(printer, said) == {"O-5": 2}  # by the corridor and by the door
+    assert marks.ends_counted(printer, said, o5)
+    assert not marks.ends_counted(printer, said, b0)
+    assert marks.ends_counted(printer, Reading("right", "before", 1, counted_before=True), b0)
+
+
+def test_a_counted_door_no_plan_of_the_first_beam_enters_is_searched_for_wider() -> None:
+    widths: list[int] = []
+    own = _plan(["ool", "cf", "iol"], ["O-1", "C-0@1:E", "C-0@2:E", "C-0@3:E", "O-2"], -0.1)
+
+    def replan(jobs: list[PlanJob]) -> list[PlanResult]:
+        widths.extend(j.beam_size for j in jobs)
+        alternatives = [FIRST] if jobs[0].beam_size == BEAM else [FIRST, SECOND]
+        return [_plan(own.behaviors, own.path, own.score, *alternatives)]
+
+    out = prefer_landmark_goals([PlanJob(FINE, "O-1", VASE)], [own], replan,
+                                LandmarkGoals({}), BehavioralGraph)
+    assert widths == [BEAM, COUNTED_BEAM] and out[0].path == SECOND.path

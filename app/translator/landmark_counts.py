@@ -1,8 +1,9 @@
-"""Doors counted after a landmark: "take the second door on your right after the printer".
+"""Doors counted from a landmark: "take the second door on your right after the printer".
 
 On a fine-grained map a corridor is a line of positions, so a door that an instruction
 counts from a landmark can be found: walk on from where the landmark is passed and count
-the doors on the side named. :func:`door_count` reads the count from the last sentence.
+the doors on the side named, or, for a door counted before it, count back from it.
+:func:`door_count` reads the count from the last sentence.
 :func:`map_corridors` gathers how the doors follow one another along each corridor, and
 :meth:`Corridors.steps_past` the steps that pass a mark, where a count starts:
 
@@ -12,9 +13,9 @@ the doors on the side named. :func:`door_count` reads the count from the last se
   from that door, in either heading, so that door itself is not counted.
 
 >>> door_count("Walk past the vase and take the second door on your right")
-(2, 'right')
->>> door_count("Enter the next room after the printer")
-(1, None)
+(2, 'right', False)
+>>> door_count("Enter the next room before the printer")
+(1, None, True)
 >>> door_count("Walk past the shoes, turn left at the end, and take the first door") is None
 True
 >>> door_count("Take the second door on your right") is None  # counted from no landmark
@@ -32,7 +33,7 @@ from app.maps.fingerprints import per_object
 from app.maps.schema import ROOM_TYPES, NavMap
 
 __all__ = ["AFTER_WORDS", "DOOR_SIDES", "LAST", "ORDINALS", "ORDINAL_NAMES", "SIDE_AFTER",
-           "Corridors", "door_count", "map_corridors"]
+           "Corridors", "Origin", "door_count", "map_corridors"]
 
 LAST = -1  # the count of "the last door": the last on its side before the corridor ends
 ORDINALS = {"first": 1, "next": 1, "1st": 1, "second": 2, "2nd": 2, "third": 3, "3rd": 3,
@@ -42,92 +43,128 @@ COUNTED = re.compile(r"\b(" + "|".join(ORDINALS)
                      + r")\s+(?:door|doorway|entrance|opening|room|one)s?\b", re.IGNORECASE)
 SIDE_AFTER = re.compile(r"\s+(?:on|to)\s+(?:your|the)\s+(left|right)\b", re.IGNORECASE)
 AFTER_WORDS = ("after", "past", "beyond", "pass", "passes", "passed", "passing")
-AFTER = re.compile(r"\b(" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
+ORDER = re.compile(r"\b(before|" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
 TURN = re.compile(r"\b(turn(?:s|ed|ing)?|corner|end of)\b", re.IGNORECASE)
 DOOR_SIDES = {"iol": "left", "ior": "right"}
 OTHER_SIDE = {"left": "right", "right": "left"}
 
 
-def door_count(sentence: str) -> tuple[int, str | None] | None:
-    """The ordinal of the door ``sentence`` counts after a landmark ("the second door"),
-    with the side said right after it ("on your left"), or None: where it names no
-    ordinal door, says no after (past, beyond, passing), or turns after it says so (the
-    count would start round a corner)."""
-    counted, after = COUNTED.search(sentence), AFTER.search(sentence)
-    if counted is None or after is None or TURN.search(sentence, after.end()):
+def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
+    """The ordinal of the door ``sentence`` counts from a landmark ("the second door"),
+    the side said right after it ("on your left"), and whether the door is counted before
+    the landmark ("the second door on your left before the printer"; else after it, as
+    past, beyond and passing say), by the order word that follows the ordinal, or else the
+    last one before it. None where it names no ordinal door or no order, or turns after
+    saying after (the count would start round a corner)."""
+    counted = COUNTED.search(sentence)
+    if counted is None:
+        return None
+    follows = ORDER.search(sentence, counted.end())
+    precedes = [m for m in ORDER.finditer(sentence) if m.end() <= counted.start()]
+    order = follows or (precedes[-1] if precedes else None)
+    if order is None:
+        return None
+    before = order.group(1).lower() == "before"
+    if not before and TURN.search(sentence, order.end(),
+                                  len(sentence) if follows else counted.start()):
         return None
     side = SIDE_AFTER.match(sentence, counted.end())
-    return ORDINALS[counted.group(1).lower()], side.group(1).lower() if side else None
+    return (ORDINALS[counted.group(1).lower()], side.group(1).lower() if side else None,
+            before)
+
+
+Origin = tuple[str, str, bool]  # a step that passes a mark, and whether the mark is on a door
 
 
 @dataclass(frozen=True)
 class Corridors:
     """One map's corridors for counting doors: ``ahead`` the position a ``cf`` step leads
-    to, ``doors`` the rooms whose doors open on each side of a position, ``rooms`` their
-    places, and ``facing`` each door's position facing the other way."""
+    to and ``behind`` the one it comes from, ``doors`` the rooms whose doors open on each
+    side of a position, ``rooms`` their places, and ``facing`` each door's position facing
+    the other way."""
 
     ahead: dict[str, str]
+    behind: dict[str, str]
     doors: dict[tuple[str, str], tuple[str, ...]]  # (position, side) -> rooms
     rooms: dict[str, str]  # room node -> its place
     facing: dict[tuple[str, str], str]  # (position, room) -> the position facing back
 
     def steps_past(self, source: str, target: str, side: str
-                   ) -> list[tuple[str, str, str]]:
+                   ) -> list[tuple[str, str, str, bool]]:
         """The steps that pass a landmark on ``side`` of the edge ``source`` -> ``target``,
-        each with the side a robot taking it sees the landmark on: that edge, between two
-        corridor positions; on a door, the steps that walk on from it in either heading
-        (facing back, the landmark is on the other side); none on a place-level map,
-        where no edge is between positions."""
+        each with the side a robot taking it sees the landmark on and whether the mark is
+        on a door: that edge, between two corridor positions; on a door, the steps that
+        walk on from it in either heading (facing back, the landmark is on the other
+        side); none on a place-level map, where no edge is between positions."""
         if source not in self.rooms and target not in self.rooms:
-            return [(source, target, side)] if self.ahead else []
+            return [(source, target, side, False)] if self.ahead else []
         room, position = (target, source) if target in self.rooms else (source, target)
         if position in self.rooms:
             return []
         back = self.facing.get((position, room))
         both = [(position, side), *([(back, OTHER_SIDE[side])] if back is not None else [])]
-        return [(p, self.ahead[p], on) for p, on in both if p in self.ahead]
+        return [(p, self.ahead[p], on, True) for p, on in both if p in self.ahead]
 
-    def door(self, start: str, side: str, count: int) -> str | None:
-        """The room of the ``count``-th door on ``side`` from position ``start`` on
-        (``start`` included), walking ``cf`` steps, or of the last one where ``count`` is
-        :data:`LAST`; None where the corridor ends first."""
-        here: str | None = start
+    def door(self, start: str | None, side: str, count: int, *, back: bool = False
+             ) -> tuple[str, str] | None:
+        """The position and room of the ``count``-th door on ``side`` from position
+        ``start`` on (``start`` included), walking ``cf`` steps (``back``: the other
+        way, towards the landmark from where the robot comes), or of the last one where
+        ``count`` is :data:`LAST`; None where the corridor ends first."""
+        here, step = start, self.behind if back else self.ahead
         seen: set[str] = set()
         last = None
         while here is not None and here not in seen:
             seen.add(here)
             rooms = self.doors.get((here, side), ())
             if 0 < count <= len(rooms):
-                return rooms[count - 1]
+                return here, rooms[count - 1]
             count -= len(rooms) if count > 0 else 0
-            last = rooms[-1] if rooms else last
-            here = self.ahead.get(here)
+            last = (here, rooms[-1]) if rooms else last
+            here = step.get(here)
         return last if count == LAST else None
 
-    def counted(self, origins: Iterable[tuple[str, str]], side: str, count: int
+    def counted_door(self, origin: Origin, side: str, count: int, before: bool
+                     ) -> tuple[str, str] | None:
+        """The door counted from ``origin``: after it, from its step's target on; before
+        it, back from its source (from the position behind a door's, which is not
+        counted), the nearest where the count is :data:`LAST` ("the last door before")."""
+        source, target, at_door = origin
+        if not before:
+            return self.door(target, side, count)
+        start = self.behind.get(source) if at_door else source
+        return self.door(start, side, 1 if count == LAST else count, back=True)
+
+    def counted(self, origins: Iterable[Origin], side: str, count: int, before: bool = False
                 ) -> Counter[str]:
         """The places of the doors counted from each of ``origins``, each once."""
-        found = (self.door(v, side, count) for _, v in origins)
-        return Counter(self.rooms[r] for r in found if r is not None)
+        found = (self.counted_door(o, side, count, before) for o in origins)
+        return Counter(self.rooms[d[1]] for d in found if d is not None)
 
-    def ends_counted(self, origins: Sequence[frozenset[tuple[str, str]]], side: str,
-                     count: int, path: Sequence[str], behaviors: Sequence[str], *,
-                     last: bool = False) -> bool:
-        """Whether a plan (its node ``path`` and ``behaviors``) passes one of each set of
-        ``origins`` (one set a landmark word) and, from one it passes of the word it
-        passes last ("past the TV and the sofa"; with ``last``, the last one: "past the
-        vases"), follows the corridor to the ``count``-th door on ``side`` and enters it
-        there."""
+    def ends_counted(self, origins: Sequence[frozenset[Origin]], side: str, count: int,
+                     path: Sequence[str], behaviors: Sequence[str], *, last: bool = False,
+                     before: bool = False) -> bool:
+        """Whether a plan (its node ``path`` and ``behaviors``) ends in the ``count``-th
+        door on ``side`` counted from a landmark, one set of ``origins`` a landmark word.
+        After: it passes a mark of each word and, from one of the word it passes last
+        ("past the TV and the sofa"; with ``last``, the last one: "past the vases"),
+        follows the corridor to that door and enters it. Before: it passes none, and
+        enters the door counted back from one of them."""
         if not origins or not behaviors or DOOR_SIDES.get(behaviors[-1]) != side:
             return False
         steps = list(zip(path, path[1:], strict=False))
-        passed = [sorted(i for i, s in enumerate(steps) if s in of_word) for of_word in origins]
+        passed = [sorted(i for i, s in enumerate(steps) if s[:2] in {o[:2] for o in of_word})
+                  for of_word in origins]
+        if before:
+            return not any(passed) and any(
+                self.counted_door(o, side, count, True) == (path[-2], path[-1])
+                for of_word in origins for o in of_word)
         if not all(passed):
             return False
         starts = max(passed, key=lambda p: p[-1])
         for i in starts[-1:] if last else starts:
             if all(b == "cf" for b in behaviors[i + 1:-1]) and \
-                    self.door(path[i + 1], side, count) == path[-1]:
+                    self.door(path[i + 1], side, count) == (path[-2], path[-1]):
                 return True
         return False
 
@@ -164,12 +201,14 @@ def map_corridors(navmap: NavMap) -> Corridors:
     nothing to count along."""
     rooms = {n.id: n.place_id for n in navmap.nodes if n.type in ROOM_TYPES}
     ahead: dict[str, str] = {}
+    behind: dict[str, str] = {}
     doors: defaultdict[tuple[str, str], list[str]] = defaultdict(list)
     if navmap.declares_places:
         for e in navmap.edges:
             if e.behavior == "cf" and e.source != e.target:
                 ahead.setdefault(e.source, e.target)
+                behind.setdefault(e.target, e.source)
             if e.behavior in DOOR_SIDES and e.target in rooms and e.source not in rooms:
                 doors[(e.source, DOOR_SIDES[e.behavior])].append(e.target)
-    return Corridors(ahead, {k: tuple(v) for k, v in doors.items()}, rooms,
+    return Corridors(ahead, behind, {k: tuple(v) for k, v in doors.items()}, rooms,
                      _facing(navmap, rooms) if ahead else {})

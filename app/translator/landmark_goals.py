@@ -53,11 +53,13 @@ from app.translator.landmark_marks import (
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals", "Votes", "asked",
-           "known_votes", "landmark_words", "prefer_landmark_goals", "route_goals"]
+__all__ = ["BEAM", "COUNTED_BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals",
+           "Votes", "asked", "known_votes", "landmark_words", "prefer_landmark_goals",
+           "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
+COUNTED_BEAM = 8  # and where that beam enters no door the last sentence counts
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
@@ -237,7 +239,8 @@ class Votes:
                          f"mentions a {said}, {self.remembered.get(place, 0)} of "
                          f"{sum(self.remembered.values())} ended there")
         if self.marked and self.counts:
-            door = f"door on the {self.said.side} after a {said} the map marks"
+            order = "before" if self.said.counted_before else "after"
+            door = f"door on the {self.said.side} {order} a {said} the map marks"
             parts.append(f"it is the {ORDINAL_NAMES[self.said.count or 1]} {door}"
                          if place in self.marked else
                          f"the {ORDINAL_NAMES[self.said.count or 1]} {door} is "
@@ -255,6 +258,24 @@ def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> V
     words = landmark_words(job.instruction)
     return Votes(goals.votes(map_key(graph), words) + summed(route_goals(job.map), words),
                  map_marks(job.map), words, reading(job.instruction))
+
+
+def _beams(requests: Sequence[PlanJob], results: list[PlanResult], votes: dict[int, Votes],
+           replan: Callable[[list[PlanJob]], list[PlanResult]]) -> dict[int, PlanResult]:
+    """The plan, with its alternatives, that each plan in ``votes`` is chosen among: a
+    search again with a beam of :data:`BEAM` (a wider request has its own), and of
+    :data:`COUNTED_BEAM` where the last sentence counts a door the first beam does not
+    enter."""
+    def again(rows: list[int], beam: int) -> dict[int, PlanResult]:
+        jobs = [replace(requests[i], beam_size=beam) for i in rows]
+        return dict(zip(rows, replan(jobs) if rows else [], strict=True))
+
+    beams = {i: results[i] for i in votes}
+    beams.update(again([i for i in votes if requests[i].beam_size < BEAM], BEAM))
+    unmet = [i for i, v in votes.items() if v.counts and requests[i].beam_size < COUNTED_BEAM
+             and not any(v.ends_counted(c) for c in (beams[i], *beams[i].alternatives))]
+    beams.update(again(unmet, COUNTED_BEAM))
+    return beams
 
 
 def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult],
@@ -278,12 +299,10 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
                 votes[i] = (v, g)
     if not votes:
         return results
-    narrow = [i for i in votes if requests[i].beam_size < BEAM]  # a wide one has its beam
-    wider = dict(zip(narrow, replan([replace(requests[i], beam_size=BEAM) for i in narrow])
-                     if narrow else [], strict=True))
+    beams = _beams(requests, results, {i: v for i, (v, _) in votes.items()}, replan)
     out = list(results)
     for i in votes:
-        beam = wider.get(i, results[i])
+        beam = beams[i]
         v, g = votes[i]
         named = Named.of(requests[i])
         candidates = [c for c in (results[i], beam, *beam.alternatives)

@@ -14,11 +14,12 @@ after the landmark ("the second door on your right past the vase"), the marks vo
 the doors so counted instead (:mod:`app.translator.landmark_counts`).
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
-Reading(side='left', order='after', count=None, seen=(), plural=False)
+Reading(side='left', order='after', count=None, seen=(), plural=False, counted_before=False)
 >>> reading("Stop at the door before the vase, on the left or the right").order
 'before'
->>> reading("Pass the vase on your left and take the second door on your right.")
-Reading(side='right', order='after', count=2, seen=(('vase', 'left'),), plural=False)
+>>> said = reading("Pass the vase on your left and take the second door on your right.")
+>>> said.side, said.count, said.seen, said.counted_before
+('right', 2, (('vase', 'left'),), False)
 """
 
 from __future__ import annotations
@@ -34,8 +35,10 @@ from app.translator.goals import last_sentence
 from app.translator.landmark_counts import (
     AFTER_WORDS,
     DOOR_SIDES,
+    ORDER,
     SIDE_AFTER,
     Corridors,
+    Origin,
     door_count,
     map_corridors,
 )
@@ -47,7 +50,6 @@ __all__ = ["ENTERS", "LANDMARK", "Marks", "Reading", "landmark_key", "map_marks"
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
 SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
-ORDER = re.compile(r"\b(before|" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
 AFTER = frozenset(AFTER_WORDS)
 ENTERS = DOOR_SIDES  # the side a plan that ends so enters its goal on
 
@@ -72,7 +74,8 @@ class Reading:
     order: str | None  # "before" or "after"
     count: int | None = None
     seen: tuple[tuple[str, str], ...] = ()  # (landmark word, the side it is said to be on)
-    plural: bool = False  # a landmark named in the plural: "past the vases"
+    plural: bool = False  # a landmark named in the plural, counted after: "past the vases"
+    counted_before: bool = False  # the door is counted before the landmark, not after
 
     def seen_on(self, word: str) -> str | None:
         """The side the sentence says the landmark ``word`` is on ("a vase on your left")."""
@@ -103,7 +106,7 @@ def reading(text: str) -> Reading:
     plural = any(m.group(0).lower().endswith("s") and m.group(0).lower() not in LANDMARK_TYPES
                  for m in found)
     return Reading(counted[1] or side, order, counted[0], seen,  # the counted door's side
-                   plural)
+                   plural and not counted[2], counted[2])
 
 
 @dataclass(frozen=True)
@@ -116,7 +119,8 @@ class Marks:
     at: dict[str, Counter[str]]
     along: dict[str, Counter[str]]
     passed: dict[str, frozenset[tuple[str, str]]]
-    origins: dict[str, frozenset[tuple[str, str, str]]]  # (source, target, side seen on)
+    origins: dict[str, frozenset[tuple[str, str, str, bool]]]  # (source, target, side
+    # seen on, on a door)
     corridors: Corridors
 
     def votes(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
@@ -133,12 +137,13 @@ class Marks:
         if said is None or said.count is None or said.side is None:
             return Counter()
         origins = (o for w in words for o in self._origins(w, said))
-        return self.corridors.counted(origins, said.side, said.count)
+        return self.corridors.counted(origins, said.side, said.count, said.counted_before)
 
-    def _origins(self, word: str, said: Reading) -> frozenset[tuple[str, str]]:
+    def _origins(self, word: str, said: Reading) -> frozenset[Origin]:
         """The steps that pass a mark of ``word`` on the side ``said`` sees it on, if any."""
         side = said.seen_on(word)
-        return frozenset((source, target) for source, target, on in self.origins.get(word, ())
+        return frozenset((source, target, at_door)
+                         for source, target, on, at_door in self.origins.get(word, ())
                          if side is None or on == side)
 
     def ends_counted(self, words: Iterable[str], said: Reading, plan: PlanResult) -> bool:
@@ -148,12 +153,13 @@ class Marks:
             return False
         origins = [self._origins(w, said) for w in sorted(words) if w in self.origins]
         return self.corridors.ends_counted(origins, said.side, said.count, plan.path,
-                                           plan.behaviors, last=said.plural)
+                                           plan.behaviors, last=said.plural,
+                                           before=said.counted_before)
 
     def passes(self, words: Iterable[str], said: Reading, plan: PlanResult) -> int:
         """How many of the steps that pass a mark of ``words`` (on the side ``said``)
         ``plan`` takes."""
-        marked = frozenset().union(*(self._origins(w, said) for w in words))
+        marked = {o[:2] for w in words for o in self._origins(w, said)}
         return sum(step in marked for step in zip(plan.path, plan.path[1:], strict=False))
 
     def weighing(self, words: frozenset[str], said: Reading, plan: PlanResult,
@@ -191,7 +197,7 @@ def map_marks(navmap: NavMap) -> Marks:
     at: defaultdict[str, Counter[str]] = defaultdict(Counter)
     along: defaultdict[str, Counter[str]] = defaultdict(Counter)
     passed: defaultdict[str, set[tuple[str, str]]] = defaultdict(set)
-    origins: defaultdict[str, set[tuple[str, str, str]]] = defaultdict(set)
+    origins: defaultdict[str, set[tuple[str, str, str, bool]]] = defaultdict(set)
     corridors = map_corridors(navmap)
     for e in navmap.edges:
         by = {rooms[n] for n in (e.source, e.target) if n in rooms}
