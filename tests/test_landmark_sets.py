@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
         for name in ("landmarks", "landmarks-second", "landmarks-third",
                      "landmarks-counted", "landmarks-counted-second",
-                     "landmarks-counted-third", "landmarks-counted-before")}
+                     "landmarks-counted-third", "landmarks-counted-before",
+                     "landmarks-counted-last")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -45,7 +46,8 @@ def test_set_sizes_spread_and_no_repeats() -> None:
     sizes = {name: sum(n == name for n, _ in ITEMS) for name in SETS}
     assert sizes == {"landmarks": 24, "landmarks-second": 12, "landmarks-third": 12,
                      "landmarks-counted": 12, "landmarks-counted-second": 12,
-                     "landmarks-counted-third": 12, "landmarks-counted-before": 12}
+                     "landmarks-counted-third": 12, "landmarks-counted-before": 12,
+                     "landmarks-counted-last": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)
