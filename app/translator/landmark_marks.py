@@ -68,7 +68,8 @@ def summed(by_word: Mapping[str, Mapping[str, int]], words: Iterable[str]) -> Co
 @dataclass(frozen=True)
 class Reading:
     """Where the last sentence puts the door: on one side, before or after the landmark,
-    and which door it is, counted after it (:func:`~app.translator.landmark_counts.door_count`)."""
+    and which door it is, counted after or before it
+    (:func:`~app.translator.landmark_counts.door_count`)."""
 
     side: str | None
     order: str | None  # "before" or "after"
@@ -114,7 +115,7 @@ class Marks:
     """One map's marks by landmark word: ``at`` the rooms an edge with one enters or
     leaves, ``along`` the rooms whose doors open at either end of a corridor edge with one
     (fine-grained maps), ``passed`` those corridor edges as (source, target), and
-    ``origins`` the steps a door is counted after (:class:`Corridors`)."""
+    ``origins`` the steps a door is counted from (:class:`Corridors`)."""
 
     at: dict[str, Counter[str]]
     along: dict[str, Counter[str]]
@@ -125,15 +126,16 @@ class Marks:
 
     def votes(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
         """The places the marks of ``words`` are by, each once a mark; where ``said``
-        counts a door on one side after the landmark, the places of the doors so counted
+        counts a door on one side from the landmark, the places of the doors so counted
         from each mark instead, if there are any."""
         words = list(words)
         counted = self.counted(words, said)
         return counted if counted else summed(self.at, words) + summed(self.along, words)
 
     def counted(self, words: Iterable[str], said: Reading | None) -> Counter[str]:
-        """The places of the doors ``said`` counts after the marks of ``words``, each once
-        a mark; empty where it counts none, names no side, or none is found."""
+        """The places of the doors ``said`` counts from the marks of ``words`` (after or
+        before them), each once a mark; empty where it counts none, names no side, or none
+        is found."""
         if said is None or said.count is None or said.side is None:
             return Counter()
         origins = (o for w in words for o in self._origins(w, said))
