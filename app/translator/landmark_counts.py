@@ -33,7 +33,7 @@ from app.maps.fingerprints import per_object
 from app.maps.schema import ROOM_TYPES, NavMap
 
 __all__ = ["AFTER_WORDS", "DOOR_SIDES", "LAST", "ORDINALS", "ORDINAL_NAMES", "SIDE_AFTER",
-           "Corridors", "Origin", "door_count", "map_corridors"]
+           "Corridors", "Origin", "Passing", "door_count", "map_corridors"]
 
 LAST = -1  # the count of "the last door": the last on its side before the corridor ends
 ORDINALS = {"first": 1, "next": 1, "1st": 1, "second": 2, "2nd": 2, "third": 3, "3rd": 3,
@@ -74,6 +74,7 @@ def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
 
 
 Origin = tuple[str, str, bool]  # a step that passes a mark, and whether the mark is on a door
+Passing = tuple[str, str, str, bool]  # the same with the side the landmark is seen on
 
 
 @dataclass(frozen=True)
@@ -89,8 +90,7 @@ class Corridors:
     rooms: dict[str, str]  # room node -> its place
     facing: dict[tuple[str, str], str]  # (position, room) -> the position facing back
 
-    def steps_past(self, source: str, target: str, side: str
-                   ) -> list[tuple[str, str, str, bool]]:
+    def steps_past(self, source: str, target: str, side: str) -> list[Passing]:
         """The steps that pass a landmark on ``side`` of the edge ``source`` -> ``target``,
         each with the side a robot taking it sees the landmark on and whether the mark is
         on a door: that edge, between two corridor positions; on a door, the steps that
@@ -153,8 +153,8 @@ class Corridors:
         if not origins or not behaviors or DOOR_SIDES.get(behaviors[-1]) != side:
             return False
         steps = list(zip(path, path[1:], strict=False))
-        passed = [sorted(i for i, s in enumerate(steps) if s[:2] in {o[:2] for o in of_word})
-                  for of_word in origins]
+        pairs = [{o[:2] for o in of_word} for of_word in origins]
+        passed = [sorted(i for i, s in enumerate(steps) if s in of_word) for of_word in pairs]
         if before:
             return not any(passed) and any(
                 self.counted_door(o, side, count, True) == (path[-2], path[-1])

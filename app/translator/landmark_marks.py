@@ -39,6 +39,7 @@ from app.translator.landmark_counts import (
     SIDE_AFTER,
     Corridors,
     Origin,
+    Passing,
     door_count,
     map_corridors,
 )
@@ -120,8 +121,7 @@ class Marks:
     at: dict[str, Counter[str]]
     along: dict[str, Counter[str]]
     passed: dict[str, frozenset[tuple[str, str]]]
-    origins: dict[str, frozenset[tuple[str, str, str, bool]]]  # (source, target, side
-    # seen on, on a door)
+    origins: dict[str, frozenset[Passing]]
     corridors: Corridors
 
     def votes(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
@@ -199,7 +199,7 @@ def map_marks(navmap: NavMap) -> Marks:
     at: defaultdict[str, Counter[str]] = defaultdict(Counter)
     along: defaultdict[str, Counter[str]] = defaultdict(Counter)
     passed: defaultdict[str, set[tuple[str, str]]] = defaultdict(set)
-    origins: defaultdict[str, set[tuple[str, str, str, bool]]] = defaultdict(set)
+    origins: defaultdict[str, set[Passing]] = defaultdict(set)
     corridors = map_corridors(navmap)
     for e in navmap.edges:
         by = {rooms[n] for n in (e.source, e.target) if n in rooms}
