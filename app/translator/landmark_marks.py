@@ -92,8 +92,8 @@ def _one(found: Iterable[str]) -> str | None:
 def reading(text: str) -> Reading:
     """The one side (left or right) and the one order (before or after: past, beyond and
     passing are after) the last sentence of ``text`` names, None where it names none or
-    both; and the door it counts after a landmark, if any, with the side said of that
-    door where it says one ("the next room on your left", though it turned right), the
+    both; and the door it counts from a landmark, if any, after or before it, with the side
+    said of that door where it says one ("the next room on your left", though it turned right), the
     sides said of the landmarks, and whether one is named in the plural."""
     sentence = last_sentence(text)
     side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
@@ -149,8 +149,8 @@ class Marks:
                          if side is None or on == side)
 
     def ends_counted(self, words: Iterable[str], said: Reading, plan: PlanResult) -> bool:
-        """Whether ``said`` counts a door after the marks of ``words`` and ``plan`` ends
-        in one so counted (:meth:`Corridors.ends_counted`)."""
+        """Whether ``said`` counts a door from the marks of ``words`` and ``plan`` ends in
+        one so counted (:meth:`Corridors.ends_counted`)."""
         if said.count is None or said.side is None:
             return False
         origins = [self._origins(w, said) for w in sorted(words) if w in self.origins]
