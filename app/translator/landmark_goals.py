@@ -17,7 +17,10 @@ given for them (``Route.instruction``) are counted the same way (:func:`route_go
 a building a user has described routes in gains too. A map that carries landmarks on its
 edges counts as well the places by each landmark it marks, where the plan agrees with
 what the last sentence says of the door (:mod:`app.translator.landmark_marks`), so a new
-building gains from its map alone; a map none of the three knows is planned as before.
+building gains from its map alone; where the sentence counts the door from a landmark
+("the second door on your right past the vase"), the served plan enters the door so
+counted if a search finds one (:mod:`app.translator.landmark_counts`). A map none of the
+three knows is planned as before.
 
 >>> sorted(landmark_words("Exit office 2. Enter the door after the two Vases on your left"))
 ['vase']
@@ -192,8 +195,8 @@ class Votes:
 
     @cached_property
     def counts(self) -> bool:
-        """Whether the last sentence counts a door after a landmark the map marks, and
-        the map has such a door (:meth:`Marks.counted`)."""
+        """Whether the last sentence counts a door from a landmark the map marks, and the
+        map has such a door (:meth:`Marks.counted`)."""
         return bool(self.marks.counted(self.words, self.said))
 
     def ends_counted(self, plan: PlanResult) -> bool:
@@ -286,7 +289,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
     :func:`route_goals`, or the landmarks it marks) is asked about
     (:func:`asked`) and knows the map and words of replaced by the plan of a :data:`BEAM`
     search that scores highest with the prior, unless it is settled already
-    (:meth:`Votes.settled`); where the last sentence counts a door after a landmark, a
+    (:meth:`Votes.settled`); where the last sentence counts a door from a landmark, a
     plan that ends in the door so counted comes first; a plan held to the rooms the words
     name on the way stays held."""
     votes: dict[int, tuple[Votes, BehavioralGraph]] = {}
