@@ -10,7 +10,7 @@ the rooms whose doors open at either end of a corridor edge that passes it (``al
 before or after the landmark; :meth:`Marks.weighing` counts only the marks a plan agrees
 with: it enters on the side named, and it passes the landmark's corridor edge when the
 door lies after it, and does not when it lies before. Where the sentence counts the door
-after the landmark ("the second door on your right past the vase"), the marks vote for
+from the landmark ("the second door on your right past the vase"), the marks vote for
 the doors so counted instead (:mod:`app.translator.landmark_counts`).
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
@@ -93,8 +93,8 @@ def reading(text: str) -> Reading:
     """The one side (left or right) and the one order (before or after: past, beyond and
     passing are after) the last sentence of ``text`` names, None where it names none or
     both; and the door it counts from a landmark, if any, after or before it, with the side
-    said of that door where it says one ("the next room on your left", though it turned right), the
-    sides said of the landmarks, and whether one is named in the plural."""
+    said of that door where it says one ("the next room on your left", though it turned
+    right), the sides said of the landmarks, and whether one is named in the plural."""
     sentence = last_sentence(text)
     side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
     order = _one("after" if m.group(0).lower() in AFTER else "before"
