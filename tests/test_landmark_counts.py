@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
 from app.translator.landmark_counts import LAST, door_count, map_corridors
@@ -190,3 +193,29 @@ def test_a_counted_door_no_plan_of_the_first_beam_enters_is_searched_for_wider()
     out = prefer_landmark_goals([PlanJob(FINE, "O-1", VASE)], [own], replan,
                                 LandmarkGoals({}), BehavioralGraph)
     assert widths == [BEAM, COUNTED_BEAM] and out[0].path == SECOND.path
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.booleans(), st.booleans()), min_size=1, max_size=12),
+       st.integers(1, 5), st.sampled_from(["left", "right"]), st.data())
+def test_counting_along_a_corridor_is_counting_its_doors_in_order(
+        slots: list[tuple[bool, bool]], count: int, side: str, data: st.DataObject) -> None:
+    """On a straight corridor of positions 0..n-1, each with or without a door on either
+    side, the count-th door from a position on, either way, is the count-th of the doors
+    met in that order, and the last one is the last met."""
+    from app.translator.landmark_counts import Corridors
+
+    positions = [f"P{i}" for i in range(len(slots))]
+    doors = {(p, s): (f"R{i}{s[0]}",) for i, p in enumerate(positions)
+             for s, has in zip(("left", "right"), slots[i], strict=True) if has}
+    ahead = dict(zip(positions, positions[1:], strict=False))
+    corridors = Corridors(ahead, {b: a for a, b in ahead.items()}, doors,
+                          {r: r for rs in doors.values() for r in rs}, {})
+    start = data.draw(st.integers(0, len(positions) - 1))
+    for back in (False, True):
+        order = positions[start::-1] if back else positions[start:]
+        met = [(p, doors[(p, side)][0]) for p in order if (p, side) in doors]
+        found = corridors.door(positions[start], side, count, back=back)
+        assert found == (met[count - 1] if count <= len(met) else None)
+        assert corridors.door(positions[start], side, LAST, back=back) == \
+            (met[-1] if met else None)
