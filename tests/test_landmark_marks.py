@@ -4,7 +4,8 @@ each one, what the last sentence says of the door, and the served plans that pre
 from __future__ import annotations
 
 from collections import Counter
-from pathlib import Path
+
+from landmark_plans import FINE, MAPS, plan
 
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
@@ -18,8 +19,6 @@ from app.translator.landmark_goals import (
 from app.translator.landmark_marks import Reading, landmark_key, map_marks, reading
 from app.translator.plans import PlanJob, PlanResult
 
-MAPS = Path(__file__).resolve().parent.parent / "maps"
-FINE = load_map(MAPS / "office-floor-fine.json")
 PRINTER = "Leave office 4 turning right. Take the door on your left just before the printer."
 
 
@@ -53,16 +52,10 @@ def test_the_reading_is_the_side_and_order_the_last_sentence_names() -> None:
                    "left").side == "left"
 
 
-def _plan(behaviors: list[str], path: list[str], score: float,
-          *alternatives: PlanResult) -> PlanResult:
-    return PlanResult(behaviors=behaviors, path=path, goal=path[-1], score=score, triplets=[],
-                      attention=[], alternatives=list(alternatives))
-
-
-BEFORE = _plan(["oor", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "O-6"], -1.0)
-PASSING = _plan(["oor", "cf", "cf", "ior"], ["O-4", "C-0@7:W", "C-0@6:W", "C-0@5:W", "O-3"],
+BEFORE = plan(["oor", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "O-6"], -1.0)
+PASSING = plan(["oor", "cf", "cf", "ior"], ["O-4", "C-0@7:W", "C-0@6:W", "C-0@5:W", "O-3"],
                 -1.0)
-RIGHT_SIDE = _plan(["ool", "cf", "ior"], ["O-4", "C-0@7:E", "C-0@6:E", "O-6"], -1.0)
+RIGHT_SIDE = plan(["ool", "cf", "ior"], ["O-4", "C-0@7:E", "C-0@6:E", "O-6"], -1.0)
 
 
 def test_a_mark_weighs_the_plans_that_agree_with_the_sentence() -> None:
@@ -93,15 +86,15 @@ def test_known_votes_add_the_maps_marks_to_what_is_remembered() -> None:
 
 
 def test_a_map_with_landmarks_holds_the_plan_by_the_one_named() -> None:
-    own = _plan(["oor", "cf", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "C-0@5:W", "O-5"],
+    own = plan(["oor", "cf", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "C-0@5:W", "O-5"],
                 -0.4)
-    by_printer = _plan(["oor", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "O-6"], -1.2)
-    wrong_side = _plan(["ool", "cf", "ior"], ["O-4", "C-0@7:E", "C-0@6:E", "O-6"], -0.5)
+    by_printer = plan(["oor", "cf", "iol"], ["O-4", "C-0@7:W", "C-0@6:W", "O-6"], -1.2)
+    wrong_side = plan(["ool", "cf", "ior"], ["O-4", "C-0@7:E", "C-0@6:E", "O-6"], -0.5)
     asked_jobs: list[list[PlanJob]] = []
 
     def replan(jobs: list[PlanJob]) -> list[PlanResult]:
         asked_jobs.append(jobs)
-        return [_plan(own.behaviors, own.path, own.score, by_printer, wrong_side)]
+        return [plan(own.behaviors, own.path, own.score, by_printer, wrong_side)]
 
     out = prefer_landmark_goals([PlanJob(FINE, "O-4", PRINTER)], [own], replan,
                                 LandmarkGoals({}), BehavioralGraph)
@@ -112,7 +105,7 @@ def test_a_map_with_landmarks_holds_the_plan_by_the_one_named() -> None:
     # the same candidates, the door by the printer entered on the right: the sentence
     # names the left, so the mark does not hold it
     def replan_right(jobs: list[PlanJob]) -> list[PlanResult]:
-        return [_plan(own.behaviors, own.path, own.score, wrong_side)]
+        return [plan(own.behaviors, own.path, own.score, wrong_side)]
 
     kept = prefer_landmark_goals([PlanJob(FINE, "O-4", PRINTER)], [own], replan_right,
                                  LandmarkGoals({}), BehavioralGraph)
@@ -122,7 +115,7 @@ def test_a_map_with_landmarks_holds_the_plan_by_the_one_named() -> None:
 def test_a_map_without_landmarks_is_planned_as_before() -> None:
     bare = FINE.model_copy(update={"edges": [e.model_copy(update={"landmarks": []})
                                              for e in FINE.edges]})
-    own = _plan(["oor", "iol"], ["O-4", "C-0@7:W", "O-5"], -0.4)
+    own = plan(["oor", "iol"], ["O-4", "C-0@7:W", "O-5"], -0.4)
     out = prefer_landmark_goals([PlanJob(bare, "O-4", PRINTER)], [own],
                                 lambda jobs: [own], LandmarkGoals({}), BehavioralGraph)
     assert out[0] is own
