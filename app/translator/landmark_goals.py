@@ -187,17 +187,23 @@ class Votes:
 
     @cached_property
     def marked(self) -> Counter[str]:
-        return self.marks.votes(self.words, self.said)
+        return self.counted or self.marks.votes(self.words)
+
+    @cached_property
+    def counted(self) -> Counter[str]:
+        """The places of the doors the last sentence counts from the marks, if any
+        (:meth:`Marks.counted`)."""
+        return self.marks.counted(self.words, self.said)
 
     @cached_property
     def total(self) -> Counter[str]:
         return self.remembered + self.marked
 
-    @cached_property
+    @property
     def counts(self) -> bool:
         """Whether the last sentence counts a door from a landmark the map marks, and the
-        map has such a door (:meth:`Marks.counted`)."""
-        return bool(self.marks.counted(self.words, self.said))
+        map has such a door."""
+        return bool(self.counted)
 
     def ends_counted(self, plan: PlanResult) -> bool:
         """Whether ``plan`` ends in a door counted as the last sentence says."""
