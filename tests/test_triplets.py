@@ -1,4 +1,5 @@
-"""Triplet encoding: alphabetical, ordered around the start, and truncation."""
+"""Triplet encoding: alphabetical, ordered around the start, truncation, and the tokens
+the model reads."""
 
 from __future__ import annotations
 
@@ -7,6 +8,9 @@ from map_factory import graph, place_level_doc
 
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import MAX_TRIPLETS, encode_triplets
+from app.maps.schema import NavMap
+from app.text.vocab import UNK_ID
+from app.translator.featurizer import Featurizer
 
 
 @pytest.fixture
@@ -62,3 +66,17 @@ def test_truncation_keeps_neighbourhood_before_the_rest(g: BehavioralGraph) -> N
 def test_unknown_start_is_rejected(g: BehavioralGraph) -> None:
     with pytest.raises(KeyError, match="Q-1"):
         encode_triplets(g, "Q-1")
+
+
+def test_a_behavior_with_attributes_the_vocabulary_lacks_reads_as_the_behavior() -> None:
+    """Trained on maps without landmarks, the paper's rows read ``cf[vase-l]`` as ``cf``,
+    not as an unknown token; trained on maps with them, as its own token."""
+    marked = NavMap.model_validate(place_level_doc())
+    bare = marked.model_copy(update={"edges": [e.model_copy(update={"landmarks": []})
+                                               for e in marked.edges]})
+    g = BehavioralGraph(marked)
+    for maps, expected in (({"m": bare}, "cf"), ({"m": marked}, "cf[vase-l]")):
+        fz = Featurizer.build([], maps)
+        item = fz.item(g, "O-1", "go out and turn left")
+        row = next(i for i, t in enumerate(item.encoding.triplets) if t.behavior == "cf[vase-l]")
+        assert item.triplet_ids[row, 1] == fz.graph_tokens.id(expected) != UNK_ID

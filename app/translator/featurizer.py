@@ -18,7 +18,7 @@ import numpy as np
 
 from app.data.dataset import Example
 from app.graph.behavioral import BehavioralGraph
-from app.graph.triplets import TripletEncoding, encode_triplets
+from app.graph.triplets import Triplet, TripletEncoding, encode_triplets
 from app.maps.fingerprints import map_fingerprint
 from app.maps.schema import BEHAVIORS, NavMap
 from app.text.preprocess import PreprocessConfig, Preprocessor, build_protected_vocab
@@ -128,6 +128,15 @@ class Featurizer:
             self._encodings.put(key, hit)
         return hit
 
+    def triplet_tokens(self, triplet: Triplet) -> tuple[str, str, str]:
+        """The triplet's tokens as the model reads them: a behavior with landmark
+        attributes it has no id for (``cf[vase-l]``) reads as the behavior alone, not as
+        an unknown token."""
+        source, behavior, target = triplet.tokens
+        if behavior not in self.graph_tokens:
+            behavior = triplet.edge.behavior
+        return source, behavior, target
+
     def item(self, graph: BehavioralGraph, start: str, instruction: str,
              example: Example | None = None) -> Item:
         if not isinstance(instruction, str) or not instruction.strip():
@@ -146,7 +155,7 @@ class Featurizer:
                             f"{len(enc.triplets)} are used (those around {start} kept)")
         hit = self._triplet_ids.get(id(enc))
         if hit is None or hit[0] is not enc:  # kept beside the encoding it belongs to
-            ids = [self.graph_tokens.encode(t.tokens) for t in enc.triplets]
+            ids = [self.graph_tokens.encode(self.triplet_tokens(t)) for t in enc.triplets]
             hit = (enc, np.array(ids, dtype=np.int64).reshape(len(ids), 3),
                    graph.edge_index(enc.edges))
             self._triplet_ids.put(id(enc), hit)
