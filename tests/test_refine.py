@@ -318,8 +318,9 @@ def test_landmarks_a_fine_map_cannot_place_are_counted_and_the_rest_kept() -> No
     refined = refine_map(NavMap.model_validate(doc))
     assert refined.loop_marks == 2
     assert refined.notes() == ["2 landmarks on corridor loops (cf) left out: a loop says "
-                               "no position along its corridor; mark them on the edge into "
-                               "or out of the room they stand by"]
+                               "no position along its corridor; give them x/y and refine "
+                               "from the map's layout, or mark them on the edge into or out "
+                               "of the room they stand by"]
     assert refined.summary().endswith(refined.notes()[0])
     kept = [(e.source, lm.type) for e in refined.map.edges for lm in e.landmarks]
     assert kept == [("O-1", "printer")]

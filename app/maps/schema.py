@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
     "BEHAVIORS",
@@ -85,11 +85,35 @@ class _Strict(BaseModel):
 
 
 class Landmark(_Strict):
-    """Something the robot passes along an edge, on one side."""
+    """Something the robot passes along an edge, on one side; ``x`` and ``y``, given
+    together, say where it stands in the map's drawing. On a ``cf`` loop of a map drawn
+    to scale they say where along the corridor it stands, and on which side
+    (:mod:`app.refine.layout_marks`).
+
+    >>> Landmark.model_validate({"type": "vase", "side": "left", "x": 4})
+    Traceback (most recent call last):
+    ...
+    pydantic_core._pydantic_core.ValidationError: 1 validation error for Landmark
+      Value error, give the landmark's x and y together, or neither: it has only x ...
+    """
 
     type: LandmarkType
     side: Literal["left", "right"]
     count: Annotated[int, Field(ge=1, le=99)] | None = None
+    x: Coordinate | None = None
+    y: Coordinate | None = None
+
+    @model_validator(mode="after")
+    def _both_or_neither(self) -> Landmark:
+        if (self.x is None) != (self.y is None):
+            given = "x" if self.y is None else "y"
+            raise ValueError(f"give the landmark's x and y together, or neither: it has "
+                             f"only {given}")
+        return self
+
+    @property
+    def xy(self) -> tuple[float, float] | None:
+        return None if self.x is None or self.y is None else (self.x, self.y)
 
     def token(self) -> str:
         """The paper's attribute spelling: ``2lamp-r``."""

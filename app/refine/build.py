@@ -43,14 +43,15 @@ class Refined:
     groups: int
     rooms: int
     left_out: tuple[str, ...]  # places of the input that no route touches
-    loop_marks: int = 0  # landmarks on the input's cf loops, which no position can hold
+    loop_marks: int = 0  # landmarks on the input's cf loops left out: no position holds them
 
     def notes(self) -> list[str]:
         """What the fine map could not keep of the input's landmarks, for its warnings."""
         n = self.loop_marks
         return [f"{n} landmark{'s' if n > 1 else ''} on corridor loops (cf) left out: a loop "
-                "says no position along its corridor; mark them on the edge into or out of "
-                "the room they stand by"] if n else []
+                "says no position along its corridor; give them x/y and refine from the "
+                "map's layout, or mark them on the edge into or out of the room they stand by"
+                ] if n else []
 
     def summary(self) -> str:
         split = self.groups - self.corridors

@@ -12,14 +12,17 @@ Output positions run from 0 and grow east or north, whichever way the axis lies.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from app.refine.routes import Attachment
 from app.refine.solve import Geometry
 
-__all__ = ["COMPASS", "Group", "attachments", "groups"]
+__all__ = ["COMPASS", "POSITION", "Group", "attachments", "groups"]
 
 COMPASS = "ENWS"
+# the ids Group.node gives: C-1@3:E
+POSITION = re.compile(r"^(?P<group>[^@]+)@(?P<pos>\d+):(?P<heading>[ENWS])$")
 
 
 @dataclass(frozen=True)

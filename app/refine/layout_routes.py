@@ -42,7 +42,7 @@ from app.maps.schema import NavMap, Node
 from app.maps.validate import MapInvalid, Problem
 from app.refine.solve import TURN_ANGLE
 
-__all__ = ["SAME_POSITION", "LayoutError", "layout_routes"]
+__all__ = ["SAME_POSITION", "LayoutError", "Line", "corridor_coordinates", "layout_routes"]
 
 SAME_POSITION = 1.0  # attachments at most this far apart along a corridor share a position
 VECTOR = ((1, 0), (0, 1), (-1, 0), (0, -1))  # compass E, N, W, S as x/y steps
@@ -67,6 +67,11 @@ class Line:
 
     def along(self, xy: tuple[float, float]) -> float:
         return xy[self.axis]
+
+    def offset(self, xy: tuple[float, float]) -> float:
+        """How far left of the line ``xy`` lies, heading E or N (negative: right)."""
+        off = xy[1 - self.axis] - self.at[1 - self.axis]
+        return off if self.axis == 0 else -off
 
     def side(self, xy: tuple[float, float]) -> int:
         """+1 north of an E-W line or west of a N-S one (left heading E or N), else -1."""
@@ -157,6 +162,13 @@ def _corridors(navmap: NavMap) -> dict[str, _Corridor]:
         out[c] = _Corridor(line, coords, sides, turns,
                            _positions([*coords.values(), *turns.values()]))
     return out
+
+
+def corridor_coordinates(navmap: NavMap) -> dict[str, tuple[Line, dict[str, float]]]:
+    """Each corridor's line, with the coordinate along it of each of its doors (by room)
+    and junctions (by the other corridor)."""
+    return {c: (cor.line, {**cor.doors, **cor.junctions})
+            for c, cor in _corridors(navmap).items()}
 
 
 def _leg(c: _Corridor, heading: int, room: str) -> tuple[str, str]:

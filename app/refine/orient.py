@@ -19,18 +19,16 @@ right.
 
 from __future__ import annotations
 
-import re
 from collections import defaultdict
 from dataclasses import replace
 
 from app.maps.schema import NavMap, Route
 from app.refine.build import Refined, refine_map
-from app.refine.groups import COMPASS
+from app.refine.groups import COMPASS, POSITION
+from app.refine.layout_marks import place_loop_marks
 from app.refine.layout_routes import layout_routes
 
 __all__ = ["POSITION", "refine_layout", "turned"]
-
-POSITION = re.compile(r"^(?P<group>[^@]+)@(?P<pos>\d+):(?P<heading>[ENWS])$")
 
 
 def _turn_xy(x: float, y: float, quarter_turns: int) -> tuple[float, float]:
@@ -89,11 +87,14 @@ def _agreement(fine: NavMap, place_level: NavMap, quarter_turns: int) -> float:
 
 def refine_layout(navmap: NavMap) -> Refined:
     """The fine map that ``navmap``'s x/y layout and driven routes describe, facing the
-    way the layout does. Raises what :func:`~app.refine.refine_map` raises, and
+    way the layout does, with its corridor loops' landmarks that carry x/y marked where
+    they stand (:mod:`app.refine.layout_marks`). Raises what
+    :func:`~app.refine.refine_map` raises, and
     :class:`~app.refine.layout_routes.LayoutError` for a layout without routes in it."""
     plans = layout_routes(navmap)
     own = list(navmap.routes or ())
     routes = own + [Route(plan=p) for p in plans]
     refined = refine_map(navmap.model_copy(update={"routes": routes}))
     best = max(range(4), key=lambda k: _agreement(refined.map, navmap, k))
-    return replace(refined, map=turned(refined.map, best))
+    fine, left_out = place_loop_marks(turned(refined.map, best), navmap)
+    return replace(refined, map=fine, loop_marks=left_out)

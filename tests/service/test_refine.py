@@ -197,5 +197,6 @@ def test_refine_says_which_landmarks_the_fine_map_cannot_place(client: TestClien
     assert r.status_code == 201, r.text
     assert r.json()["warnings"] == [
         "1 landmark on corridor loops (cf) left out: a loop says no position along its "
-        "corridor; mark them on the edge into or out of the room they stand by"]
+        "corridor; give them x/y and refine from the map's layout, or mark them on the edge "
+        "into or out of the room they stand by"]
     assert client.get("/maps/floor-m-fine").json()["id"] == "floor-m-fine"
