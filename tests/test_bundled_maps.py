@@ -215,16 +215,16 @@ def test_fine_map_follows_the_fine_conventions(name: str, coarse: str) -> None:
 
 @pytest.mark.parametrize(("name", "coarse"), FINE.items())
 def test_fine_map_is_its_place_level_maps_layout_refined(name: str, coarse: str) -> None:
-    """The twins come from ``navplan maps refine maps/<coarse>.json --from-layout --id <name>``;
-    landmarks on their cf steps were placed afterwards."""
-    made = refine_layout(bundled(coarse)).map
-    mine = bundled(name)
+    """The twins come from ``navplan maps refine maps/<coarse>.json --from-layout --id <name>``,
+    landmarks and all: the place-level maps give their corridor loops' landmarks x/y."""
+    refined = refine_layout(bundled(coarse))
+    made, mine = refined.map, bundled(name)
     assert [n.model_dump() for n in mine.nodes] == [n.model_dump() for n in made.nodes]
     assert [(e.source, e.behavior, e.target) for e in mine.edges] == \
         [(e.source, e.behavior, e.target) for e in made.edges]
     for a, b in zip(mine.edges, made.edges, strict=True):
-        if a.behavior != "cf":
-            assert a.landmarks == b.landmarks, (a.source, a.behavior, a.target)
+        assert a.landmarks == b.landmarks, (a.source, a.behavior, a.target)
+    assert (refined.loop_marks == 0) == (name in MARKED)  # lab-wing's loops give no x/y
 
 
 @pytest.mark.parametrize("name", MARKED)
