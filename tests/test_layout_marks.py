@@ -130,3 +130,20 @@ def test_a_landmark_between_any_two_neighbouring_doors_marks_the_step_between_th
     other = "right" if north else "left"
     assert marks == {f"C-1@{i}:E cf C-1@{i + 1}:E": [("vase", side)],
                      f"C-1@{i + 1}:W cf C-1@{i}:W": [("vase", other)]}
+
+
+def test_a_map_drawn_to_scale_warns_of_loop_landmarks_without_x_y() -> None:
+    doc = corner_doc()
+    doc["edges"][0]["landmarks"] = [{"type": "vase", "side": "left"},
+                                    {"type": "lamp", "side": "left", "x": 2, "y": 1}]
+    report = validate_map(doc)
+    assert report.ok
+    [warning] = report.warnings
+    assert warning.location == "edges[0].landmarks"
+    assert warning.message.startswith("1 of the 2 landmarks on C-1's corridor loop give no x/y")
+    doc["edges"][0]["landmarks"][0].update(x=1, y=1)
+    assert validate_map(doc).warnings == []
+    for node in doc["nodes"]:  # without a layout the loop's marks are all it can say
+        node.pop("x"), node.pop("y")
+    doc["edges"][0]["landmarks"] = [{"type": "vase", "side": "left"}]
+    assert validate_map(doc).warnings == []

@@ -203,6 +203,25 @@ def _granularity(m: NavMap) -> tuple[Granularity, list[Problem]]:
     return "fine-grained", []
 
 
+def _unplaced_marks(m: NavMap, granularity: Granularity | None) -> list[Problem]:
+    """On a place-level map drawn to scale, a corridor loop's landmarks without x/y: its
+    layout twin, which plans it, cannot place them (:mod:`app.refine.layout_marks`)."""
+    if granularity != "place-level" or not m.nodes or any(
+            n.x is None or n.y is None for n in m.nodes):
+        return []
+    out = []
+    for i, e in enumerate(m.edges):
+        n = sum(lm.xy is None for lm in e.landmarks) if e.behavior == "cf" and \
+            e.source == e.target else 0
+        if n:
+            out.append(Problem(f"edges[{i}].landmarks", f"{n} of the {len(e.landmarks)} "
+                               f"landmarks on {e.source}'s corridor loop give no x/y: the map "
+                               "is drawn to scale, and without them no door is counted from "
+                               "them; give each its x and y, or mark it on the edge into or "
+                               "out of the room it stands by", "warning"))
+    return out
+
+
 def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
     """Validate a parsed JSON document; never raises on bad input.
 
@@ -225,6 +244,7 @@ def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
             Problem(f"routes[{j}].plan", f"{run} cf steps between {entry} and {exit_}, but "
                     f"routes[{i}] has {first}; that count is left unknown", "warning")
             for i, j, entry, exit_, first, run in route_disagreements(parsed))
+        report.problems.extend(_unplaced_marks(parsed, report.granularity))
         report.map = parsed if not report.errors else None
     return report
 

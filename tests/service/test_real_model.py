@@ -257,6 +257,8 @@ def test_a_place_level_map_drawn_to_scale_counts_doors_from_the_landmarks_it_pla
         for mark in edge.get("landmarks", []):
             mark.pop("x", None)
             mark.pop("y", None)
-    assert real.put("/maps/unplaced-floor", json=doc).status_code == 201
+    stored = real.put("/maps/unplaced-floor", json=doc)
+    assert stored.status_code == 201
+    assert any("corridor loop give no x/y" in w for w in stored.json()["warnings"]), stored.text
     unplaced = _mission(real, "unplaced-floor")
     assert unplaced["goal_place"] != "K-0", unplaced
