@@ -158,7 +158,6 @@ def test_no_bundled_map_is_a_copy_of_a_dataset_map() -> None:
 # The fine-grained versions: corridor positions (maps-fine conventions), x/y and landmarks.
 FINE = {"office-floor-fine": "office-floor", "two-corridors-fine": "two-corridors",
         "lab-wing-fine": "lab-wing"}
-MARKED = ("office-floor-fine", "two-corridors-fine")  # landmarks placed on their cf steps too
 POSITION = re.compile(r"(C-\d+)@(\d+):([NESW])")
 # (fine map, start, behaviors, the place-level plan they make once projected onto places)
 FINE_PLANS = [
@@ -224,10 +223,10 @@ def test_fine_map_is_its_place_level_maps_layout_refined(name: str, coarse: str)
         [(e.source, e.behavior, e.target) for e in made.edges]
     for a, b in zip(mine.edges, made.edges, strict=True):
         assert a.landmarks == b.landmarks, (a.source, a.behavior, a.target)
-    assert (refined.loop_marks == 0) == (name in MARKED)  # lab-wing's loops give no x/y
+    assert refined.loop_marks == 0 and refined.notes() == []
 
 
-@pytest.mark.parametrize("name", MARKED)
+@pytest.mark.parametrize("name", FINE)
 def test_fine_map_carries_landmarks_on_its_edges(name: str) -> None:
     m = bundled(name)
     marked = [e for e in m.edges if e.landmarks]
