@@ -223,3 +223,29 @@ def test_a_badge_moves_off_a_label_when_a_nearby_spot_is_free() -> None:
                 and abs(placed.y - label.y) < (placed.h + label.h) / 2)
     assert abs(placed.x) + abs(placed.y) <= 42.0  # still by its edge
     assert isinstance(badges.shapes[0], Box)
+
+
+def test_a_corridor_loops_landmarks_with_x_y_are_drawn_where_they_stand() -> None:
+    """office-floor's C-0 runs east along y 0; each landmark of its loop gives x/y: its
+    diamond sits at that x, north of the band for a point north of the line, and its
+    name says the side as the band runs east."""
+    m = load_map(Path(__file__).resolve().parents[1] / "maps" / "office-floor.json")
+    lay = layout_map(m)
+    (ax, ay), (bx, _) = lay.bands["C-0"]
+    assert ax < bx
+    loop = next(e for e in m.edges if e.source == e.target == "C-0")
+    group = next(g for g in parse(render_svg(m)).iter(f"{SVG}g")
+                 if "edge-loop" in classes(g) and g.get("data-source") == "C-0")
+    diamonds = []
+    for poly in group.iter(f"{SVG}polygon"):
+        pts = [tuple(map(float, p.split(","))) for p in (poly.get("points") or "").split()]
+        diamonds.append((sum(p[0] for p in pts) / 4, sum(p[1] for p in pts) / 4))
+    assert len(diamonds) == len(loop.landmarks) == 5
+    for lm in loop.landmarks:
+        assert lm.xy is not None
+        at = lay.at(*lm.xy)
+        assert at is not None
+        cx, cy = min(diamonds, key=lambda d: abs(d[0] - at[0]))
+        assert abs(cx - at[0]) < 1.0 and (cy < ay) == (lm.xy[1] > 0), lm
+    names = texts(group)
+    assert names.count("vase\u00b7L") == 2 and "printer\u00b7R" in names

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from typing import Literal
 
 from app.drawing.geometry import (
     Point,
@@ -75,9 +76,12 @@ def _landmark_marks(p: Point, q: Point, marks: list[Landmark], base: float,
         s = 4.5
         out.append(Polygon(((c[0], c[1] - s), (c[0] + s, c[1]), (c[0], c[1] + s),
                             (c[0] - s, c[1])), LANDMARK_INK, "#ffffff", 1.0))
-        t = add(at, n, side * (base + 12))
+        across = side * n[0]  # beside a vertical line the name starts clear of the diamond
+        anchor: Literal["start", "middle", "end"] = "middle" if abs(n[0]) < abs(n[1]) \
+            else ("start" if across > 0 else "end")
+        t = add(at, n, side * (base + (12 if anchor == "middle" else 8)))
         out.append(Label(t[0], t[1], landmark_text(lm), 9.0, LANDMARK_INK, italic=True,
-                         halo=True))
+                         halo=True, anchor=anchor))
     return out
 
 
@@ -177,9 +181,27 @@ def _connector(layout: Layout, edges: list[Edge]) -> list[Shape]:
     return shapes
 
 
-def _band_marks(layout: Layout, node: str, marks: list[Landmark]) -> list[Shape]:
-    """Landmarks along a corridor band, each in a gap between doors where one is free."""
+def _placed_mark(layout: Layout, node: str, lm: Landmark) -> tuple[float, Landmark] | None:
+    """Where along ``node``'s band a landmark with x/y stands (0 to 1), and the landmark
+    with the side of the band it lies on, travelling from the band's start."""
+    point = layout.at(*lm.xy) if lm.xy is not None else None
+    if point is None:
+        return None
     a, b = layout.bands[node]
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    span = dx * dx + dy * dy or 1.0
+    t = ((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / span
+    cross = dx * (point[1] - a[1]) - dy * (point[0] - a[0])  # y down: > 0 is right
+    side = lm.side if not cross else ("right" if cross > 0 else "left")
+    return min(max(t, 0.02), 0.98), lm.model_copy(update={"side": side})
+
+
+def _band_marks(layout: Layout, node: str, marks: list[Landmark]) -> list[Shape]:
+    """Landmarks along a corridor band: where their x/y put them, or else each in a gap
+    between doors where one is free."""
+    a, b = layout.bands[node]
+    placed = [hit for hit in (_placed_mark(layout, node, lm) for lm in marks) if hit]
+    marks = [lm for lm in marks if lm.xy is None or layout.frame is None]
     span = length(a, b) or 1.0
     doors = sorted(length(a, closest_on_segment((box.x, box.y), (a, b))) / span
                    for n, box in layout.boxes.items() if layout.hub_of.get(n) == node and n != node)
@@ -194,7 +216,7 @@ def _band_marks(layout: Layout, node: str, marks: list[Landmark]) -> list[Shape]
             chosen.append(min(free, key=lambda g: abs(g - t)))
         ideal = sorted(chosen)
     out: list[Shape] = []
-    for lm, t in zip(marks, ideal, strict=True):
+    for t, lm in placed + list(zip(ideal, marks, strict=True)):
         out += _landmark_marks(lerp(a, b, t - 0.001), lerp(a, b, t + 0.001), [lm], 16.0,
                                fraction=0.5)
     return out

@@ -58,6 +58,14 @@ class Layout:
     from_coordinates: bool
     width: float
     height: float
+    frame: tuple[float, float, float] | None = None  # from coordinates: scale, dx, dy
+
+    def at(self, x: float, y: float) -> Point | None:
+        """Where the map's point (x, y) lies on the page, when drawn from coordinates."""
+        if self.frame is None:
+            return None
+        scale, dx, dy = self.frame
+        return x * scale + dx, -y * scale + dy
 
     def segment(self, node: str) -> Segment:
         """The band of ``node``, or its centre as a zero-length segment."""
@@ -88,14 +96,16 @@ def _size(node: Node, cfg: LayoutConfig) -> tuple[float, float]:
 
 
 def _from_coordinates(m: NavMap, sizes: dict[str, tuple[float, float]], cfg: LayoutConfig
-                      ) -> dict[str, Point]:
+                      ) -> tuple[dict[str, Point], float]:
+    """Each node's centre, and the scale from the map's units to pixels."""
     ids = [n.id for n in m.nodes]
     pos = np.array([[n.x, -(n.y or 0.0)] for n in m.nodes], dtype=float)  # (N, 2), y down
     half = np.array([[sizes[i][0] / 2, sizes[i][1] / 2] for i in ids])  # (N, 2)
     extent = float(max(np.ptp(pos[:, 0]), np.ptp(pos[:, 1]), 1e-9))
     scale = min_scale(pos, half, cfg.gap) if len(ids) <= 1500 else 0.0
     scale = min(max(scale, 300.0 / extent), 6000.0 / extent)
-    return {i: (float(p[0] * scale), float(p[1] * scale)) for i, p in zip(ids, pos, strict=True)}
+    return {i: (float(p[0] * scale), float(p[1] * scale))
+            for i, p in zip(ids, pos, strict=True)}, scale
 
 
 def _assign_hubs(m: NavMap) -> dict[str, str]:
@@ -280,9 +290,20 @@ def _spread(rel: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     return axis, along, float(np.ptp(along)) / max(float(np.ptp(across)), 1.0)
 
 
-def _bands(m: NavMap, centres: dict[str, Point], hub_of: dict[str, str], cfg: LayoutConfig
-           ) -> dict[str, Segment]:
-    """Corridors whose rooms line up along one axis, as a segment along it."""
+def _loop_marks(m: NavMap, scale: float) -> dict[str, list[Point]]:
+    """Each corridor loop's landmarks that give x/y, where they fall among the centres."""
+    out: dict[str, list[Point]] = defaultdict(list)
+    for e in m.edges:
+        if e.source == e.target:
+            out[e.source] += [(lm.xy[0] * scale, -lm.xy[1] * scale)
+                              for lm in e.landmarks if lm.xy is not None]
+    return out
+
+
+def _bands(m: NavMap, centres: dict[str, Point], hub_of: dict[str, str], cfg: LayoutConfig,
+           marks: dict[str, list[Point]]) -> dict[str, Segment]:
+    """Corridors whose rooms line up along one axis, as a segment along it, long enough
+    for the landmarks ``marks`` places on it."""
     bands: dict[str, Segment] = {}
     types = {n.id: n.type for n in m.nodes}
     for hub in (n for n, t in types.items() if t in OPEN_TYPES):
@@ -295,6 +316,8 @@ def _bands(m: NavMap, centres: dict[str, Point], hub_of: dict[str, str], cfg: La
         axis, t, ratio = max(fits, key=lambda f: f[2] * (0.8 if f is fits[2] else 1.0))
         if ratio < cfg.band_elongation:
             continue
+        t = np.concatenate([t, (np.array(marks.get(hub, []), dtype=float).reshape(-1, 2)
+                                - c) @ axis])
         lo, hi = float(t.min()) - cfg.band_margin, float(t.max()) + cfg.band_margin
         a, b = c + lo * axis, c + hi * axis
         bands[hub] = ((float(a[0]), float(a[1])), (float(b[0]), float(b[1])))
@@ -307,8 +330,10 @@ def layout_map(m: NavMap, config: LayoutConfig | None = None) -> Layout:
     sizes = {n.id: _size(n, cfg) for n in m.nodes}
     hub_of = _assign_hubs(m)
     coords = all(n.x is not None and n.y is not None for n in m.nodes)
-    centres = _from_coordinates(m, sizes, cfg) if coords else _flower(m, sizes, hub_of, cfg)
-    bands = _bands(m, centres, hub_of, cfg) if coords else {}
+    centres, scale = _from_coordinates(m, sizes, cfg) if coords else \
+        (_flower(m, sizes, hub_of, cfg), None)
+    bands = _bands(m, centres, hub_of, cfg, _loop_marks(m, scale)) \
+        if scale is not None else {}
     xs = [centres[i][0] + s * sizes[i][0] / 2 for i in centres for s in (-1, 1)]
     ys = [centres[i][1] + s * sizes[i][1] / 2 for i in centres for s in (-1, 1)]
     for a, b in bands.values():
@@ -318,4 +343,4 @@ def layout_map(m: NavMap, config: LayoutConfig | None = None) -> Layout:
     boxes = {i: Rect(centres[i][0] + dx, centres[i][1] + dy, *sizes[i]) for i in centres}
     moved = {h: ((a[0] + dx, a[1] + dy), (b[0] + dx, b[1] + dy)) for h, (a, b) in bands.items()}
     return Layout(boxes, moved, hub_of, coords, max(xs) + dx + cfg.margin,
-                  max(ys) + dy + cfg.margin)
+                  max(ys) + dy + cfg.margin, None if scale is None else (scale, dx, dy))
