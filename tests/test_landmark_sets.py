@@ -21,7 +21,8 @@ SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
         for name in ("landmarks", "landmarks-second", "landmarks-third",
                      "landmarks-counted", "landmarks-counted-second",
                      "landmarks-counted-third", "landmarks-counted-before",
-                     "landmarks-counted-last")}
+                     "landmarks-counted-last", "landmarks-across",
+                     "landmarks-across-second")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -47,7 +48,8 @@ def test_set_sizes_spread_and_no_repeats() -> None:
     assert sizes == {"landmarks": 24, "landmarks-second": 12, "landmarks-third": 12,
                      "landmarks-counted": 12, "landmarks-counted-second": 12,
                      "landmarks-counted-third": 12, "landmarks-counted-before": 12,
-                     "landmarks-counted-last": 12}
+                     "landmarks-counted-last": 12, "landmarks-across": 12,
+                     "landmarks-across-second": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)

@@ -62,7 +62,7 @@ __all__ = ["BEAM", "COUNTED_BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "L
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
-COUNTED_BEAM = 8  # and where that beam enters no door the last sentence counts
+COUNTED_BEAM = 8  # and where that beam enters no door the last sentence counts or faces
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
@@ -187,7 +187,7 @@ class Votes:
 
     @cached_property
     def marked(self) -> Counter[str]:
-        return self.counted or self.marks.votes(self.words)
+        return self.counted or self.marks.by(self.words, self.said)
 
     @cached_property
     def counted(self) -> Counter[str]:
@@ -209,12 +209,24 @@ class Votes:
         """Whether ``plan`` ends in a door counted as the last sentence says."""
         return self.counts and self.marks.ends_counted(self.words, self.said, plan)
 
+    @property
+    def exact(self) -> bool:
+        """Whether the last sentence says which door the marks lead to: one it counts
+        from a landmark, or one across the corridor from it, and the map has such a door."""
+        return self.counts or (self.said.across and bool(self.marked))
+
+    def meets(self, plan: PlanResult) -> bool:
+        """Whether ``plan`` ends in the door the last sentence says (:attr:`exact`)."""
+        if self.counts:
+            return self.ends_counted(plan)
+        return self.exact and self.marks.weighing(self.words, self.said, plan, plan.goal) > 0
+
     def counted_first(self, plans: Sequence[PlanResult]) -> list[PlanResult]:
-        """Those of ``plans`` that end in a door counted as the last sentence says (where
-        it names a landmark in the plural, those that pass the most of its marks), or
-        all of them where none does."""
-        counted = [p for p in plans if self.ends_counted(p)]
-        if counted and self.said.plural:
+        """Those of ``plans`` that end in the door the last sentence says, counted or
+        across from a landmark (where it counts past a landmark named in the plural, those
+        that pass the most of its marks), or all of them where none does."""
+        counted = [p for p in plans if self.meets(p)]
+        if counted and self.counts and self.said.plural:
             most = max(self.marks.passes(self.words, self.said, p) for p in counted)
             counted = [p for p in counted if self.marks.passes(self.words, self.said, p) == most]
         return counted or list(plans)
@@ -255,8 +267,9 @@ class Votes:
                          f"the {ORDINAL_NAMES[self.said.count or 1]} {door} is "
                          f"{' or '.join(sorted(self.marked))}")
         elif self.marked:
-            parts.append(f"the map marks a {said} by it" if place in self.marked else
-                         f"the map marks a {said} by {', '.join(sorted(self.marked))}")
+            by = "across from" if self.said.across else "by"
+            parts.append(f"the map marks a {said} {by} it" if place in self.marked else
+                         f"the map marks a {said} {by} {', '.join(sorted(self.marked))}")
         return "; ".join(parts)
 
 
@@ -273,16 +286,16 @@ def _beams(requests: Sequence[PlanJob], results: list[PlanResult], votes: dict[i
            replan: Callable[[list[PlanJob]], list[PlanResult]]) -> dict[int, PlanResult]:
     """The plan, with its alternatives, that each plan in ``votes`` is chosen among: a
     search again with a beam of :data:`BEAM` (a wider request has its own), and of
-    :data:`COUNTED_BEAM` where the last sentence counts a door the first beam does not
-    enter."""
+    :data:`COUNTED_BEAM` where the last sentence says a door (:attr:`Votes.exact`) the
+    first beam does not enter."""
     def again(rows: list[int], beam: int) -> dict[int, PlanResult]:
         jobs = [replace(requests[i], beam_size=beam) for i in rows]
         return dict(zip(rows, replan(jobs) if rows else [], strict=True))
 
     beams = {i: results[i] for i in votes}
     beams.update(again([i for i in votes if requests[i].beam_size < BEAM], BEAM))
-    unmet = [i for i, v in votes.items() if v.counts and requests[i].beam_size < COUNTED_BEAM
-             and not any(v.ends_counted(c) for c in (beams[i], *beams[i].alternatives))]
+    unmet = [i for i, v in votes.items() if v.exact and requests[i].beam_size < COUNTED_BEAM
+             and not any(v.meets(c) for c in (beams[i], *beams[i].alternatives))]
     beams.update(again(unmet, COUNTED_BEAM))
     return beams
 
@@ -316,7 +329,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         named = Named.of(requests[i])
         candidates = [c for c in (results[i], beam, *beam.alternatives)
                       if named is None or named.met_by(c) or c is results[i]]
-        candidates = v.counted_first(candidates)  # the door the words count, if any
+        candidates = v.counted_first(candidates)  # the door the words count or face, if any
 
         def score(c: PlanResult, v: Votes = v, g: BehavioralGraph = g) -> float:
             place = g.place(c.goal)

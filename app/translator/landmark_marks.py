@@ -11,10 +11,15 @@ before or after the landmark; :meth:`Marks.weighing` counts only the marks a pla
 with: it enters on the side named, and it passes the landmark's corridor edge when the
 door lies after it, and does not when it lies before. Where the sentence counts the door
 from the landmark ("the second door on your right past the vase"), the marks vote for
-the doors so counted instead (:mod:`app.translator.landmark_counts`).
+the doors so counted instead (:mod:`app.translator.landmark_counts`); where it finds the
+door across from one ("the room opposite the printer"), for the doors on the other side
+of the corridor there (``across``).
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
-Reading(side='left', order='after', count=None, seen=(), plural=False, counted_before=False)
+Reading(side='left', order='after', count=None, seen=(), plural=False, counted_before=False, \
+across=False)
+>>> reading("Go down the hall. The room you want is across from the sink.").across
+True
 >>> reading("Stop at the door before the vase, on the left or the right").order
 'before'
 >>> said = reading("Pass the vase on your left and take the second door on your right.")
@@ -30,7 +35,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from app.maps.fingerprints import per_object
-from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, NavMap
+from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, Edge, NavMap
 from app.translator.goals import last_sentence
 from app.translator.landmark_counts import (
     AFTER_WORDS,
@@ -51,6 +56,11 @@ __all__ = ["ENTERS", "LANDMARK", "Marks", "Reading", "landmark_key", "map_marks"
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
 SIDE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
+_ACROSS = r"(?:across\s+from|opposite(?:\s+to)?)"
+# "the door across from the sink", "the sink is opposite the room"
+ACROSS = re.compile(rf"\b{_ACROSS}\s+(?:(?:the|a|an|two|both)\s+){{0,2}}(?:{LANDMARK.pattern})"
+                    rf"|(?:{LANDMARK.pattern})\s+(?:is|are|stands|sits)\s+"
+                    rf"(?:(?:right|directly|just)\s+)?{_ACROSS}", re.IGNORECASE)
 AFTER = frozenset(AFTER_WORDS)
 ENTERS = DOOR_SIDES  # the side a plan that ends so enters its goal on
 
@@ -78,6 +88,7 @@ class Reading:
     seen: tuple[tuple[str, str], ...] = ()  # (landmark word, the side it is said to be on)
     plural: bool = False  # a landmark named in the plural, counted after: "past the vases"
     counted_before: bool = False  # the door is counted before the landmark, not after
+    across: bool = False  # the door is across the corridor from the landmark
 
     def seen_on(self, word: str) -> str | None:
         """The side the sentence says the landmark ``word`` is on ("a vase on your left")."""
@@ -94,14 +105,15 @@ def reading(text: str) -> Reading:
     passing are after) the last sentence of ``text`` names, None where it names none or
     both; and the door it counts from a landmark, if any, after or before it, with the side
     said of that door where it says one ("the next room on your left", though it turned
-    right), the sides said of the landmarks, and whether one is named in the plural."""
+    right), the sides said of the landmarks, and whether one is named in the plural; or
+    whether it finds the door across from a landmark."""
     sentence = last_sentence(text)
     side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
     order = _one("after" if m.group(0).lower() in AFTER else "before"
                  for m in ORDER.finditer(sentence))
     counted = door_count(sentence)
     if counted is None:
-        return Reading(side, order)
+        return Reading(side, order, across=bool(ACROSS.search(sentence)))
     found = list(LANDMARK.finditer(sentence))
     seen = tuple(sorted({(landmark_key(m.group(0)), next_side.group(1).lower()) for m in found
                          if (next_side := SIDE_AFTER.match(sentence, m.end()))}))
@@ -123,14 +135,23 @@ class Marks:
     passed: dict[str, frozenset[tuple[str, str]]]
     origins: dict[str, frozenset[Passing]]
     corridors: Corridors
+    across: dict[str, Counter[str]]
 
     def votes(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
-        """The places the marks of ``words`` are by, each once a mark; where ``said``
-        counts a door on one side from the landmark, the places of the doors so counted
-        from each mark instead, if there are any."""
+        """The places the marks of ``words`` are by (:meth:`by`); where ``said`` counts a
+        door on one side from the landmark, the places of the doors so counted from each
+        mark instead, if there are any."""
         words = list(words)
         counted = self.counted(words, said)
-        return counted if counted else summed(self.at, words) + summed(self.along, words)
+        return counted if counted else self.by(words, said)
+
+    def by(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
+        """The places the marks of ``words`` are by, each once a mark: where ``said``
+        finds the door across from the landmark, those across the corridor from them."""
+        words = list(words)
+        if said is not None and said.across:
+            return summed(self.across, words)
+        return summed(self.at, words) + summed(self.along, words)
 
     def counted(self, words: Iterable[str], said: Reading | None) -> Counter[str]:
         """The places of the doors ``said`` counts from the marks of ``words`` (after or
@@ -173,6 +194,8 @@ class Marks:
         entered = ENTERS.get(plan.behaviors[-1]) if plan.behaviors else None
         if said.side is not None and entered is not None and entered != said.side:
             return 0
+        if said.across:
+            return sum(self.across[w][place] for w in words if w in self.across)
         counted = self.counted(words, said)
         if counted:
             return counted[place] if self.ends_counted(words, said, plan) else 0
@@ -184,6 +207,32 @@ class Marks:
             if passes != (said.order == "after"):
                 along = 0
         return at + along
+
+
+EXITS = {"ool": "left", "oor": "right"}  # the side a room lies on, heading as its exit turns
+
+
+def _sides(navmap: NavMap, rooms: Mapping[str, str]) -> defaultdict[str, dict[str, str]]:
+    """Position -> the rooms entered from it -> the side each opens on."""
+    out: defaultdict[str, dict[str, str]] = defaultdict(dict)
+    for e in navmap.edges:
+        if e.behavior in ENTERS and e.target in rooms and e.source not in rooms:
+            out[e.source][e.target] = ENTERS[e.behavior]
+    return out
+
+
+def _across(edge: Edge, side: str, rooms: Mapping[str, str],
+            sides: Mapping[str, dict[str, str]]) -> set[str]:
+    """The places across the corridor from a mark on ``edge`` of a fine-grained map: at a
+    door, those that open on the other side at its position; along a corridor (or a turn),
+    those that open at either end on the other side than the landmark's."""
+    room = next((n for n in (edge.target, edge.source) if n in rooms), None)
+    if room is None:
+        return {rooms[r] for n in (edge.source, edge.target)
+                for r, on in sides.get(n, {}).items() if on != side}
+    here = edge.source if room == edge.target else edge.target
+    own = sides.get(here, {}).get(room) or EXITS.get(edge.behavior)
+    return {rooms[r] for r, on in sides.get(here, {}).items() if own and on != own}
 
 
 @per_object
@@ -200,6 +249,8 @@ def map_marks(navmap: NavMap) -> Marks:
     along: defaultdict[str, Counter[str]] = defaultdict(Counter)
     passed: defaultdict[str, set[tuple[str, str]]] = defaultdict(set)
     origins: defaultdict[str, set[Passing]] = defaultdict(set)
+    across: defaultdict[str, Counter[str]] = defaultdict(Counter)
+    sides = _sides(navmap, rooms)
     corridors = map_corridors(navmap)
     for e in navmap.edges:
         by = {rooms[n] for n in (e.source, e.target) if n in rooms}
@@ -212,5 +263,8 @@ def map_marks(navmap: NavMap) -> Marks:
             origins[word].update(corridors.steps_past(e.source, e.target, landmark.side))
             if near:
                 (along if corridor else at)[word].update(near)
+            if navmap.declares_places:
+                across[word].update(_across(e, landmark.side, rooms, sides))
     return Marks(dict(at), dict(along), {w: frozenset(s) for w, s in passed.items()},
-                 {w: frozenset(s) for w, s in origins.items() if s}, corridors)
+                 {w: frozenset(s) for w, s in origins.items() if s}, corridors,
+                 {w: c for w, c in across.items() if c})
