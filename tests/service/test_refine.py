@@ -163,6 +163,9 @@ def test_a_map_with_a_layout_refines_from_it_into_its_twin(client: TestClient) -
     assert stored == {**want, "id": "office-floor-layout"}
     twin = json.loads((MAPS / "office-floor-fine.json").read_text(encoding="utf-8"))
     assert [n["id"] for n in stored["nodes"]] == [n["id"] for n in twin["nodes"]]
+    # the corridor loops' landmarks give x/y, so the twin carries them where they stand
+    assert stored["edges"] == NavMap.model_validate(twin).model_dump(exclude_none=True)["edges"]
+    assert r.json()["warnings"] == []
 
 
 def test_a_layout_without_coordinates_is_422_naming_the_node(client: TestClient) -> None:
