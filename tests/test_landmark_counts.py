@@ -51,6 +51,20 @@ def test_the_count_is_the_ordinal_door_after_a_landmark() -> None:
     assert door_count("Pass the shoes, turn left at the end and take the first door") is None
 
 
+def test_the_second_left_is_the_second_door_on_the_left_where_nothing_follows_it() -> None:
+    assert door_count("After the tv, take the second right") == (2, "right", False)
+    assert door_count("Walk past the bookshelf and take your next left") == (1, "left", False)
+    assert door_count("Take the first right before the window") == (1, "right", True)
+    assert door_count("Pass the sink and take the 3rd left-hand door") == (3, "left", False)
+    # a hall or a turn named with it, or more said after it: not the goal's door
+    assert door_count("Past the vase, take the first left hallway") is None
+    assert door_count("After the lamp make the second right turn") is None
+    assert door_count("Take the first left after the table and then an immediate right") \
+        is None
+    assert door_count("Pass the sofa, take the first left, turn right at the end") is None
+    assert door_count("Take the second left") is None  # from no landmark
+
+
 def test_doors_are_counted_along_the_corridor_from_a_position() -> None:
     corridors = map_corridors(FINE)
     assert corridors.door("C-0@2:E", "right", 1) == ("C-0@2:E", "O-5")  # the start counts

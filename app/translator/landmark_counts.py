@@ -20,6 +20,9 @@ the doors on the side named, or, for a door counted before it, count back from i
 True
 >>> door_count("Take the second door on your right") is None  # counted from no landmark
 True
+>>> door_count("After the tv, take the second right"), door_count("Pass the tv, take the "
+...     "first left and then the door on your right")
+((2, 'right', False), None)
 """
 
 from __future__ import annotations
@@ -32,8 +35,8 @@ from dataclasses import dataclass
 from app.maps.fingerprints import per_object
 from app.maps.schema import ROOM_TYPES, NavMap
 
-__all__ = ["AFTER_WORDS", "DOOR_SIDES", "LAST", "ORDINALS", "ORDINAL_NAMES", "SIDE_AFTER",
-           "Corridors", "Origin", "Passing", "door_count", "map_corridors"]
+__all__ = ["AFTER_WORDS", "COUNTED_SIDE", "DOOR_SIDES", "LAST", "ORDINALS", "ORDINAL_NAMES",
+           "SIDE_AFTER", "Corridors", "Origin", "Passing", "door_count", "map_corridors"]
 
 LAST = -1  # the count of "the last door": the last on its side before the corridor ends
 ORDINALS = {"first": 1, "next": 1, "1st": 1, "second": 2, "2nd": 2, "third": 3, "3rd": 3,
@@ -41,6 +44,11 @@ ORDINALS = {"first": 1, "next": 1, "1st": 1, "second": 2, "2nd": 2, "third": 3, 
 ORDINAL_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", LAST: "last"}
 COUNTED = re.compile(r"\b(" + "|".join(ORDINALS)
                      + r")\s+(?:door|doorway|entrance|opening|room|one)s?\b", re.IGNORECASE)
+# "take the second left after the vase": a door, unless a hall or a turn is named
+COUNTED_SIDE = re.compile(r"\b(" + "|".join(ORDINALS) + r")\s+(left|right)\b(?!-?\s*"
+                          r"(?:hand\s+)?(?:turn|hall|hallway|corridor|intersection|junction)s?\b)",
+                          re.IGNORECASE)
+LATER = re.compile(r"\b(?:left|right|then|turn(?:s|ed|ing)?)\b", re.IGNORECASE)
 SIDE_AFTER = re.compile(r"\s+(?:on|to)\s+(?:your|the)\s+(left|right)\b", re.IGNORECASE)
 AFTER_WORDS = ("after", "past", "beyond", "pass", "passes", "passed", "passing")
 ORDER = re.compile(r"\b(before|" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
@@ -54,11 +62,16 @@ def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
     the side said right after it ("on your left"), and whether the door is counted before
     the landmark ("the second door on your left before the printer"; else after it, as
     past, beyond and passing say), by the order word that follows the ordinal, or else the
-    last one before it. None where it names no ordinal door or no order, or turns after
-    saying after (the count would start round a corner)."""
-    counted = COUNTED.search(sentence)
-    if counted is None:
-        return None
+    last one before it. "The second left" counts doors on the left, where no hall or turn
+    is named with it and no side, turn or "then" follows it. None where it names no
+    ordinal door or no order, or turns after saying after (the count would start round a
+    corner)."""
+    counted, said = COUNTED.search(sentence), None
+    if counted is None:  # "the first right": the door, where nothing follows it
+        counted = COUNTED_SIDE.search(sentence)
+        if counted is None or LATER.search(sentence, counted.end()):
+            return None
+        said = counted.group(2).lower()
     follows = ORDER.search(sentence, counted.end())
     precedes = [m for m in ORDER.finditer(sentence) if m.end() <= counted.start()]
     order = follows or (precedes[-1] if precedes else None)
@@ -69,8 +82,8 @@ def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
                                   len(sentence) if follows else counted.start()):
         return None
     side = SIDE_AFTER.match(sentence, counted.end())
-    return (ORDINALS[counted.group(1).lower()], side.group(1).lower() if side else None,
-            before)
+    return (ORDINALS[counted.group(1).lower()], said or (side.group(1).lower() if side
+                                                           else None), before)
 
 
 Origin = tuple[str, str, bool]  # a step that passes a mark, and whether the mark is on a door
