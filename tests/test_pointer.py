@@ -135,3 +135,22 @@ def test_memory_changes_encodings_of_seen_maps_unless_it_is_off(setup) -> None:
         table.weight[1:].normal_()
         assert torch.equal(without, model.encode_graph(batch))  # the table is not read
     assert not torch.allclose(with_memory, without)
+
+
+def test_an_edge_layer_is_its_columns_applied_per_node_then_gathered() -> None:
+    """The edge encoder applies a layer over [source, behavior, target] by projecting the
+    node states and the behavior table first: the same vectors as the layer over each
+    edge's concatenation, padding rows included."""
+    from app.translator.models.edge_encoder import EdgeIndex
+
+    torch.manual_seed(3)
+    b, n, lanes, h = 2, 7, 11, 16
+    layer, behaviors = torch.nn.Linear(3 * h, h), torch.nn.Embedding(12, h)
+    node = torch.randn(b, n, h)
+    src, dst = torch.randint(0, n, (b, lanes)), torch.randint(0, n, (b, lanes))
+    beh = torch.randint(0, 12, (b, lanes))
+    edges = EdgeIndex(beh, src[..., None].expand(-1, -1, h), dst[..., None].expand(-1, -1, h), h)
+    per_edge = layer(torch.cat([node.gather(1, edges.src), behaviors(beh),
+                                node.gather(1, edges.dst)], -1))
+    with torch.no_grad():
+        assert torch.allclose(edges.linear(layer, node, behaviors), per_edge, atol=1e-6)

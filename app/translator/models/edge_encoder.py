@@ -12,6 +12,8 @@ context of its neighbourhood; each edge is then its source, behavior and target.
 
 from __future__ import annotations
 
+from typing import cast
+
 import torch
 from torch import nn
 
@@ -23,7 +25,7 @@ from app.translator.config import ModelConfig
 from app.translator.featurizer import Featurizer
 from app.translator.models.mapkeys import MEMORY_BUCKETS, map_key, memory_slot
 
-__all__ = ["ROUNDS", "EdgeEncoder", "NodeFeatures"]
+__all__ = ["ROUNDS", "EdgeEncoder", "EdgeIndex", "NodeFeatures"]
 
 TYPE_INDEX = {t: i for i, t in enumerate(NODE_TYPES)}
 ROUNDS = 2  # rounds of message passing
@@ -106,15 +108,33 @@ class EdgeEncoder(nn.Module):
                 + self.memory_embed(memory))  # (B, N, H)
         b, n, h = node.shape[0], node.shape[1], self.hidden  # h constant for the export
         edge_ok = (beh >= 0)[..., None].float()  # (B, L, 1)
-        behavior = self.behavior_embed(beh.clamp(min=0))  # (B, L, H)
-        src_idx = src[..., None].expand(-1, -1, h)  # (B, L, H)
-        dst_idx = dst[..., None].expand(-1, -1, h)
+        edge = EdgeIndex(beh.clamp(min=0), src[..., None].expand(-1, -1, h),  # (B, L, H)
+                      dst[..., None].expand(-1, -1, h), h)
         for message, update in zip(self.messages, self.updates, strict=True):
-            sources, targets = node.gather(1, src_idx), node.gather(1, dst_idx)  # (B, L, H)
-            msg = torch.relu(message(torch.cat([sources, behavior, targets], -1))) * edge_ok
-            incoming = torch.zeros_like(node).scatter_add(1, dst_idx, msg)  # (B, N, H)
-            incoming = incoming.scatter_add(1, src_idx, msg)
+            msg = torch.relu(edge.linear(cast(nn.Linear, message), node,
+                                         self.behavior_embed)) * edge_ok
+            incoming = torch.zeros_like(node).scatter_add(1, edge.dst, msg)  # (B, N, H)
+            incoming = incoming.scatter_add(1, edge.src, msg)
             node = update(incoming.reshape(b * n, h), node.reshape(b * n, h)).reshape(b, n, h)
-        sources, targets = node.gather(1, src_idx), node.gather(1, dst_idx)
-        edges = torch.tanh(self.edge_proj(torch.cat([sources, behavior, targets], -1)))
+        edges = torch.tanh(edge.linear(self.edge_proj, node, self.behavior_embed))
         return self.dropout(edges)  # (B, L, H)
+
+
+class EdgeIndex:
+    """A batch's edges as index tensors: ``beh`` ``(B, L)``, ``src`` and ``dst`` expanded
+    to ``(B, L, H)`` for gathering node states."""
+
+    def __init__(self, beh: torch.Tensor, src: torch.Tensor, dst: torch.Tensor, h: int):
+        self.beh, self.src, self.dst, self.h = beh, src, dst, h
+
+    def linear(self, layer: nn.Linear, node: torch.Tensor, behaviors: nn.Embedding
+               ) -> torch.Tensor:
+        """``layer`` applied to each edge's [source state, behavior vector, target state]
+        ``(B, L, H)``: its three blocks of columns applied to the node states ``(B, N, H)``
+        and to the behavior table before the gather, so that the products are per node
+        and per behavior, not per edge (a map has fewer nodes than edges)."""
+        w_src, w_beh, w_dst = layer.weight.split(self.h, dim=1)
+        behavior = nn.functional.embedding(
+            self.beh, nn.functional.linear(behaviors.weight, w_beh, layer.bias))
+        return (nn.functional.linear(node, w_src).gather(1, self.src) + behavior
+                + nn.functional.linear(node, w_dst).gather(1, self.dst))
