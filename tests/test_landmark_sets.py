@@ -23,7 +23,8 @@ SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
                      "landmarks-counted-third", "landmarks-counted-before",
                      "landmarks-counted-last", "landmarks-across",
                      "landmarks-across-second", "landmarks-counted-sides",
-                     "landmarks-counted-sides-second")}
+                     "landmarks-counted-sides-second", "landmarks-between",
+                     "landmarks-between-second")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -51,7 +52,8 @@ def test_set_sizes_spread_and_no_repeats() -> None:
                      "landmarks-counted-third": 12, "landmarks-counted-before": 12,
                      "landmarks-counted-last": 12, "landmarks-across": 12,
                      "landmarks-across-second": 12, "landmarks-counted-sides": 12,
-                     "landmarks-counted-sides-second": 12}
+                     "landmarks-counted-sides-second": 12, "landmarks-between": 12,
+                     "landmarks-between-second": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)

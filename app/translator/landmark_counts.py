@@ -148,6 +148,33 @@ class Corridors:
         start = self.behind.get(source) if at_door else source
         return self.door(start, side, 1 if count == LAST else count, back=True)
 
+    def between(self, first: Iterable[Origin], second: Iterable[Origin],
+                sides: Sequence[str]) -> Counter[str]:
+        """The places of the doors on ``sides`` between a mark of one landmark and the
+        nearest mark of the other ahead of it, each once a pair: walking on from a mark of
+        ``first`` (a step's far end, or past a door) up to a mark of ``second`` (a step's
+        near end, or short of a door); none where another mark of ``first`` comes first,
+        which is nearer."""
+        ends: dict[str, bool] = {}  # a mark's position (or its step's start): on a door?
+        for u, _, at_door in second:
+            ends[u] = ends.get(u, False) or at_door
+        starts = {u for u, _, _ in first}
+        out: Counter[str] = Counter()
+        for origin in first:
+            here: str | None = origin[1]
+            seen: list[str] = []
+            while here is not None and here not in seen:
+                if here in ends:
+                    seen += [] if ends[here] else [here]
+                    out.update(self.rooms[r] for p in seen for s in sides
+                               for r in self.doors.get((p, s), ()))
+                    break
+                if here in starts:
+                    break
+                seen.append(here)
+                here = self.ahead.get(here)
+        return out
+
     def counted(self, origins: Iterable[Origin], side: str, count: int, before: bool = False
                 ) -> Counter[str]:
         """The places of the doors counted from each of ``origins``, each once."""

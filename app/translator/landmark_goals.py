@@ -213,7 +213,8 @@ class Votes:
     def exact(self) -> bool:
         """Whether the last sentence says which door the marks lead to: one it counts
         from a landmark, or one across the corridor from it, and the map has such a door."""
-        return self.counts or (self.said.across and bool(self.marked))
+        return self.counts or ((self.said.across or self.said.between is not None)
+                               and bool(self.marked))
 
     def meets(self, plan: PlanResult) -> bool:
         """Whether ``plan`` ends in the door the last sentence says (:attr:`exact`)."""
@@ -266,6 +267,11 @@ class Votes:
                          if place in self.marked else
                          f"the {ORDINAL_NAMES[self.said.count or 1]} {door} is "
                          f"{' or '.join(sorted(self.marked))}")
+        elif self.marked and self.said.between:
+            pair = " and a ".join(self.said.between)
+            parts.append(f"it lies between a {pair} the map marks" if place in self.marked
+                         else f"between a {pair} the map marks lie "
+                         f"{', '.join(sorted(self.marked))}")
         elif self.marked:
             by = "across from" if self.said.across else "by"
             parts.append(f"the map marks a {said} {by} it" if place in self.marked else

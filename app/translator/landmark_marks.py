@@ -61,6 +61,12 @@ _ACROSS = r"(?:across\s+from|opposite(?:\s+to)?)"
 ACROSS = re.compile(rf"\b{_ACROSS}\s+(?:(?:the|a|an|two|both)\s+){{0,2}}(?:{LANDMARK.pattern})"
                     rf"|(?:{LANDMARK.pattern})\s+(?:is|are|stands|sits)\s+"
                     rf"(?:(?:right|directly|just)\s+)?{_ACROSS}", re.IGNORECASE)
+# "the door between the fridge and the clock", "in between two vases"; not "pass between"
+BETWEEN = re.compile(rf"(?<!pass )(?<!passes )(?<!passing )(?<!passed )(?<!walk )"
+                     rf"(?<!walking )(?<!go )(?<!going )\bbetween\s+(?:(?:the|a|an)\s+)?"
+                     rf"(?:two\s+(?P<both>{LANDMARK.pattern})|(?P<one>{LANDMARK.pattern})\s+"
+                     rf"and\s+(?:(?:the|a|an|another)\s+)?(?P<other>{LANDMARK.pattern}))",
+                     re.IGNORECASE)
 AFTER = frozenset(AFTER_WORDS)
 ENTERS = DOOR_SIDES  # the side a plan that ends so enters its goal on
 
@@ -89,6 +95,7 @@ class Reading:
     plural: bool = False  # a landmark named in the plural, counted after: "past the vases"
     counted_before: bool = False  # the door is counted before the landmark, not after
     across: bool = False  # the door is across the corridor from the landmark
+    between: tuple[str, str] | None = None  # the door lies between these two landmarks
 
     def seen_on(self, word: str) -> str | None:
         """The side the sentence says the landmark ``word`` is on ("a vase on your left")."""
@@ -113,7 +120,11 @@ def reading(text: str) -> Reading:
                  for m in ORDER.finditer(sentence))
     counted = door_count(sentence)
     if counted is None:
-        return Reading(side, order, across=bool(ACROSS.search(sentence)))
+        pair = BETWEEN.search(sentence)
+        between = None if pair is None else (
+            (landmark_key(pair["both"]),) * 2 if pair["both"] else
+            (landmark_key(pair["one"]), landmark_key(pair["other"])))
+        return Reading(side, order, across=bool(ACROSS.search(sentence)), between=between)
     found = list(LANDMARK.finditer(sentence))
     seen = tuple(sorted({(landmark_key(m.group(0)), next_side.group(1).lower()) for m in found
                          if (next_side := SIDE_AFTER.match(sentence, m.end()))}))
@@ -151,7 +162,18 @@ class Marks:
         words = list(words)
         if said is not None and said.across:
             return summed(self.across, words)
+        if said is not None and said.between:
+            return self._between(said)
         return summed(self.at, words) + summed(self.along, words)
+
+    def _between(self, said: Reading) -> Counter[str]:
+        """The places of the doors between a mark of each of ``said.between``, on the side
+        ``said``, walking either way (:meth:`Corridors.between`)."""
+        assert said.between is not None
+        a, b = (self._origins(w, said) for w in said.between)
+        sides = [said.side] if said.side else ["left", "right"]
+        return self.corridors.between(a, b, sides) + (
+            self.corridors.between(b, a, sides) if a != b else Counter())
 
     def counted(self, words: Iterable[str], said: Reading | None) -> Counter[str]:
         """The places of the doors ``said`` counts from the marks of ``words`` (after or
@@ -194,8 +216,8 @@ class Marks:
         entered = ENTERS.get(plan.behaviors[-1]) if plan.behaviors else None
         if said.side is not None and entered is not None and entered != said.side:
             return 0
-        if said.across:
-            return sum(self.across[w][place] for w in words if w in self.across)
+        if said.across or said.between:
+            return self.by(words, said)[place]
         counted = self.counted(words, said)
         if counted:
             return counted[place] if self.ends_counted(words, said, plan) else 0
