@@ -13,11 +13,12 @@ door lies after it, and does not when it lies before. Where the sentence counts 
 from the landmark ("the second door on your right past the vase"), the marks vote for
 the doors so counted instead (:mod:`app.translator.landmark_counts`); where it finds the
 door across from one ("the room opposite the printer"), for the doors on the other side
-of the corridor there (``across``).
+of the corridor there (``across``); where it finds the door between two, for the doors
+between their marks (``between``).
 
 >>> reading("Walk on. Take the door on your left just past the printer.")
 Reading(side='left', order='after', count=None, seen=(), plural=False, counted_before=False, \
-across=False)
+across=False, between=None)
 >>> reading("Go down the hall. The room you want is across from the sink.").across
 True
 >>> reading("Stop at the door before the vase, on the left or the right").order
