@@ -62,7 +62,7 @@ __all__ = ["BEAM", "COUNTED_BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "L
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
-COUNTED_BEAM = 8  # and where that beam enters no door the last sentence counts or faces
+COUNTED_BEAM = 8  # and where that beam enters no door the last sentence says exactly
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
@@ -212,7 +212,8 @@ class Votes:
     @property
     def exact(self) -> bool:
         """Whether the last sentence says which door the marks lead to: one it counts
-        from a landmark, or one across the corridor from it, and the map has such a door."""
+        from a landmark, one across the corridor from it, or one between two, and the map
+        has such a door."""
         return self.counts or ((self.said.across or self.said.between is not None)
                                and bool(self.marked))
 
@@ -223,9 +224,9 @@ class Votes:
         return self.exact and self.marks.weighing(self.words, self.said, plan, plan.goal) > 0
 
     def counted_first(self, plans: Sequence[PlanResult]) -> list[PlanResult]:
-        """Those of ``plans`` that end in the door the last sentence says, counted or
-        across from a landmark (where it counts past a landmark named in the plural, those
-        that pass the most of its marks), or all of them where none does."""
+        """Those of ``plans`` that end in the door the last sentence says (:attr:`exact`;
+        where it counts past a landmark named in the plural, those that pass the most of
+        its marks), or all of them where none does."""
         counted = [p for p in plans if self.meets(p)]
         if counted and self.counts and self.said.plural:
             most = max(self.marks.passes(self.words, self.said, p) for p in counted)
@@ -335,7 +336,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         named = Named.of(requests[i])
         candidates = [c for c in (results[i], beam, *beam.alternatives)
                       if named is None or named.met_by(c) or c is results[i]]
-        candidates = v.counted_first(candidates)  # the door the words count or face, if any
+        candidates = v.counted_first(candidates)  # the door the words say exactly, if any
 
         def score(c: PlanResult, v: Votes = v, g: BehavioralGraph = g) -> float:
             place = g.place(c.goal)
