@@ -62,6 +62,7 @@ def test_the_second_left_is_the_second_door_on_the_left_where_nothing_follows_it
     assert door_count("Take the first left after the table and then an immediate right") \
         is None
     assert door_count("Pass the sofa, take the first left, turn right at the end") is None
+    assert door_count("Take the first right after the vase into the hallway") is None
     assert door_count("Take the second left") is None  # from no landmark
 
 

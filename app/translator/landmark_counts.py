@@ -45,10 +45,11 @@ ORDINAL_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", L
 COUNTED = re.compile(r"\b(" + "|".join(ORDINALS)
                      + r")\s+(?:door|doorway|entrance|opening|room|one)s?\b", re.IGNORECASE)
 # "take the second left after the vase": a door, unless a hall or a turn is named
+OPEN_WORDS = r"(?:turn|hall|hallway|corridor|intersection|junction)s?"
 COUNTED_SIDE = re.compile(r"\b(" + "|".join(ORDINALS) + r")\s+(left|right)\b(?!-?\s*"
-                          r"(?:hand\s+)?(?:turn|hall|hallway|corridor|intersection|junction)s?\b)",
-                          re.IGNORECASE)
-LATER = re.compile(r"\b(?:left|right|then|turn(?:s|ed|ing)?)\b", re.IGNORECASE)
+                          r"(?:hand\s+)?" + OPEN_WORDS + r"\b)", re.IGNORECASE)
+LATER = re.compile(r"\b(?:left|right|then|turn(?:s|ed|ing)?|" + OPEN_WORDS + r")\b",
+                   re.IGNORECASE)
 SIDE_AFTER = re.compile(r"\s+(?:on|to)\s+(?:your|the)\s+(left|right)\b", re.IGNORECASE)
 AFTER_WORDS = ("after", "past", "beyond", "pass", "passes", "passed", "passing")
 ORDER = re.compile(r"\b(before|" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
@@ -63,7 +64,7 @@ def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
     the landmark ("the second door on your left before the printer"; else after it, as
     past, beyond and passing say), by the order word that follows the ordinal, or else the
     last one before it. "The second left" counts doors on the left, where no hall or turn
-    is named with it and no side, turn or "then" follows it. None where it names no
+    is named with it and no side, turn, hall or "then" follows it. None where it names no
     ordinal door or no order, or turns after saying after (the count would start round a
     corner)."""
     counted, said = COUNTED.search(sentence), None
