@@ -200,8 +200,9 @@ def _band_marks(layout: Layout, node: str, marks: list[Landmark]) -> list[Shape]
     """Landmarks along a corridor band: where their x/y put them, or else each in a gap
     between doors where one is free."""
     a, b = layout.bands[node]
-    placed = [hit for hit in (_placed_mark(layout, node, lm) for lm in marks) if hit]
-    marks = [lm for lm in marks if lm.xy is None or layout.frame is None]
+    hits = [(lm, _placed_mark(layout, node, lm)) for lm in marks]
+    placed = [hit for _, hit in hits if hit is not None]
+    marks = [lm for lm, hit in hits if hit is None]
     span = length(a, b) or 1.0
     doors = sorted(length(a, closest_on_segment((box.x, box.y), (a, b))) / span
                    for n, box in layout.boxes.items() if layout.hub_of.get(n) == node and n != node)

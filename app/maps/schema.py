@@ -184,3 +184,9 @@ class NavMap(_Strict):
     def declares_places(self) -> bool:
         """Whether nodes name the places they lie in: the mark of a fine-grained map."""
         return any(n.place is not None and n.place != n.id for n in self.nodes)
+
+    @property
+    def drawn_to_scale(self) -> bool:
+        """A place-level map with ``x`` and ``y`` on every node."""
+        return bool(self.nodes) and not self.declares_places and all(
+            n.x is not None and n.y is not None for n in self.nodes)

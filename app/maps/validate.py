@@ -203,11 +203,10 @@ def _granularity(m: NavMap) -> tuple[Granularity, list[Problem]]:
     return "fine-grained", []
 
 
-def _unplaced_marks(m: NavMap, granularity: Granularity | None) -> list[Problem]:
+def _unplaced_marks(m: NavMap) -> list[Problem]:
     """On a place-level map drawn to scale, a corridor loop's landmarks without x/y: its
     layout twin, which plans it, cannot place them (:mod:`app.refine.layout_marks`)."""
-    if granularity != "place-level" or not m.nodes or any(
-            n.x is None or n.y is None for n in m.nodes):
+    if not m.drawn_to_scale:
         return []
     out = []
     for i, e in enumerate(m.edges):
@@ -244,7 +243,7 @@ def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
             Problem(f"routes[{j}].plan", f"{run} cf steps between {entry} and {exit_}, but "
                     f"routes[{i}] has {first}; that count is left unknown", "warning")
             for i, j, entry, exit_, first, run in route_disagreements(parsed))
-        report.problems.extend(_unplaced_marks(parsed, report.granularity))
+        report.problems.extend(_unplaced_marks(parsed))
         report.map = parsed if not report.errors else None
     return report
 

@@ -36,7 +36,8 @@ from app.maps.fingerprints import per_object
 from app.maps.schema import ROOM_TYPES, NavMap
 
 __all__ = ["AFTER_WORDS", "COUNTED_SIDE", "DOOR_SIDES", "LAST", "ORDINALS", "ORDINAL_NAMES",
-           "SIDE_AFTER", "Corridors", "Origin", "Passing", "door_count", "map_corridors"]
+           "OTHER_SIDE", "SIDE_AFTER", "Corridors", "Origin", "Passing", "door_count",
+           "map_corridors"]
 
 LAST = -1  # the count of "the last door": the last on its side before the corridor ends
 ORDINALS = {"first": 1, "next": 1, "1st": 1, "second": 2, "2nd": 2, "third": 3, "3rd": 3,

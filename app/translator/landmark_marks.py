@@ -42,6 +42,7 @@ from app.translator.landmark_counts import (
     AFTER_WORDS,
     DOOR_SIDES,
     ORDER,
+    OTHER_SIDE,
     SIDE_AFTER,
     Corridors,
     Origin,
@@ -114,7 +115,7 @@ def reading(text: str) -> Reading:
     both; and the door it counts from a landmark, if any, after or before it, with the side
     said of that door where it says one ("the next room on your left", though it turned
     right), the sides said of the landmarks, and whether one is named in the plural; or
-    whether it finds the door across from a landmark."""
+    whether it finds the door across from a landmark, or between which two."""
     sentence = last_sentence(text)
     side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
     order = _one("after" if m.group(0).lower() in AFTER else "before"
@@ -159,7 +160,8 @@ class Marks:
 
     def by(self, words: Iterable[str], said: Reading | None = None) -> Counter[str]:
         """The places the marks of ``words`` are by, each once a mark: where ``said``
-        finds the door across from the landmark, those across the corridor from them."""
+        finds the door across from the landmark, those across the corridor from them; where
+        it finds it between two, those between their marks."""
         words = list(words)
         if said is not None and said.across:
             return summed(self.across, words)
@@ -235,27 +237,19 @@ class Marks:
 EXITS = {"ool": "left", "oor": "right"}  # the side a room lies on, heading as its exit turns
 
 
-def _sides(navmap: NavMap, rooms: Mapping[str, str]) -> defaultdict[str, dict[str, str]]:
-    """Position -> the rooms entered from it -> the side each opens on."""
-    out: defaultdict[str, dict[str, str]] = defaultdict(dict)
-    for e in navmap.edges:
-        if e.behavior in ENTERS and e.target in rooms and e.source not in rooms:
-            out[e.source][e.target] = ENTERS[e.behavior]
-    return out
-
-
-def _across(edge: Edge, side: str, rooms: Mapping[str, str],
-            sides: Mapping[str, dict[str, str]]) -> set[str]:
+def _across(edge: Edge, side: str, corridors: Corridors) -> set[str]:
     """The places across the corridor from a mark on ``edge`` of a fine-grained map: at a
     door, those that open on the other side at its position; along a corridor (or a turn),
     those that open at either end on the other side than the landmark's."""
+    rooms, doors = corridors.rooms, corridors.doors
     room = next((n for n in (edge.target, edge.source) if n in rooms), None)
     if room is None:
         return {rooms[r] for n in (edge.source, edge.target)
-                for r, on in sides.get(n, {}).items() if on != side}
+                for r in doors.get((n, OTHER_SIDE[side]), ())}
     here = edge.source if room == edge.target else edge.target
-    own = sides.get(here, {}).get(room) or EXITS.get(edge.behavior)
-    return {rooms[r] for r, on in sides.get(here, {}).items() if own and on != own}
+    own = next((s for s in OTHER_SIDE if room in doors.get((here, s), ())),
+               EXITS.get(edge.behavior))
+    return {rooms[r] for r in doors.get((here, OTHER_SIDE[own]), ())} if own else set()
 
 
 @per_object
@@ -273,7 +267,6 @@ def map_marks(navmap: NavMap) -> Marks:
     passed: defaultdict[str, set[tuple[str, str]]] = defaultdict(set)
     origins: defaultdict[str, set[Passing]] = defaultdict(set)
     across: defaultdict[str, Counter[str]] = defaultdict(Counter)
-    sides = _sides(navmap, rooms)
     corridors = map_corridors(navmap)
     for e in navmap.edges:
         by = {rooms[n] for n in (e.source, e.target) if n in rooms}
@@ -287,7 +280,7 @@ def map_marks(navmap: NavMap) -> Marks:
             if near:
                 (along if corridor else at)[word].update(near)
             if navmap.declares_places:
-                across[word].update(_across(e, landmark.side, rooms, sides))
+                across[word].update(_across(e, landmark.side, corridors))
     return Marks(dict(at), dict(along), {w: frozenset(s) for w, s in passed.items()},
                  {w: frozenset(s) for w, s in origins.items() if s}, corridors,
                  {w: c for w, c in across.items() if c})

@@ -40,9 +40,8 @@ TWINS_CACHED = 256  # layout twins kept, by the map's contents
 
 
 def drawn_to_scale(navmap: NavMap) -> bool:
-    """A place-level map with ``x`` and ``y`` on every node."""
-    return bool(navmap.nodes) and not navmap.declares_places and all(
-        n.x is not None and n.y is not None for n in navmap.nodes)
+    """A place-level map with ``x`` and ``y`` on every node (:attr:`NavMap.drawn_to_scale`)."""
+    return navmap.drawn_to_scale
 
 
 def layout_twin(navmap: NavMap) -> NavMap | None:
