@@ -124,10 +124,17 @@ def test_a_landmark_between_any_two_neighbouring_doors_marks_the_step_between_th
     doc["edges"][0]["landmarks"] = [{"type": "vase", "side": "left", "x": x,
                                      "y": 1 if north else -1}]
     marks = _marks(NavMap.model_validate(doc))
-    if near <= 0.5:  # that close it stands at the door's position
-        assert all(" iol " in k or " ior " in k or " cf " in k for k in marks)
-        return
     other = "right" if north else "left"
+    if near <= 0.5:  # that close it stands at the door's position: by the door on its
+        # side (north), or else on the steps that arrive there
+        j = i if abs(x - xs[i]) <= abs(x - xs[i + 1]) else i + 1
+        want = {f"C-1@{j}:E iol O-{j}": [("vase", "left")],
+                f"C-1@{j}:W ior O-{j}": [("vase", "right")]} if north else {
+            **({f"C-1@{j - 1}:E cf C-1@{j}:E": [("vase", "right")]} if j > 0 else {}),
+            **({f"C-1@{j + 1}:W cf C-1@{j}:W": [("vase", "left")]} if j < len(xs) - 1
+               else {})}
+        assert marks == want
+        return
     assert marks == {f"C-1@{i}:E cf C-1@{i + 1}:E": [("vase", side)],
                      f"C-1@{i + 1}:W cf C-1@{i}:W": [("vase", other)]}
 
