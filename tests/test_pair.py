@@ -34,6 +34,9 @@ def test_each_map_kind_goes_to_its_own_model(tmp_path: Path) -> None:
         alone = pair.for_map(job.map).plan(job.map, job.start, job.instruction)
         same_plans(answer, alone)
         assert answer.path[0] == job.start
+        model = pair.for_map(job.map)
+        assert answer.model == alone.model == f"{model.name}@{model.version}"
+    assert f"{place.name}@{place.version}" != f"{fine.name}@{fine.version}"
 
 
 def test_a_map_drawn_to_scale_is_planned_on_its_layout_twin(tmp_path: Path) -> None:
@@ -54,6 +57,7 @@ def test_a_map_drawn_to_scale_is_planned_on_its_layout_twin(tmp_path: Path) -> N
     else:
         assert got.behaviors == on_twin.behaviors and got.path == projected
         assert got.goal == projected[-1] and LAYOUT_NOTE in got.warnings
+        assert got.model == f"{fine.name}@{fine.version}"  # the answer names its planner
         assert got.triplets == on_twin.triplets  # the attention is over the twin's triplets
     # a corridor start (no such node on the twin), a map without x/y, or twins off: place's
     same_plans(pair.plan(floor, "C-0", text), place.plan(floor, "C-0", text))

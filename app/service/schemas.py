@@ -143,7 +143,9 @@ class PlanResponse(_Out):
     attention: Attention | None = Field(None, description="left out when attention is false")
     alternatives: list[Alternative] = Field(default_factory=list,
                                             description="n-best plans when beam_size > 1")
-    model: str = Field(description="the translator's name@version")
+    model: str = Field(description="name@version of the model that made the plan: on a "
+                       "fine-grained map, or a place-level map planned on its layout twin, "
+                       "the model for fine maps where one is loaded")
     map_id: str
     warnings: list[str] = Field(default_factory=list,
                                 description="e.g. a truncated instruction or map")

@@ -260,4 +260,5 @@ class Translator:
         return PlanResult(behaviors=list(d.behaviors), path=path, goal=path[-1],
                           score=float(d.score), triplets=list(enc.texts),
                           attention=attention, alternatives=alternatives, warnings=warnings,
-                          decode_steps=len(d.attention), choices=d.choices)
+                          decode_steps=len(d.attention), choices=d.choices,
+                          model=f"{self.name}@{self.version}")

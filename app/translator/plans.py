@@ -70,6 +70,9 @@ class PlanResult:
     # The rules that chose this plan over the model's likeliest, in the order they ran:
     # "named_goals" (app/translator/goals.py), "landmark_goals" (landmark_goals.py).
     held: tuple[str, ...] = ()
+    # name@version of the model that planned it: of a translator pair, the one of the map's
+    # kind (app/translator/pair.py); empty where a caller built the result itself
+    model: str = ""
 
 
 def edge_plan(start: str, edges: Sequence[Edge]) -> tuple[list[str], list[str] | None]:

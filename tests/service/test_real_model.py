@@ -72,7 +72,38 @@ def test_bundled_maps_plan_with_path_and_attention(real: TestClient, path: Path)
                                  "instruction": INSTRUCTION})
     assert r.status_code == 200, r.text
     check_plan(r.json(), NavMap.model_validate(doc), start)
-    assert r.json()["model"].split("@")[0] == real.get("/models").json()["name"]
+    models = real.get("/models").json()
+    assert r.json()["model"] in (f"{models['name']}@{models['version']}", models["fine_model"])
+
+
+def test_the_answer_names_the_model_that_planned_it(real: TestClient) -> None:
+    """A fine-grained map, and a place-level map drawn to scale (planned on its layout
+    twin), are planned by the model for fine maps, and the answer says so; a place-level
+    map without x/y by the default model."""
+    models = real.get("/models").json()
+    place, fine = f"{models['name']}@{models['version']}", models["fine_model"]
+    assert fine and fine != place
+    doc = json.loads((ROOT / "maps" / "office-floor.json").read_text(encoding="utf-8"))
+    doc["id"] = "unscaled-floor"
+    for node in doc["nodes"]:
+        node.pop("x", None)
+        node.pop("y", None)
+    for edge in doc["edges"]:
+        for mark in edge.get("landmarks", []):
+            mark.pop("x", None)
+            mark.pop("y", None)
+    assert real.put("/maps/unscaled-floor", json=doc).status_code == 201
+    answered = {map_id: real.post("/plan", json={"map_id": map_id, "start": "O-1",
+                                                "instruction": INSTRUCTION}).json()
+                for map_id in ("office-floor-fine", "office-floor", "unscaled-floor")}
+    assert answered["office-floor-fine"]["model"] == fine
+    assert answered["office-floor"]["model"] == fine
+    assert any("layout gives" in w for w in answered["office-floor"]["warnings"])
+    assert answered["unscaled-floor"]["model"] == place
+    batch = real.post("/plan/batch", json={"requests": [
+        {"map_id": m, "start": "O-1", "instruction": INSTRUCTION}
+        for m in ("office-floor-fine", "unscaled-floor")]}).json()
+    assert [item["result"]["model"] for item in batch["results"]] == [fine, place]
 
 
 def test_beam_search_gives_ranked_alternatives(real: TestClient) -> None:

@@ -89,7 +89,7 @@ def to_response(result: PlanResult, record: MapRecord, model: str, *, attention:
         if attention else None,
         alternatives=[Alternative(behaviors=a.behaviors, path=a.path, goal=a.goal, score=a.score)
                       for a in result.alternatives],
-        model=model, map_id=record.id, warnings=list(result.warnings),
+        model=result.model or model, map_id=record.id, warnings=list(result.warnings),
         held_by=list(result.held), decode_steps=result.decode_steps)
 
 
