@@ -21,7 +21,7 @@ False
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from prometheus_client import (
     CONTENT_TYPE_LATEST,
@@ -70,8 +70,10 @@ class ServiceMetrics:
                             "likeliest (named_goals, landmark_goals).", ["rule"], registry=r)
         self.maps_loaded = Gauge("navplan_maps_loaded", "Maps the service can plan on.",
                                  registry=r, multiprocess_mode="mostrecent")
-        self.model_info = Gauge("navplan_model_info", "The loaded translator (value 1).",
-                                ["name", "version"], registry=r, multiprocess_mode="max")
+        self.model_info = Gauge("navplan_model_info", "The loaded translators (value 1), by the "
+                                "maps each plans: all, or place-level and fine-grained.",
+                                ["name", "version", "maps"], registry=r,
+                                multiprocess_mode="max")
 
     def observe_request(self, route: str, method: str, status: int, seconds: float) -> None:
         self.requests.labels(route=route, method=method, status=str(status)).inc()
@@ -87,9 +89,19 @@ class ServiceMetrics:
         """Report ``count()`` as the maps gauge, read at each scrape."""
         self._maps = count
 
-    def set_model(self, name: str, version: str) -> None:
+    def set_models(self, loaded: Mapping[str, str]) -> None:
+        """Which translator plans which maps: ``{"all": "name@version"}`` for one model, or
+        one each for ``place-level`` and ``fine-grained`` maps.
+
+        >>> m = ServiceMetrics()
+        >>> m.set_models({"place-level": "edge-pointer@1a2b", "fine-grained": "fine@3c"})
+        >>> b'navplan_model_info{maps="fine-grained",name="fine",version="3c"} 1.0' in m.render()
+        True
+        """
         self.model_info.clear()
-        self.model_info.labels(name=name, version=version).set(1)
+        for maps, label in loaded.items():
+            name, _, version = label.rpartition("@")
+            self.model_info.labels(name=name, version=version, maps=maps).set(1)
 
     def render(self) -> bytes:
         if self._maps is not None:  # set, not a function gauge: those stay in one process

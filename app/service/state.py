@@ -110,7 +110,8 @@ class ServiceState:
                 reason = f"{directory}: {reason}"
             raise StartupFailed(f"cannot load the model ({setting}): {reason}") from err
         info = self.planner.info
-        self.metrics.set_model(info.name, info.version)
+        self.metrics.set_models({"place-level": info.label, "fine-grained": info.fine_model}
+                                if info.fine_model else {"all": info.label})
         log.info("model ready", extra={"event": "model_ready", "model": info.label,
                                        "directory": info.directory,
                                        "inference": self.planner.mode,

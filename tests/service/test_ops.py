@@ -89,7 +89,8 @@ def test_metrics_have_the_issue_names_and_no_map_ids(client: TestClient) -> None
     assert reqs['navplan_http_requests_total{method="POST",route="/plan",status="200"}'] == 1.0
     assert _samples(text, "navplan_maps_loaded") == {"navplan_maps_loaded": 2.0}
     info = _samples(text, "navplan_model_info")
-    assert info == {'navplan_model_info{name="first-valid-test-double",version="0"}': 1.0}
+    assert info == {
+        'navplan_model_info{maps="all",name="first-valid-test-double",version="0"}': 1.0}
     steps = _samples(text, "navplan_plan_decode_steps_count")
     assert steps == {"navplan_plan_decode_steps_count": 1.0}
 

@@ -79,7 +79,7 @@ def test_bundled_maps_plan_with_path_and_attention(real: TestClient, path: Path)
 def test_the_answer_names_the_model_that_planned_it(real: TestClient) -> None:
     """A fine-grained map, and a place-level map drawn to scale (planned on its layout
     twin), are planned by the model for fine maps, and the answer says so; a place-level
-    map without x/y by the default model."""
+    map without x/y by the default model. ``/metrics`` names both, by the maps each plans."""
     models = real.get("/models").json()
     place, fine = f"{models['name']}@{models['version']}", models["fine_model"]
     assert fine and fine != place
@@ -104,6 +104,11 @@ def test_the_answer_names_the_model_that_planned_it(real: TestClient) -> None:
         {"map_id": m, "start": "O-1", "instruction": INSTRUCTION}
         for m in ("office-floor-fine", "unscaled-floor")]}).json()
     assert [item["result"]["model"] for item in batch["results"]] == [fine, place]
+    scraped = real.get("/metrics").text
+    for maps, label in (("place-level", place), ("fine-grained", fine)):
+        name, version = label.split("@")
+        assert f'navplan_model_info{{maps="{maps}",name="{name}",version="{version}"}} 1.0' \
+            in scraped
 
 
 def test_beam_search_gives_ranked_alternatives(real: TestClient) -> None:
