@@ -92,6 +92,7 @@ def test_pick_map_and_start_then_plan_shows_the_route(page) -> None:  # type: ig
     assert "attention" in page.inner_text("#heat-hint")
     assert (cell.text_content() or "").endswith("0.125")  # 1/8 at stop, the double's
     assert page.locator("#status.ready").count() == 1
+    assert "first-valid-test-double@0" in page.inner_text("#route-meta")  # who planned it
 
 
 def test_bad_instruction_shows_the_error(page) -> None:  # type: ignore[no-untyped-def]

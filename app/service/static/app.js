@@ -76,7 +76,8 @@ async function refreshStatus() {
     if (ready.status === "ready") {
       const model = await api("/models");
       box.className = "status ready";
-      $("status-text").textContent = `${model.name} ${model.version}`;
+      $("status-text").textContent = `${model.name}@${model.version}` +
+        (model.fine_model ? ` · fine maps: ${model.fine_model}` : "");
     } else {
       box.className = "status";
       $("status-text").textContent = ready.status === "failed" ? "map store unavailable" : "starting…";
@@ -314,7 +315,7 @@ function showResult(result) {
     steps.push(el("li", {}, el("span", { class: "num" }, "·"), el("span", { class: "what" }, "stay where you are"), el("span")));
   }
   $("route").replaceChildren(...steps);
-  $("route-meta").textContent = `${result.behaviors.length} steps · goal ${result.goal} · log p ${result.score.toFixed(2)}`;
+  $("route-meta").textContent = `${result.behaviors.length} steps · goal ${result.goal} · log p ${result.score.toFixed(2)} · ${result.model}`;
   $("warnings").replaceChildren(...(result.warnings || []).map((w) => el("li", {}, w)));
   // The plan shown first, then the other n-best plans (whether or not the list repeats it).
   const others = (result.alternatives || []).filter((a) => a.behaviors.join(" ") !== result.behaviors.join(" "));
