@@ -10,6 +10,8 @@ from translator_fixture import write_fixture_dataset
 from typer.testing import CliRunner
 
 from app.cli import app
+from app.cli.common import ROOT
+from app.translator.store.files import read_model_folder
 
 runner = CliRunner()
 
@@ -85,6 +87,7 @@ def test_plan_prints_plan_path_and_attention(trained: tuple[Path, Path]) -> None
     assert result.exit_code == 0, result.output
     assert "plan:" in result.output and "path: O-1" in result.output
     assert "(0." in result.output or "(1." in result.output  # attention weights per step
+    assert result.output.startswith(f"model: {model.name}@")  # the model that planned it
     bad = runner.invoke(app, ["plan", "--model", str(model), "--map",
                               str(data / "maps" / "two-halls.json"), "--start", "Z-9", "go"])
     assert bad.exit_code == 1 and "Z-9" in bad.output
@@ -215,3 +218,33 @@ def test_train_takes_a_batch_size_and_scheduled_sampling_off(tmp_path: Path) -> 
     assert train["batch_size"] == 8 and train["scheduled_sampling"] is False
     saved = json.loads((tmp_path / "m" / "config.json").read_text())
     assert saved["train"]["batch_size"] == 8
+
+
+STORE = ROOT / "model_store"
+
+
+def _label(folder: Path) -> str:
+    stored = read_model_folder(folder).stored
+    return f"{stored.name}@{stored.version}"
+
+
+@pytest.mark.skipif(not (STORE / "default").exists() or not (STORE / "default-fine").exists(),
+                    reason="model_store/default or default-fine names no model folder")
+def test_plan_without_a_model_plans_as_the_service_does() -> None:
+    """Without --model: the service's default models, each on its kind of map (a map drawn
+    to scale on its layout twin); with --model alone, that model on every map. The first
+    line names the model that planned."""
+    label = {name: _label(STORE / name) for name in ("default", "default-fine")}
+    args = ["plan", "--start", "O-1", "leave the office and enter the kitchen"]
+    for map_file, model in (("office-floor.json", "default-fine"),
+                            ("office-floor-fine.json", "default-fine")):
+        served = runner.invoke(app, [*args, "--map", str(ROOT / "maps" / map_file)])
+        assert served.exit_code == 0, served.output
+        assert served.output.startswith(f"model: {label[model]}\n"), served.output
+    alone = runner.invoke(app, [*args, "--map", str(ROOT / "maps" / "office-floor.json"),
+                                "--model", str(STORE / "default")])
+    assert alone.output.startswith(f"model: {label['default']}\n"), alone.output
+    fine_alone = runner.invoke(app, [*args, "--map", str(ROOT / "maps" / "office-floor.json"),
+                                     "--model", str(STORE / "default"),
+                                     "--fine-model", str(STORE / "default-fine")])
+    assert fine_alone.output.startswith(f"model: {label['default-fine']}\n")

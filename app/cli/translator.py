@@ -188,21 +188,33 @@ def _top(triplets: list[str], row: list[float], top: int) -> str:
 
 def plan(
     instruction: Annotated[str, typer.Argument(help="the navigation instruction")],
-    model: Annotated[Path, typer.Option(help="model folder (or model_store/default)")],
     map_file: Annotated[Path, typer.Option("--map", help="map JSON file")],
     start: Annotated[str, typer.Option(help="start node id")],
+    model: Annotated[Path | None, typer.Option(
+        help="model folder, or a pointer file such as model_store/default (default: the "
+             "service's models, model_store/default and model_store/default-fine)")] = None,
+    fine_model: Annotated[Path | None, typer.Option(
+        help="the model for fine-grained maps, which also plans place-level maps drawn to "
+             "scale on their layout twin (default: model_store/default-fine where --model "
+             "is not given; with --model alone, that model plans every map)")] = None,
     beam: Annotated[int, typer.Option(help="beam size (alternatives when > 1)")] = 1,
     top: Annotated[int, typer.Option(help="attended triplets shown per step")] = 3,
 ) -> None:
-    """Plan one instruction: behaviors, node path, and the top attended triplets per step."""
+    """Plan one instruction: behaviors, node path, and the top attended triplets per step.
+    Without --model it plans as the service does by default, with the model of the map's
+    kind."""
     from app.maps.validate import load_map
-    from app.translator.api import Translator
+    from app.service.inference import load_translator, resolve_fine_model_dir, resolve_model_dir
 
+    store = ROOT / "model_store"
     try:
-        translator = Translator.load(model)
+        fine = resolve_fine_model_dir(fine_model, store) if fine_model is not None or \
+            model is None else None
+        translator = load_translator(resolve_model_dir(model, store), "torch", fine)
         result = translator.plan(load_map(map_file), start, instruction, beam_size=beam)
     except errors() as err:
         fail(str(err))
+    typer.echo(f"model: {result.model}")
     typer.echo(f"plan: {' '.join(result.behaviors) or '(empty)'}   (log-prob {result.score:.3f})")
     typer.echo(f"path: {' -> '.join(result.path)}   goal: {result.goal}")
     if len(result.choices):
