@@ -78,6 +78,11 @@ def test_learn_counts_goal_places_by_map_and_word() -> None:
     other = NavMap.model_validate({**navmap.model_dump(exclude_none=True), "id": "x",
                                    "edges": navmap.model_dump()["edges"][:-1]})
     assert goals.votes(_key(other), {"vase"}) == {}  # another structure, another key
+    doc = navmap.model_dump(exclude_none=True)
+    doc["edges"][0]["landmarks"] = [{"type": "vase", "side": "left"}]
+    marked = NavMap.model_validate(doc)  # the same structure with a landmark marked on it
+    assert marked.edges[0].attr_token() != navmap.edges[0].attr_token()
+    assert _key(marked) == _key() and goals.votes(_key(marked), {"vase"}) == {"O-2": 2, "O-3": 1}
 
 
 def test_log_prior_smooths_over_the_places_seen_and_one_for_the_rest() -> None:

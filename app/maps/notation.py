@@ -88,12 +88,16 @@ def map_from_triplets(map_id: str, text: str) -> NavMap:
     return report.map
 
 
-def format_edge(edge: Edge) -> str:
-    return f"{edge.source} {edge.attr_token()} {edge.target}"
+def format_edge(edge: Edge, *, landmarks: bool = True) -> str:
+    """``O-3 ool C-2``; with ``landmarks``, the behavior carries the edge's landmark
+    attributes (``C-2 cf[vase-l] C-2``)."""
+    behavior = edge.attr_token() if landmarks else edge.behavior
+    return f"{edge.source} {behavior} {edge.target}"
 
 
-def format_triplets(navmap: NavMap) -> str:
-    """The notation for a map, in alphabetical order as in the dataset's files."""
-    return " ; ".join(sorted(format_edge(e) for e in navmap.edges))
+def format_triplets(navmap: NavMap, *, landmarks: bool = True) -> str:
+    """The notation for a map, in alphabetical order as in the dataset's files; without
+    ``landmarks``, its structure alone (the behaviors without their attributes)."""
+    return " ; ".join(sorted(format_edge(e, landmarks=landmarks) for e in navmap.edges))
 
 

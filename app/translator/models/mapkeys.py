@@ -24,11 +24,14 @@ _KEYS: weakref.WeakKeyDictionary[BehavioralGraph, int] = weakref.WeakKeyDictiona
 
 
 def map_key(graph: BehavioralGraph) -> int:
-    """A stable 31-bit key of the map's structure: the same triplets, the same key.
-    Kept per graph object (a graph's map does not change)."""
+    """A stable 31-bit key of the map's structure: the same triplets, the same key, with
+    or without landmarks marked on them (a training map that a user marks is still the
+    map the memories and landmark goals know). Kept per graph object (a graph's map does
+    not change)."""
     key = _KEYS.get(graph)
     if key is None:
-        key = _KEYS[graph] = zlib.crc32(format_triplets(graph.map).encode()) & 0x7FFFFFFF
+        structure = format_triplets(graph.map, landmarks=False)
+        key = _KEYS[graph] = zlib.crc32(structure.encode()) & 0x7FFFFFFF
     return key
 
 
