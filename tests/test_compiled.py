@@ -8,14 +8,16 @@ from typing import Any
 
 import pytest
 import torch
-from translator_fixture import fixture_data, same_plans, save_tiny
+from translator_fixture import fixture_data, same_plans, save_tiny, tiny_model
 
 from app.translator.api import Translator
 from app.translator.compiled import CompiledStages
+from app.translator.config import TrainConfig
 from app.translator.decoding.constraints import STOP, EdgeConstraint, RunConstraint
 from app.translator.decoding.search import BeamRun, GreedyRun, State, beam_pick, select_state
 from app.translator.errors import ModelStoreError
 from app.translator.plans import PlanJob
+from app.translator.store.folder import save_model
 
 # cf runs with the route memory (the default's kind), cf runs alone, and plain edges.
 VARIANTS = [("edge-pointer-routes", {}), ("edge-pointer", {}),
@@ -65,7 +67,9 @@ class _Counting:
 
 
 def test_greedy_search_runs_one_compiled_run_for_a_few_steps(tmp_path: Path) -> None:
-    folder = save_tiny(tmp_path, "edge-pointer", cf_runs=False)  # (with runs it stops at once)
+    model, fz, config = tiny_model("edge-pointer", cf_runs=False)
+    model.stop[-1].bias.data.fill_(-30.0)  # it never stops by choice: plans outlast a run
+    folder = save_model(tmp_path / "m", model, fz, config, TrainConfig(), name="m")
     compiled = Translator.load(folder, compiled=True, named_goals=False)
     stages = compiled.stages
     assert isinstance(stages, CompiledStages)

@@ -139,11 +139,11 @@ def test_a_wider_beam_is_searched_only_for_the_names_a_narrower_one_could_not_me
 
 
 # With the tiny untrained model's weights (seed 0), from O-1: a beam of 4 has a plan that
-# ends in office 3, only a beam of 16 one that ends in office 2, neither one that ends in
+# ends in office 2, only a beam of 16 one that ends in office 3, neither one that ends in
 # room 1 or in the kitchen (the map's one kitchen, named by type alone).
 @pytest.mark.parametrize(("text", "beam"), [
-    ("exit to the left. office 3 is on your right", 4),
-    ("exit to the left. office 2 is on your right", 16),
+    ("exit to the left. office 2 is on your right", 4),
+    ("exit to the left. office 3 is on your right", 16),
     ("exit to the left. room 1 is on your right", None),
     ("leave and go into the kitchen on the left", None)])
 def test_the_translator_ends_where_its_beams_can_reach_the_named_room(
