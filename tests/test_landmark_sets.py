@@ -12,8 +12,8 @@ import pytest
 from app.data.dataset import parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.maps import load_map
-from app.translator.landmark_goals import asked, landmark_words
-from app.translator.landmark_marks import map_marks, reading
+from app.translator.landmark_goals import asked, marks_asked
+from app.translator.landmark_marks import map_marks, marked_words, reading
 from app.translator.plans import PlanJob
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,7 +24,8 @@ SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
                      "landmarks-counted-last", "landmarks-across",
                      "landmarks-across-second", "landmarks-counted-sides",
                      "landmarks-counted-sides-second", "landmarks-between",
-                     "landmarks-between-second")}
+                     "landmarks-between-second", "landmarks-previous",
+                     "landmarks-previous-second")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -53,7 +54,8 @@ def test_set_sizes_spread_and_no_repeats() -> None:
                      "landmarks-counted-last": 12, "landmarks-across": 12,
                      "landmarks-across-second": 12, "landmarks-counted-sides": 12,
                      "landmarks-counted-sides-second": 12, "landmarks-between": 12,
-                     "landmarks-between-second": 12}
+                     "landmarks-between-second": 12, "landmarks-previous": 12,
+                     "landmarks-previous-second": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)
@@ -76,12 +78,14 @@ def test_the_fine_plan_runs_and_projects_onto_the_place_level_plan(
 
 
 @pytest.mark.parametrize(("name", "item"), ITEMS, ids=IDS)
-def test_the_last_sentence_names_no_room_but_a_landmark_the_map_marks(
+def test_the_doors_passage_names_no_room_but_a_landmark_the_map_marks(
         name: str, item: dict[str, str]) -> None:
+    """The last sentence, or in the sets "previous" the one before it as well."""
     navmap = _graph(f"{item['map']}-fine").map
-    assert asked(PlanJob(navmap, item["start"], item["instruction"]))  # no room named
+    job = PlanJob(navmap, item["start"], item["instruction"])
+    assert (marks_asked(job) if name.startswith("landmarks-previous") else asked(job))
     text = item["instruction"]
-    assert map_marks(navmap).votes(landmark_words(text), reading(text))
+    assert map_marks(navmap).votes(marked_words(text), reading(text))
 
 
 def test_some_goals_are_not_by_the_landmark_the_sentence_mentions() -> None:
@@ -89,7 +93,7 @@ def test_some_goals_are_not_by_the_landmark_the_sentence_mentions() -> None:
     away = []
     for _, item in ITEMS:
         navmap = _graph(f"{item['map']}-fine").map
-        marked = map_marks(navmap).votes(landmark_words(item["instruction"]))
+        marked = map_marks(navmap).votes(marked_words(item["instruction"]))
         goal = parse_answer(item["fine_plan"])[1][-1].target
         if goal not in marked:
             away.append(item["start"])

@@ -184,14 +184,19 @@ def visits_in_order(visits: Sequence[str], path: Sequence[str]) -> bool:
     return all(any(n == v for n in rest) for v in visits)
 
 
-def last_sentence(text: str) -> str:
-    """The last non-empty sentence of ``text`` (split at ``.``, ``!``, ``?`` and ``;``).
+def sentences(text: str) -> list[str]:
+    """The non-empty sentences of ``text`` (split at ``.``, ``!``, ``?`` and ``;``).
 
-    >>> last_sentence('"Exit the room. Enter office 3 on the left."')
-    'Enter office 3 on the left'
+    >>> sentences('"Exit the room. Enter office 3 on the left."')
+    ['Exit the room', 'Enter office 3 on the left']
     """
-    parts = [p.strip() for p in SENTENCE_END.split(text.strip().strip('"'))]
-    return next((p for p in reversed(parts) if p), "")
+    return [p for p in (p.strip() for p in SENTENCE_END.split(text.strip().strip('"'))) if p]
+
+
+def last_sentence(text: str) -> str:
+    """The last non-empty sentence of ``text`` (:func:`sentences`), or ``""``."""
+    parts = sentences(text)
+    return parts[-1] if parts else ""
 
 
 def named_goal(instruction: str, nodes: Collection[str]) -> str | None:

@@ -16,8 +16,9 @@ one more for every other place). A map's own driven routes that carry the instru
 given for them (``Route.instruction``) are counted the same way (:func:`route_goals`), so
 a building a user has described routes in gains too. A map that carries landmarks on its
 edges counts as well the places by each landmark it marks, where the plan agrees with
-what the last sentence says of the door (:mod:`app.translator.landmark_marks`), so a new
-building gains from its map alone; where the sentence counts the door from a landmark
+what the last sentence says of the door (:mod:`app.translator.landmark_marks`; with the
+sentence before it, where only that one names the landmark), so a new building gains
+from its map alone; where the sentence counts the door from a landmark
 ("the second door on your right past the vase"), the served plan enters the door so
 counted if a search finds one (:mod:`app.translator.landmark_counts`). A map none of the
 three knows is planned as before.
@@ -50,6 +51,7 @@ from app.translator.landmark_marks import (
     Reading,
     landmark_key,
     map_marks,
+    marked_words,
     reading,
     summed,
 )
@@ -57,8 +59,8 @@ from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
 __all__ = ["BEAM", "COUNTED_BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals",
-           "Votes", "asked", "known_votes", "landmark_words", "prefer_landmark_goals",
-           "route_goals"]
+           "Votes", "asked", "known_votes", "landmark_words", "marks_asked",
+           "prefer_landmark_goals", "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
@@ -280,13 +282,25 @@ class Votes:
         return "; ".join(parts)
 
 
+def marks_asked(job: PlanJob) -> bool:
+    """Whether the map's marks are asked about ``job`` where the table is not
+    (:func:`asked`): its last sentence names no room, and the sentence before it mentions
+    a landmark the map marks (:func:`~app.translator.landmark_marks.passage`)."""
+    words = marked_words(job.instruction) - landmark_words(job.instruction)
+    if not words or not any(w in map_marks(job.map).origins for w in words):
+        return False
+    named = Named.of(job)
+    return named is None or (named.goal is None and named.kind is None)
+
+
 def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> Votes:
     """The goal places the job's landmark words led to on its map: in the table's
-    training instructions and in the map's described routes, summed, and by the
-    landmarks the map marks."""
+    training instructions and in the map's described routes, summed, for those of the
+    last sentence; and by the landmarks the map marks, for those of the door's passage
+    (the last sentence, or the one before it as well)."""
     words = landmark_words(job.instruction)
     return Votes(goals.votes(map_key(graph), words) + summed(route_goals(job.map), words),
-                 map_marks(job.map), words, reading(job.instruction))
+                 map_marks(job.map), marked_words(job.instruction), reading(job.instruction))
 
 
 def _beams(requests: Sequence[PlanJob], results: list[PlanResult], votes: dict[int, Votes],
@@ -320,7 +334,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
     name on the way stays held."""
     votes: dict[int, tuple[Votes, BehavioralGraph]] = {}
     for i, job in enumerate(requests):
-        if asked(job):
+        if asked(job) or marks_asked(job):
             g = graph(job.map)
             v = known_votes(goals, job, g)
             place = g.place(results[i].goal)
@@ -346,7 +360,7 @@ def prefer_landmark_goals(requests: Sequence[PlanJob], results: list[PlanResult]
         best = max(candidates, key=score)
         if best is results[i] or best.path == results[i].path:
             continue
-        said = " or ".join(sorted(landmark_words(requests[i].instruction)))
+        said = " or ".join(sorted(v.words))
         place = g.place(best.goal)
         others = [c for c in (results[i], *results[i].alternatives) if c is not best]
         out[i] = replace(best, warnings=[

@@ -6,8 +6,9 @@ still says where a door lies that an instruction finds by a landmark ("the door 
 left just before the printer"). :func:`map_marks` gathers, by landmark word, the rooms by
 each mark: the room an edge with it enters or leaves (``at``) and, on a fine-grained map,
 the rooms whose doors open at either end of a corridor edge that passes it (``along``).
-:func:`reading` takes from the last sentence the side the door is on and whether it lies
-before or after the landmark; :meth:`Marks.weighing` counts only the marks a plan agrees
+:func:`reading` takes from the last sentence (with the one before it, where only that one
+names the landmark: :func:`passage`) the side the door is on and whether it lies before or
+after the landmark; :meth:`Marks.weighing` counts only the marks a plan agrees
 with: it enters on the side named, and it passes the landmark's corridor edge when the
 door lies after it, and does not when it lies before. Where the sentence counts the door
 from the landmark ("the second door on your right past the vase"), the marks vote for
@@ -37,13 +38,14 @@ from dataclasses import dataclass
 
 from app.maps.fingerprints import per_object
 from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, Edge, NavMap
-from app.translator.goals import last_sentence
+from app.translator.goals import sentences
 from app.translator.landmark_counts import (
     AFTER_WORDS,
     DOOR_SIDES,
     ORDER,
     OTHER_SIDE,
     SIDE_AFTER,
+    TURN,
     Corridors,
     Origin,
     Passing,
@@ -52,8 +54,8 @@ from app.translator.landmark_counts import (
 )
 from app.translator.plans import PlanResult
 
-__all__ = ["ENTERS", "LANDMARK", "Marks", "Reading", "landmark_key", "map_marks", "reading",
-           "summed"]
+__all__ = ["ENTERS", "LANDMARK", "Marks", "Reading", "landmark_key", "map_marks",
+           "marked_words", "passage", "reading", "summed"]
 
 LANDMARK = re.compile(r"\b(?:" + "|".join(LANDMARK_TYPES) + r"|t\.v)s?\b", re.IGNORECASE)
 
@@ -71,6 +73,37 @@ BETWEEN = re.compile(rf"(?<!pass )(?<!passes )(?<!passing )(?<!passed )(?<!walk 
                      re.IGNORECASE)
 AFTER = frozenset(AFTER_WORDS)
 ENTERS = DOOR_SIDES  # the side a plan that ends so enters its goal on
+
+
+def passage(text: str) -> str:
+    """The words a door is found by a landmark in: the last sentence, or, where it names
+    no landmark and the sentence before it does, the two as one ("Walk past the printer.
+    Take the next door on your left.": the door is the next on the left past the
+    printer). Not where a turn or a corridor's end comes between the landmark and the
+    door, in either sentence: the door is then round a corner from it.
+
+    >>> passage("Exit left. Walk past the printer. Take the next door on your left.")
+    'Walk past the printer, Take the next door on your left'
+    >>> passage("Walk past the printer and turn right. Take the next door on your left.")
+    'Take the next door on your left'
+    >>> passage("Walk past the printer. Turn right into the second door.")
+    'Turn right into the second door'
+    >>> passage("Exit left. Take the door after the vase")
+    'Take the door after the vase'
+    """
+    parts = sentences(text)
+    if len(parts) < 2 or LANDMARK.search(parts[-1]) or TURN.search(parts[-1]):
+        return parts[-1] if parts else ""
+    marks = list(LANDMARK.finditer(parts[-2]))
+    if not marks or TURN.search(parts[-2], marks[-1].end()):
+        return parts[-1]
+    return f"{parts[-2]}, {parts[-1]}"
+
+
+def marked_words(text: str) -> frozenset[str]:
+    """The landmark types :func:`passage` mentions, keyed as :func:`landmark_key` keys
+    them: those a map's marks are read for."""
+    return frozenset(landmark_key(m.group(0)) for m in LANDMARK.finditer(passage(text)))
 
 
 def landmark_key(text: str) -> str:
@@ -111,12 +144,12 @@ def _one(found: Iterable[str]) -> str | None:
 
 def reading(text: str) -> Reading:
     """The one side (left or right) and the one order (before or after: past, beyond and
-    passing are after) the last sentence of ``text`` names, None where it names none or
+    passing are after) the :func:`passage` of ``text`` names, None where it names none or
     both; and the door it counts from a landmark, if any, after or before it, with the side
     said of that door where it says one ("the next room on your left", though it turned
     right), the sides said of the landmarks, and whether one is named in the plural; or
     whether it finds the door across from a landmark, or between which two."""
-    sentence = last_sentence(text)
+    sentence = passage(text)
     side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
     order = _one("after" if m.group(0).lower() in AFTER else "before"
                  for m in ORDER.finditer(sentence))
