@@ -153,4 +153,4 @@ def test_a_map_drawn_to_scale_warns_of_loop_landmarks_without_x_y() -> None:
     for node in doc["nodes"]:  # without a layout the loop's marks are all it can say
         node.pop("x"), node.pop("y")
     doc["edges"][0]["landmarks"] = [{"type": "vase", "side": "left"}]
-    assert validate_map(doc).warnings == []
+    assert [w.location for w in validate_map(doc).warnings] == ["(map)"]  # counts unknown

@@ -20,9 +20,29 @@ def problems(doc: Any) -> list[str]:
 
 def test_valid_place_level_map_passes() -> None:
     report = validate_map(place_level_doc())
-    assert report.ok and report.problems == []
+    assert report.ok and report.errors == []
     assert report.map is not None and report.map.id == "two-halls"
     assert report.granularity == "place-level"
+
+
+def test_a_place_level_map_that_cannot_say_its_corridor_counts_is_warned() -> None:
+    """No x/y on every node and no driven routes: the warning says what would give the
+    counts; either of them, or no corridor loop, leaves it out."""
+    doc = place_level_doc()
+    [warning] = validate_map(doc).warnings
+    assert warning.location == "(map)" and warning.message.startswith(
+        "a place-level map with 2 corridor loops, no x/y on 7 of its 7 nodes and no driven "
+        "routes: nothing in it says how many corridor steps lie between two doors")
+    assert "give every node x and y" in warning.message and "driven routes" in warning.message
+    routed = {**doc, "routes": [{"plan": "O-1 oor C-1 cf C-1 ior O-2"}]}
+    assert validate_map(routed).warnings == []
+    drawn = {**doc, "nodes": [{**n, "x": float(i), "y": 0.0} for i, n in enumerate(doc["nodes"])]}
+    assert "(map)" not in [w.location for w in validate_map(drawn).warnings]
+    half = {**doc, "nodes": [{**n, "x": 1.0, "y": 1.0} if i % 2 else n
+                             for i, n in enumerate(doc["nodes"])]}
+    assert "no x/y on 4 of its 7 nodes" in validate_map(half).warnings[0].message
+    loopless = {**doc, "edges": [e for e in doc["edges"] if e["behavior"] != "cf"]}
+    assert validate_map(loopless).warnings == []
 
 
 def test_valid_fine_grained_map_passes() -> None:

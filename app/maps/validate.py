@@ -221,6 +221,23 @@ def _unplaced_marks(m: NavMap) -> list[Problem]:
     return out
 
 
+def _uncounted_corridors(m: NavMap) -> list[Problem]:
+    """A place-level map whose corridors hold several doors, drawn without x/y on every
+    node and with no driven routes: nothing in it says how many ``cf`` steps lie between
+    two doors, so a plan's counts are the model's guess."""
+    loops = [e.source for e in m.edges if e.behavior == "cf" and e.source == e.target]
+    if not loops or m.drawn_to_scale or m.routes:
+        return []
+    unplaced = sum(n.x is None or n.y is None for n in m.nodes)
+    return [Problem("(map)", f"a place-level map with {len(loops)} corridor loops, no x/y on "
+                    f"{unplaced} of its {len(m.nodes)} nodes and no driven routes: nothing in "
+                    "it says how many corridor steps lie between two doors, so on a "
+                    "building the model was not trained on, plans guess them; give every "
+                    "node x and y (the map is then planned on the fine map "
+                    "its layout gives), add driven routes, or upload the fine-grained map",
+                    "warning")]
+
+
 def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
     """Validate a parsed JSON document; never raises on bad input.
 
@@ -244,6 +261,8 @@ def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
                     f"routes[{i}] has {first}; that count is left unknown", "warning")
             for i, j, entry, exit_, first, run in route_disagreements(parsed))
         report.problems.extend(_unplaced_marks(parsed))
+        if report.granularity == "place-level":
+            report.problems.extend(_uncounted_corridors(parsed))
         report.map = parsed if not report.errors else None
     return report
 
