@@ -66,6 +66,17 @@ def test_the_second_left_is_the_second_door_on_the_left_where_nothing_follows_it
     assert door_count("Take the second left") is None  # from no landmark
 
 
+def test_the_door_just_past_a_landmark_is_the_first_past_it() -> None:
+    assert door_count("Go in the door on your right just after the printer") == \
+        (1, "right", False)
+    assert door_count("Take the door on your left just before it") == (1, "left", True)
+    assert door_count("Enter the room immediately past the sofa") == (1, None, False)
+    assert door_count("the door just beyond the two vases on the left") == (1, None, False)
+    # no "just": the rooms by the landmark, not a count; "just" said of the walk, not a door
+    assert door_count("Take the door on your left before the printer") is None
+    assert door_count("Walk just past the printer and stop") is None
+
+
 def test_doors_are_counted_along_the_corridor_from_a_position() -> None:
     corridors = map_corridors(FINE)
     assert corridors.door("C-0@2:E", "right", 1) == ("C-0@2:E", "O-5")  # the start counts

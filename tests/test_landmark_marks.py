@@ -19,7 +19,7 @@ from app.translator.landmark_goals import (
 from app.translator.landmark_marks import Reading, landmark_key, map_marks, reading
 from app.translator.plans import PlanJob, PlanResult
 
-PRINTER = "Leave office 4 turning right. Take the door on your left just before the printer."
+PRINTER = "Leave office 4 turning right. Take the door on your left before the printer."
 
 
 def test_the_marks_are_the_rooms_by_each_landmark() -> None:
@@ -40,8 +40,12 @@ def test_the_marks_are_the_rooms_by_each_landmark() -> None:
 
 
 def test_the_reading_is_the_side_and_order_the_last_sentence_names() -> None:
-    assert reading("Go right. Enter the door on your LEFT just past the vase.") == \
+    assert reading("Go right. Enter the door on your LEFT past the vase.") == \
         Reading("left", "after")
+    # "just" past or before it: the first door on that side so counted
+    assert reading("Go right. Enter the door on your LEFT just past the vase.") == \
+        Reading("left", "after", 1)
+    assert reading("Go on. The room immediately before the sofa, on the right").count == 1
     assert reading("Enter the door on your left, then turn right.") == Reading(None, None)
     assert reading("Turn left. Enter the door before the vase.") == Reading(None, "before")
     assert reading("After the sofa and before the vase").order is None
@@ -135,4 +139,5 @@ def test_the_fine_default_plans_to_the_door_the_map_marks() -> None:
     assert own.goal != "O-6"
     assert served.goal == "O-6" and served.behaviors[-1] == "iol"
     assert "landmark_goals" in served.held
-    assert any("the map marks a printer by it" in w for w in served.warnings)
+    assert any("it is the first door on the left before a printer the map marks" in w
+               for w in served.warnings)

@@ -52,6 +52,10 @@ COUNTED_SIDE = re.compile(r"\b(" + "|".join(ORDINALS) + r")\s+(left|right)\b(?!-
 LATER = re.compile(r"\b(?:left|right|then|turn(?:s|ed|ing)?|" + OPEN_WORDS + r")\b",
                    re.IGNORECASE)
 SIDE_AFTER = re.compile(r"\s+(?:on|to)\s+(?:your|the)\s+(left|right)\b", re.IGNORECASE)
+# "the door on your left just past the printer": the first door on that side past it
+JUST = re.compile(r"\b(?:door|doorway|entrance|opening|room|one)s?\b(?P<side>" + SIDE_AFTER.pattern
+                  + r")?\s+(?:just|immediately)\s+(?P<order>before|after|past|beyond)\b",
+                  re.IGNORECASE)
 AFTER_WORDS = ("after", "past", "beyond", "pass", "passes", "passed", "passing")
 ORDER = re.compile(r"\b(before|" + "|".join(AFTER_WORDS) + r")\b", re.IGNORECASE)
 TURN = re.compile(r"\b(turn(?:s|ed|ing)?|corner|end of)\b", re.IGNORECASE)
@@ -65,10 +69,18 @@ def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
     the landmark ("the second door on your left before the printer"; else after it, as
     past, beyond and passing say), by the order word that follows the ordinal, or else the
     last one before it. "The second left" counts doors on the left, where no hall or turn
-    is named with it and no side, turn, hall or "then" follows it. None where it names no
-    ordinal door or no order, or turns after saying after (the count would start round a
-    corner)."""
+    is named with it and no side, turn, hall or "then" follows it; the door "just" (or
+    "immediately") past or before a landmark is the first so counted. None where it names
+    no ordinal door or no order, or turns after saying after (the count would start round
+    a corner).
+
+    >>> door_count("take the door on your left just before the printer")
+    (1, 'left', True)
+    """
     counted, said = COUNTED.search(sentence), None
+    just = JUST.search(sentence) if counted is None else None
+    if just is not None:  # "the door just past the vase": the first one past it
+        return 1, (just.group(2) or "").lower() or None, just["order"].lower() == "before"
     if counted is None:  # "the first right": the door, where nothing follows it
         counted = COUNTED_SIDE.search(sentence)
         if counted is None or LATER.search(sentence, counted.end()):

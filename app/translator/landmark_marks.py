@@ -17,9 +17,11 @@ door across from one ("the room opposite the printer"), for the doors on the oth
 of the corridor there (``across``); where it finds the door between two, for the doors
 between their marks (``between``).
 
->>> reading("Walk on. Take the door on your left just past the printer.")
+>>> reading("Walk on. Take the door on your left past the printer.")
 Reading(side='left', order='after', count=None, seen=(), plural=False, counted_before=False, \
 across=False, between=None)
+>>> reading("Walk on. Take the door on your left just past the printer.").count
+1
 >>> reading("Go down the hall. The room you want is across from the sink.").across
 True
 >>> reading("Stop at the door before the vase, on the left or the right").order
