@@ -152,6 +152,37 @@ def test_driven_routes_are_listed_added_saved_from_a_plan_and_removed(page) -> N
     assert stored[1] == {"plan": "O-1 oor C-1 lt C-2 iol K-1", "instruction": typed}
 
 
+def test_an_upload_shows_the_maps_warnings(page, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The test floor is drawn to scale, and a corridor loop's landmark gives no x/y: the
+    map is stored, and the page shows the warning; with the landmark placed, none."""
+    import json
+
+    from service.helpers import floor
+
+    marked, placed = floor("floor-u"), floor("floor-v")
+    [loop] = [e for e in placed["edges"] if e["behavior"] == "cf" and e.get("landmarks")]
+    for mark in loop["landmarks"]:
+        mark.update(x=0.0, y=0.0)
+    files = {tmp_path / "marked.json": marked, tmp_path / "placed.json": placed}
+    for path, doc in files.items():
+        path.write_text(json.dumps(doc), encoding="utf-8")
+    page.click("details.upload summary")
+    page.set_input_files("#upload-file", str(tmp_path / "marked.json"))
+    button, side = (page.locator(q).bounding_box() for q in ("#upload-form button", ".sidebar"))
+    assert button["x"] + button["width"] <= side["x"] + side["width"]  # the form fits its card
+    page.click("#upload-form button[type=submit]")
+    page.wait_for_selector('#map-list button[data-map-id="floor-u"]')
+    assert "Uploaded floor-u" in page.inner_text("#message")
+    assert "with 1 warning:" in page.inner_text("#message")
+    [warning] = page.locator("#message li").all_inner_texts()
+    assert "corridor loop give no x/y" in warning
+    page.set_input_files("#upload-file", str(tmp_path / "placed.json"))
+    page.click("#upload-form button[type=submit]")
+    page.wait_for_selector('#map-list button[data-map-id="floor-v"]')
+    assert "Uploaded floor-v" in page.inner_text("#message")
+    assert page.locator("#message li").count() == 0
+
+
 def test_bundled_maps_show_their_routes_read_only(page) -> None:  # type: ignore[no-untyped-def]
     page.wait_for_selector('#map-list button[data-map-id="test-floor"]')
     page.click('#map-list button[data-map-id="test-floor"]')

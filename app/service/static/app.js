@@ -53,8 +53,8 @@ function showMessage(text, problems = [], ok = false) {
   box.replaceChildren(text);
   box.classList.toggle("ok", ok);
   if (problems.length) {
-    box.append(el("ul", {}, ...problems.slice(0, 12).map(
-      (p) => el("li", {}, `${p.location}: ${p.message}`))));
+    box.append(el("ul", {}, ...problems.slice(0, 12).map(  // problems, or warnings' lines
+      (p) => el("li", {}, typeof p === "string" ? p : `${p.location}: ${p.message}`))));
   }
   box.hidden = false;
 }
@@ -366,7 +366,10 @@ async function upload(event) {
   try {
     const summary = await api("/maps", { method: "POST", headers: writeHeaders(), body: await file.text() });
     await loadMaps(summary.id);
-    showMessage(`Uploaded ${summary.id}: ${summary.nodes} places, ${summary.edges} triplets.`, [], true);
+    const warnings = summary.warnings || [];
+    showMessage(`Uploaded ${summary.id}: ${summary.nodes} places, ${summary.edges} triplets` +
+                (warnings.length ? `, with ${warnings.length} warning${warnings.length > 1 ? "s" : ""}:` : "."),
+                warnings, true);
   } catch (err) {
     showMessage(`Upload failed: ${err.message}`, err.problems);
   }
