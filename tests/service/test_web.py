@@ -171,15 +171,17 @@ def test_an_upload_shows_the_maps_warnings(page, tmp_path) -> None:  # type: ign
     button, side = (page.locator(q).bounding_box() for q in ("#upload-form button", ".sidebar"))
     assert button["x"] + button["width"] <= side["x"] + side["width"]  # the form fits its card
     page.click("#upload-form button[type=submit]")
-    page.wait_for_selector('#map-list button[data-map-id="floor-u"]')
-    assert "Uploaded floor-u" in page.inner_text("#message")
+    page.wait_for_function("document.getElementById('message').textContent"
+                           ".includes('Uploaded floor-u')")  # once the list has it too
+    assert page.locator('#map-list button[data-map-id="floor-u"]').count() == 1
     assert "with 1 warning:" in page.inner_text("#message")
     [warning] = page.locator("#message li").all_inner_texts()
     assert "corridor loop give no x/y" in warning
     page.set_input_files("#upload-file", str(tmp_path / "placed.json"))
     page.click("#upload-form button[type=submit]")
-    page.wait_for_selector('#map-list button[data-map-id="floor-v"]')
-    assert "Uploaded floor-v" in page.inner_text("#message")
+    page.wait_for_function("document.getElementById('message').textContent"
+                           ".includes('Uploaded floor-v')")
+    assert page.locator('#map-list button[data-map-id="floor-v"]').count() == 1
     assert page.locator("#message li").count() == 0
 
 
