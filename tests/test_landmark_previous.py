@@ -36,6 +36,9 @@ def test_the_passage_is_the_last_sentence_with_the_one_before_where_that_names_t
     said = reading(TEXT)
     assert (said.count, said.side, said.order) == (1, "right", "after")
     assert marked_words(TEXT) == {"bookshelf"} and landmark_words(TEXT) == frozenset()
+    # the side the last sentence says is the door's, whatever the one before said
+    turned = "Turn right and walk past the bookshelf. Take the door on your left after it."
+    assert reading(turned).side == "left" and reading(turned).order == "after"
     before = "Go along the hall. There is a sofa ahead. Take the door on your left just before it."
     assert reading(before).order == "before" and marked_words(before) == {"sofa"}
     # the last sentence's own landmark, a turn between the two, or one sentence: as it was

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 from app.maps.fingerprints import per_object
 from app.maps.schema import LANDMARK_TYPES, ROOM_TYPES, Edge, NavMap
-from app.translator.goals import sentences
+from app.translator.goals import last_sentence, sentences
 from app.translator.landmark_counts import (
     AFTER_WORDS,
     DOOR_SIDES,
@@ -152,7 +152,8 @@ def reading(text: str) -> Reading:
     right), the sides said of the landmarks, and whether one is named in the plural; or
     whether it finds the door across from a landmark, or between which two."""
     sentence = passage(text)
-    side = _one(m.group(0).lower() for m in SIDE.finditer(sentence))
+    side = _one(m.group(0).lower() for m in SIDE.finditer(last_sentence(text))) or \
+        _one(m.group(0).lower() for m in SIDE.finditer(sentence))  # the door's own, first
     order = _one("after" if m.group(0).lower() in AFTER else "before"
                  for m in ORDER.finditer(sentence))
     counted = door_count(sentence)
