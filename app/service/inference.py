@@ -128,9 +128,13 @@ class ModelInfo:
     warmup_seconds: float = 0.0
     engine: str = "torch"  # what runs the decoding stages: "onnx" or "torch"
     fine_model: str = ""  # name@version of the model for fine-grained maps, if one
+    fine: ModelInfo | None = None  # and what describes it, from its own folder
 
     @classmethod
-    def describe(cls, translator: Translator | TranslatorPair, directory: Path) -> ModelInfo:
+    def describe(cls, translator: Translator | TranslatorPair, directory: Path,
+                 fine_dir: Path | None = None) -> ModelInfo:
+        """The translator of ``directory``; of a pair, the model for fine maps as well, from
+        ``fine_dir``."""
         config = getattr(translator, "config", None)
         if not isinstance(config, dict):
             config = _read_json(directory / "config.json")
@@ -145,7 +149,9 @@ class ModelInfo:
                    metrics if isinstance(metrics, dict) else {}, card,
                    engine=str(getattr(translator, "engine", "torch")),
                    fine_model=(f"{translator.fine.name}@{translator.fine.version}"
-                               if isinstance(translator, TranslatorPair) else ""))
+                               if isinstance(translator, TranslatorPair) else ""),
+                   fine=cls.describe(translator.fine, fine_dir)
+                   if isinstance(translator, TranslatorPair) and fine_dir is not None else None)
 
     @property
     def label(self) -> str:

@@ -36,6 +36,7 @@ __all__ = [
     "BatchResponse",
     "ErrorProblem",
     "ErrorResponse",
+    "FineModelCard",
     "Health",
     "MapSummary",
     "ModelCard",
@@ -211,6 +212,18 @@ class Readiness(_Out):
     detail: str | None = None
 
 
+class FineModelCard(_Out):
+    """The model that plans fine-grained maps (and place-level maps drawn to scale)."""
+
+    name: str
+    version: str
+    directory: str
+    engine: str = Field(description="what runs the decoding stages: onnx or torch")
+    config: dict[str, Any]
+    metrics: dict[str, Any]
+    card: str
+
+
 class ModelCard(_Out):
     name: str
     version: str
@@ -224,3 +237,5 @@ class ModelCard(_Out):
     warmup_seconds: float
     fine_model: str | None = Field(None, description="name@version of the model that plans "
                                    "fine-grained maps, when one is loaded beside this one")
+    fine: FineModelCard | None = Field(None, description="that model's folder, config, "
+                                       "metrics and card, when one is loaded")

@@ -81,7 +81,7 @@ class ServiceState:
         t0 = time.perf_counter()
         translator = self.factory(directory) if fine is None else \
             self.factory(directory, fine_dir=fine)
-        info = ModelInfo.describe(translator, directory)
+        info = ModelInfo.describe(translator, directory, fine)
         info.load_seconds = time.perf_counter() - t0
         bundled = self.catalog.bundled if self.catalog is not None else {}
         first = min(bundled) if bundled else None

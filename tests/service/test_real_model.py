@@ -21,7 +21,7 @@ from fastapi.testclient import TestClient
 
 from app.graph.behavioral import BehavioralGraph
 from app.maps.schema import NavMap
-from app.service.inference import ModelNotFound, resolve_model_dir
+from app.service.inference import ModelNotFound, resolve_fine_model_dir, resolve_model_dir
 from app.service.main import create_app
 from app.service.settings import ROOT, Settings
 from service.helpers import wait_ready
@@ -170,6 +170,12 @@ def test_models_card_of_the_real_model(real: TestClient) -> None:
     assert body["name"] and body["version"] and body["config"]
     assert body["engine"] == "onnx"  # the default for an edge pointer
     assert Path(body["directory"]).resolve() == MODEL_DIR.resolve()  # type: ignore[union-attr]
+    fine = body["fine"]  # the model for fine maps, from its own folder
+    assert f"{fine['name']}@{fine['version']}" == body["fine_model"]
+    fine_dir = resolve_fine_model_dir(None, ROOT / "model_store")
+    assert fine_dir is not None and Path(fine["directory"]).resolve() == fine_dir
+    assert fine["engine"] == "onnx" and fine["config"] and fine["metrics"]
+    assert fine["metrics"] != body["metrics"]
 
 
 def test_torch_engine_serves_the_plans_of_the_onnx_engine(tmp_path: Path,

@@ -13,7 +13,7 @@ from fastapi import APIRouter, Response
 from app.service.deps import MetricsDep, PlannerDep, StateDep
 from app.service.logging import get_logger
 from app.service.metrics import CONTENT_TYPE
-from app.service.schemas import ErrorResponse, Health, ModelCard, Readiness
+from app.service.schemas import ErrorResponse, FineModelCard, Health, ModelCard, Readiness
 
 router = APIRouter(tags=["ops"])
 log = get_logger("ops")
@@ -68,4 +68,8 @@ async def models(planner: PlannerDep) -> ModelCard:
                      config=info.config, metrics=info.metrics,
                      card=info.card, load_seconds=round(info.load_seconds, 4),
                      warmup_seconds=round(info.warmup_seconds, 4),
-                     fine_model=info.fine_model or None)
+                     fine_model=info.fine_model or None,
+                     fine=FineModelCard(name=info.fine.name, version=info.fine.version,
+                                        directory=info.fine.directory, engine=info.fine.engine,
+                                        config=info.fine.config, metrics=info.fine.metrics,
+                                        card=info.fine.card) if info.fine else None)
