@@ -80,7 +80,8 @@ def door_count(sentence: str) -> tuple[int, str | None, bool] | None:
     counted, said = COUNTED.search(sentence), None
     just = JUST.search(sentence) if counted is None else None
     if just is not None:  # "the door just past the vase": the first one past it
-        return 1, (just.group(2) or "").lower() or None, just["order"].lower() == "before"
+        side = SIDE_AFTER.match(just["side"] or "")
+        return 1, side.group(1).lower() if side else None, just["order"].lower() == "before"
     if counted is None:  # "the first right": the door, where nothing follows it
         counted = COUNTED_SIDE.search(sentence)
         if counted is None or LATER.search(sentence, counted.end()):

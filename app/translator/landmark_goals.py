@@ -147,8 +147,11 @@ class LandmarkGoals:
 def asked(job: PlanJob) -> bool:
     """Whether the table is asked about ``job``: its last sentence mentions a landmark but
     names no room to end in (:class:`app.translator.goals.Named`)."""
-    if not landmark_words(job.instruction):
-        return False
+    return bool(landmark_words(job.instruction)) and _names_no_room(job)
+
+
+def _names_no_room(job: PlanJob) -> bool:
+    """Whether the last sentence names no room to end in (:class:`Named`)."""
     named = Named.of(job)
     return named is None or (named.goal is None and named.kind is None)
 
@@ -287,10 +290,7 @@ def marks_asked(job: PlanJob) -> bool:
     (:func:`asked`): its last sentence names no room, and the sentence before it mentions
     a landmark the map marks (:func:`~app.translator.landmark_marks.passage`)."""
     words = marked_words(job.instruction) - landmark_words(job.instruction)
-    if not words or not any(w in map_marks(job.map).origins for w in words):
-        return False
-    named = Named.of(job)
-    return named is None or (named.goal is None and named.kind is None)
+    return any(w in map_marks(job.map).origins for w in words) and _names_no_room(job)
 
 
 def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> Votes:
