@@ -25,7 +25,7 @@ SETS = {name: ROOT / "tests" / "landmarks" / f"{name}.jsonl"
                      "landmarks-across-second", "landmarks-counted-sides",
                      "landmarks-counted-sides-second", "landmarks-between",
                      "landmarks-between-second", "landmarks-previous",
-                     "landmarks-previous-second")}
+                     "landmarks-previous-second", "landmarks-counted-either")}
 MAPS = ROOT / "maps"
 FIELDS = {"map", "start", "instruction", "plan", "fine_plan"}
 
@@ -55,7 +55,7 @@ def test_set_sizes_spread_and_no_repeats() -> None:
                      "landmarks-across-second": 12, "landmarks-counted-sides": 12,
                      "landmarks-counted-sides-second": 12, "landmarks-between": 12,
                      "landmarks-between-second": 12, "landmarks-previous": 12,
-                     "landmarks-previous-second": 12}
+                     "landmarks-previous-second": 12, "landmarks-counted-either": 12}
     assert {item["map"] for _, item in ITEMS} == {"office-floor", "lab-wing", "two-corridors"}
     texts = [" ".join(item["instruction"].lower().split()) for _, item in ITEMS]
     assert len(set(texts)) == len(texts)
