@@ -84,6 +84,19 @@ def test_a_wider_beam_is_searched_where_the_first_holds_no_door_across() -> None
     assert out[0].goal == "O-3"
 
 
+def test_no_beam_of_16_is_searched_for_a_door_across() -> None:
+    """Only a door counted from a landmark widens the search to 16."""
+    asked: list[list[int]] = []
+
+    def replan(jobs: list[PlanJob]) -> list[PlanResult]:
+        asked.append([j.beam_size for j in jobs])
+        return [plan(OWN.behaviors, OWN.path, OWN.score, NEAR)]
+
+    prefer_landmark_goals([PlanJob(FINE, "O-4", OPPOSITE)], [OWN], replan,
+                          LandmarkGoals({}), BehavioralGraph)
+    assert asked == [[BEAM], [COUNTED_BEAM]]
+
+
 def test_with_no_door_across_from_the_landmark_the_plan_is_the_models() -> None:
     """A vase by office 2's door and nothing opening across from it: the plan is not
     drawn to office 2, the room by the vase, as a door *by* it would be."""

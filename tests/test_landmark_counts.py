@@ -13,11 +13,12 @@ from app.translator.landmark_counts import LAST, door_count, map_corridors
 from app.translator.landmark_goals import (
     BEAM,
     COUNTED_BEAM,
+    COUNTING_BEAM,
     LandmarkGoals,
     known_votes,
     prefer_landmark_goals,
 )
-from app.translator.landmark_marks import Reading, map_marks
+from app.translator.landmark_marks import Reading, map_marks, reading
 from app.translator.plans import PlanJob, PlanResult
 
 VASE = "Turn left out of office 1. Walk past the vase and take the second door on your right."
@@ -79,13 +80,49 @@ def test_the_door_just_past_a_landmark_is_the_first_past_it() -> None:
 
 def test_doors_are_counted_along_the_corridor_from_a_position() -> None:
     corridors = map_corridors(FINE)
-    assert corridors.door("C-0@2:E", "right", 1) == ("C-0@2:E", "O-5")  # the start counts
-    assert corridors.door("C-0@2:E", "right", 2) == ("C-0@4:E", "B-0")
-    assert corridors.door("C-0@4:W", "left", 3) == ("C-0@0:W", "K-0")  # B-0, O-5, kitchen
-    assert corridors.door("C-0@7:E", "left", 2) is None  # the corridor turns first
-    assert corridors.door("C-0@2:E", "left", LAST) == ("C-0@7:E", "O-4")  # before the corner
-    assert corridors.door("C-0@8:E", "left", LAST) is None
-    assert corridors.door("C-0@5:E", "right", 2, back=True) == ("C-0@2:E", "O-5")
+    assert corridors.door("C-0@2:E", "right", 1) == (("C-0@2:E", "O-5"),)  # the start counts
+    assert corridors.door("C-0@2:E", "right", 2) == (("C-0@4:E", "B-0"),)
+    assert corridors.door("C-0@4:W", "left", 3) == (("C-0@0:W", "K-0"),)  # B-0, O-5, kitchen
+    assert corridors.door("C-0@7:E", "left", 2) == ()  # the corridor turns first
+    assert corridors.door("C-0@2:E", "left", LAST) == (("C-0@7:E", "O-4"),)  # before the corner
+    assert corridors.door("C-0@8:E", "left", LAST) == ()
+    assert corridors.door("C-0@5:E", "right", 2, back=True) == (("C-0@2:E", "O-5"),)
+
+
+def test_doors_on_either_side_are_counted_where_no_side_is_said() -> None:
+    corridors = map_corridors(FINE)
+    assert corridors.door("C-0@1:E", None, 1) == (("C-0@1:E", "O-1"),)
+    assert corridors.door("C-0@1:E", None, 2) == (("C-0@2:E", "O-5"),)  # on the right
+    assert corridors.door("C-0@1:E", None, 3) == (("C-0@3:E", "O-2"),)  # on the left
+    assert corridors.door("C-0@5:E", None, 2, back=True) == (("C-0@4:E", "B-0"),)
+    assert corridors.door("C-0@2:E", None, LAST) == (("C-0@7:E", "O-4"),)
+    # office 0 and the kitchen face each other: a count that lands there names both
+    both = (("C-0@0:E", "O-0"), ("C-0@0:E", "K-0"))
+    assert corridors.door("C-0@0:E", None, 1) == both
+    assert corridors.door("C-0@0:E", None, 2) == both
+    assert corridors.door("C-0@0:E", None, 3) == (("C-0@1:E", "O-1"),)
+
+
+def test_a_door_counted_without_a_side_is_served_on_either_side() -> None:
+    """Past the bookshelf heading east, the doors are office 3 (left) and office 6
+    (right): the second door is office 6, whichever side it opens on."""
+    marks = map_marks(FINE)
+    said = reading("Leave office 1 to the left. Go past the bookshelf and take the second door.")
+    assert (said.count, said.side) == (2, None)
+    walk = ["O-1", "C-0@1:E", "C-0@2:E", "C-0@3:E", "C-0@4:E", "C-0@5:E", "C-0@6:E"]
+    o6 = plan(["ool", "cf", "cf", "cf", "cf", "cf", "ior"], [*walk, "O-6"])
+    o3 = plan(["ool", "cf", "cf", "cf", "cf", "iol"], [*walk[:-1], "O-3"])
+    assert marks.counted(["bookshelf"], said) == {"O-6": 1, "O-2": 1}  # and westwards
+    assert marks.ends_counted(["bookshelf"], said, o6)
+    assert not marks.ends_counted(["bookshelf"], said, o3)
+    job = PlanJob(FINE, "O-1", "Leave office 1 to the left. Go past the bookshelf and take "
+                  "the second door.")
+    out = prefer_landmark_goals([job], [o3], lambda jobs: [plan(o3.behaviors, o3.path, o3.score,
+                                                                 o6)],
+                                LandmarkGoals({}), BehavioralGraph)
+    assert out[0].path == o6.path
+    assert out[0].warnings == ["ends in O-6: it is the second door after a bookshelf the map "
+                               "marks; the model's likeliest plan ended in O-3"]
     place_level = map_corridors(load_map(MAPS / "office-floor.json"))
     assert place_level.ahead == {} and place_level.steps_past("C-0", "C-0", "left") == []
 
@@ -102,11 +139,11 @@ def test_a_mark_is_passed_by_its_edge_or_by_walking_on_from_its_door() -> None:
         ("C-0@6:E", "C-0@7:E", "right", True), ("C-0@6:W", "C-0@5:W", "left", True)]
     # counted before a mark: back from its step's source, or from behind a door's
     assert corridors.counted_door(("C-0@5:E", "C-0@6:E", False), "left", 1, True) == \
-        ("C-0@5:E", "O-3")
+        (("C-0@5:E", "O-3"),)
     assert corridors.counted_door(("C-0@3:E", "C-0@4:E", True), "left", 1, True) == \
-        ("C-0@1:E", "O-1")
+        (("C-0@1:E", "O-1"),)
     assert corridors.counted_door(("C-0@5:E", "C-0@6:E", False), "right", LAST, True) == \
-        ("C-0@4:E", "B-0")
+        (("C-0@4:E", "B-0"),)
 
 
 def test_a_plan_ends_counted_from_a_mark_it_passes_without_turning() -> None:
@@ -212,14 +249,30 @@ def test_a_counted_door_no_plan_of_the_first_beam_enters_is_searched_for_wider()
     assert widths == [BEAM, COUNTED_BEAM] and out[0].path == SECOND.path
 
 
+def test_a_counted_door_no_beam_of_8_enters_is_searched_for_with_16() -> None:
+    widths: list[int] = []
+    own = plan(["ool", "cf", "iol"], ["O-1", "C-0@1:E", "C-0@2:E", "C-0@3:E", "O-2"], -0.1)
+
+    def replan(jobs: list[PlanJob]) -> list[PlanResult]:
+        widths.extend(j.beam_size for j in jobs)
+        found = [SECOND] if jobs[0].beam_size == COUNTING_BEAM else []
+        return [plan(own.behaviors, own.path, own.score, FIRST, *found)]
+
+    out = prefer_landmark_goals([PlanJob(FINE, "O-1", VASE)], [own], replan,
+                                LandmarkGoals({}), BehavioralGraph)
+    assert widths == [BEAM, COUNTED_BEAM, COUNTING_BEAM] and out[0].path == SECOND.path
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.tuples(st.booleans(), st.booleans()), min_size=1, max_size=12),
-       st.integers(1, 5), st.sampled_from(["left", "right"]), st.data())
+       st.integers(1, 5), st.sampled_from(["left", "right", None]), st.data())
 def test_counting_along_a_corridor_is_counting_its_doors_in_order(
-        slots: list[tuple[bool, bool]], count: int, side: str, data: st.DataObject) -> None:
+        slots: list[tuple[bool, bool]], count: int, side: str | None,
+        data: st.DataObject) -> None:
     """On a straight corridor of positions 0..n-1, each with or without a door on either
     side, the count-th door from a position on, either way, is the count-th of the doors
-    met in that order, and the last one is the last met."""
+    met in that order (with no side, on both sides: the doors of the position where the
+    count lands, facing doors being met at once), and the last one is the last met."""
     from app.translator.landmark_counts import Corridors
 
     positions = [f"P{i}" for i in range(len(slots))]
@@ -231,8 +284,11 @@ def test_counting_along_a_corridor_is_counting_its_doors_in_order(
     start = data.draw(st.integers(0, len(positions) - 1))
     for back in (False, True):
         order = positions[start::-1] if back else positions[start:]
-        met = [(p, doors[(p, side)][0]) for p in order if (p, side) in doors]
+        met = [group for p in order if (group := tuple(
+            (p, doors[(p, s)][0]) for s in (["left", "right"] if side is None else [side])
+            if (p, s) in doors))]
+        flat = [group for group in met for _ in group]  # each door, as its position's group
         found = corridors.door(positions[start], side, count, back=back)
-        assert found == (met[count - 1] if count <= len(met) else None)
+        assert found == (flat[count - 1] if count <= len(flat) else ())
         assert corridors.door(positions[start], side, LAST, back=back) == \
-            (met[-1] if met else None)
+            (met[-1] if met else ())

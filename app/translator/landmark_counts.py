@@ -133,30 +133,40 @@ class Corridors:
         both = [(position, side), *([(back, OTHER_SIDE[side])] if back is not None else [])]
         return [(p, self.ahead[p], on, True) for p, on in both if p in self.ahead]
 
-    def door(self, start: str | None, side: str, count: int, *, back: bool = False
-             ) -> tuple[str, str] | None:
-        """The position and room of the ``count``-th door on ``side`` from position
-        ``start`` on (``start`` included), walking ``cf`` steps (``back``: the other
-        way, towards the landmark from where the robot comes), or of the last one where
-        ``count`` is :data:`LAST`; None where the corridor ends first."""
+    def at(self, position: str, side: str | None) -> tuple[str, ...]:
+        """The rooms whose doors open at ``position`` on ``side`` (None: on either, the
+        left first)."""
+        if side is not None:
+            return self.doors.get((position, side), ())
+        return self.doors.get((position, "left"), ()) + self.doors.get((position, "right"), ())
+
+    def door(self, start: str | None, side: str | None, count: int, *, back: bool = False
+             ) -> tuple[tuple[str, str], ...]:
+        """The position and room of the ``count``-th door on ``side`` (None: on either)
+        from position ``start`` on (``start`` included), walking ``cf`` steps (``back``:
+        the other way, towards the landmark from where the robot comes), or of the last
+        one where ``count`` is :data:`LAST`; none where the corridor ends first. Doors at
+        one position are passed at once, so a count that lands among them names each of
+        them: facing doors, where no side is said."""
         here, step = start, self.behind if back else self.ahead
         seen: set[str] = set()
-        last = None
+        last: tuple[tuple[str, str], ...] = ()
         while here is not None and here not in seen:
             seen.add(here)
-            rooms = self.doors.get((here, side), ())
+            rooms = self.at(here, side)
             if 0 < count <= len(rooms):
-                return here, rooms[count - 1]
+                return tuple((here, r) for r in rooms)
             count -= len(rooms) if count > 0 else 0
-            last = (here, rooms[-1]) if rooms else last
+            last = tuple((here, r) for r in rooms) or last
             here = step.get(here)
-        return last if count == LAST else None
+        return last if count == LAST else ()
 
-    def counted_door(self, origin: Origin, side: str, count: int, before: bool
-                     ) -> tuple[str, str] | None:
-        """The door counted from ``origin``: after it, from its step's target on; before
-        it, back from its source (from the position behind a door's, which is not
-        counted), the nearest where the count is :data:`LAST` ("the last door before")."""
+    def counted_door(self, origin: Origin, side: str | None, count: int, before: bool
+                     ) -> tuple[tuple[str, str], ...]:
+        """The doors counted from ``origin`` (:meth:`door`): after it, from its step's
+        target on; before it, back from its source (from the position behind a door's,
+        which is not counted), the nearest where the count is :data:`LAST` ("the last
+        door before")."""
         source, target, at_door = origin
         if not before:
             return self.door(target, side, count)
@@ -190,13 +200,13 @@ class Corridors:
                 here = self.ahead.get(here)
         return out
 
-    def counted(self, origins: Iterable[Origin], side: str, count: int, before: bool = False
-                ) -> Counter[str]:
-        """The places of the doors counted from each of ``origins``, each once."""
-        found = (self.counted_door(o, side, count, before) for o in origins)
-        return Counter(self.rooms[d[1]] for d in found if d is not None)
+    def counted(self, origins: Iterable[Origin], side: str | None, count: int,
+                before: bool = False) -> Counter[str]:
+        """The places of the doors counted from each of ``origins``, each once an origin."""
+        return Counter(self.rooms[room] for o in origins
+                       for _, room in self.counted_door(o, side, count, before))
 
-    def ends_counted(self, origins: Sequence[frozenset[Origin]], side: str, count: int,
+    def ends_counted(self, origins: Sequence[frozenset[Origin]], side: str | None, count: int,
                      path: Sequence[str], behaviors: Sequence[str], *, last: bool = False,
                      before: bool = False) -> bool:
         """Whether a plan (its node ``path`` and ``behaviors``) ends in the ``count``-th
@@ -204,22 +214,24 @@ class Corridors:
         After: it passes a mark of each word and, from one of the word it passes last
         ("past the TV and the sofa"; with ``last``, the last one: "past the vases"),
         follows the corridor to that door and enters it. Before: it passes none, and
-        enters the door counted back from one of them."""
-        if not origins or not behaviors or DOOR_SIDES.get(behaviors[-1]) != side:
+        enters the door counted back from one of them. With no ``side``, doors on either
+        side count."""
+        entered = DOOR_SIDES.get(behaviors[-1]) if behaviors else None
+        if not origins or entered is None or side not in (None, entered):
             return False
         steps = list(zip(path, path[1:], strict=False))
         pairs = [{o[:2] for o in of_word} for of_word in origins]
         passed = [sorted(i for i, s in enumerate(steps) if s in of_word) for of_word in pairs]
         if before:
             return not any(passed) and any(
-                self.counted_door(o, side, count, True) == (path[-2], path[-1])
+                (path[-2], path[-1]) in self.counted_door(o, side, count, True)
                 for of_word in origins for o in of_word)
         if not all(passed):
             return False
         starts = max(passed, key=lambda p: p[-1])
         for i in starts[-1:] if last else starts:
             if all(b == "cf" for b in behaviors[i + 1:-1]) and \
-                    self.door(path[i + 1], side, count) == (path[-2], path[-1]):
+                    (path[-2], path[-1]) in self.door(path[i + 1], side, count):
                 return True
         return False
 

@@ -58,13 +58,15 @@ from app.translator.landmark_marks import (
 from app.translator.models.mapkeys import map_key
 from app.translator.plans import PlanJob, PlanResult
 
-__all__ = ["BEAM", "COUNTED_BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT", "LandmarkGoals",
-           "Votes", "asked", "known_votes", "landmark_words", "marks_asked",
+__all__ = ["BEAM", "COUNTED_BEAM", "COUNTING_BEAM", "FILE", "LANDMARK", "SMOOTHING", "WEIGHT",
+           "LandmarkGoals", "Votes", "asked", "known_votes", "landmark_words", "marks_asked",
            "prefer_landmark_goals", "route_goals"]
 
 FILE = "landmark_goals.json"  # its name in a model folder (app.translator.store)
 BEAM = 4  # the beam a plan is searched again with; 8 scored within a plan of it on dev
 COUNTED_BEAM = 8  # and where that beam enters no door the last sentence says exactly
+COUNTING_BEAM = 16  # and where that one enters no door it counts from a landmark: the
+# model may hold the door so counted from the start far likelier
 WEIGHT = 2.0  # the prior's weight against the model's log-probability, and its
 SMOOTHING = 0.25  # add-k smoothing: both chosen on dev (benchmarks/landmark_weights.py)
 
@@ -268,7 +270,8 @@ class Votes:
                          f"{sum(self.remembered.values())} ended there")
         if self.marked and self.counts:
             order = "before" if self.said.counted_before else "after"
-            door = f"door on the {self.said.side} {order} a {said} the map marks"
+            side = f" on the {self.said.side}" if self.said.side else ""
+            door = f"door{side} {order} a {said} the map marks"
             parts.append(f"it is the {ORDINAL_NAMES[self.said.count or 1]} {door}"
                          if place in self.marked else
                          f"the {ORDINAL_NAMES[self.said.count or 1]} {door} is "
@@ -306,18 +309,25 @@ def known_votes(goals: LandmarkGoals, job: PlanJob, graph: BehavioralGraph) -> V
 def _beams(requests: Sequence[PlanJob], results: list[PlanResult], votes: dict[int, Votes],
            replan: Callable[[list[PlanJob]], list[PlanResult]]) -> dict[int, PlanResult]:
     """The plan, with its alternatives, that each plan in ``votes`` is chosen among: a
-    search again with a beam of :data:`BEAM` (a wider request has its own), and of
-    :data:`COUNTED_BEAM` where the last sentence says a door (:attr:`Votes.exact`) the
-    first beam does not enter."""
+    search again with a beam of :data:`BEAM` (a wider request has its own), of
+    :data:`COUNTED_BEAM` where the last sentence says a door (:attr:`Votes.exact`) that
+    beam does not enter, and of :data:`COUNTING_BEAM` where it counts the door from a
+    landmark (:attr:`Votes.counts`) and the beam before enters none so counted. Not for
+    doors across from a landmark or between two: a wider beam finds plans that turn
+    back to a door that the words, read the other way round, also fit."""
     def again(rows: list[int], beam: int) -> dict[int, PlanResult]:
         jobs = [replace(requests[i], beam_size=beam) for i in rows]
         return dict(zip(rows, replan(jobs) if rows else [], strict=True))
 
     beams = {i: results[i] for i in votes}
     beams.update(again([i for i in votes if requests[i].beam_size < BEAM], BEAM))
-    unmet = [i for i, v in votes.items() if v.exact and requests[i].beam_size < COUNTED_BEAM
-             and not any(v.meets(c) for c in (beams[i], *beams[i].alternatives))]
-    beams.update(again(unmet, COUNTED_BEAM))
+    widths: list[tuple[int, Callable[[Votes], bool]]] = [
+        (COUNTED_BEAM, lambda v: v.exact), (COUNTING_BEAM, lambda v: v.counts)]
+    for wider, asks in widths:
+        beams.update(again([i for i, v in votes.items() if asks(v)
+                            and requests[i].beam_size < wider
+                            and not any(v.meets(c) for c in (beams[i], *beams[i].alternatives))],
+                           wider))
     return beams
 
 

@@ -216,9 +216,9 @@ class Marks:
 
     def counted(self, words: Iterable[str], said: Reading | None) -> Counter[str]:
         """The places of the doors ``said`` counts from the marks of ``words`` (after or
-        before them), each once a mark; empty where it counts none, names no side, or none
-        is found."""
-        if said is None or said.count is None or said.side is None:
+        before them, on the side it names, or on either), each once a mark; empty where it
+        counts none or none is found."""
+        if said is None or said.count is None:
             return Counter()
         origins = (o for w in words for o in self._origins(w, said))
         return self.corridors.counted(origins, said.side, said.count, said.counted_before)
@@ -233,7 +233,7 @@ class Marks:
     def ends_counted(self, words: Iterable[str], said: Reading, plan: PlanResult) -> bool:
         """Whether ``said`` counts a door from the marks of ``words`` and ``plan`` ends in
         one so counted (:meth:`Corridors.ends_counted`)."""
-        if said.count is None or said.side is None:
+        if said.count is None:
             return False
         origins = [self._origins(w, said) for w in sorted(words) if w in self.origins]
         return self.corridors.ends_counted(origins, said.side, said.count, plan.path,
