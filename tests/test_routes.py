@@ -14,7 +14,7 @@ from app.maps.schema import NavMap, Route
 from app.translator.batch import collate
 from app.translator.config import ConfigError, ModelConfig, TrainConfig
 from app.translator.decoding.constraints import NEG_INF
-from app.translator.decoding.runtokens import RUN_CHOICES, token
+from app.translator.decoding.runtokens import MAX_RUN, RUN_CHOICES, token
 from app.translator.featurizer import Featurizer
 from app.translator.models.interface import build_model
 from app.translator.models.mapkeys import map_key
@@ -25,6 +25,7 @@ from app.translator.models.routes import (
     route_key,
     run_pairs,
 )
+from app.translator.plans import route_warnings
 from app.translator.store.folder import load_model, save_model
 
 NAVMAP = NavMap.model_validate(place_level_doc())
@@ -210,3 +211,27 @@ def test_known_counts_follow_the_maps_routes_with_no_stale_cache() -> None:
         names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
                  for t in batch.encodings[0].triplets]
         assert known[1 + names.index("O-1 oor C-1"), names.index("C-1 iol O-3")] == 1 + loops
+
+
+def test_a_driven_count_longer_than_the_memory_reads_is_left_unknown_and_warned() -> None:
+    """Six cf steps between two edges: the count has no embedding (the longest is
+    MAX_RUN), so it is unknown to the model, which plans it itself, and the plan warns."""
+    six = "O-1 oor " + "C-1 cf " * (MAX_RUN + 1) + "C-1 iol O-3"
+    navmap = _driven(six, "O-1 ool C-1 iol O-2")
+    graph = BehavioralGraph(navmap)
+    model, featurizer = _model()
+    model.eval()
+    batch = featurizer.batch([(navmap, "O-1", "go out right and take the door on the left")])
+    known = model.routes.known(batch, torch.ones(1, dtype=torch.bool))
+    names = [" ".join((t.edge.source, t.edge.behavior, t.edge.target))
+             for t in batch.encodings[0].triplets]
+    assert known[0, 1 + names.index("O-1 oor C-1"), names.index("C-1 iol O-3")] == 0
+    assert known[0, 1 + names.index("O-1 ool C-1"), names.index("C-1 iol O-2")] == 1 + 0
+    for beam in (1, 4):  # before, the count indexed past the embedding in every search
+        assert model.decode(batch, beam_size=beam)[0].path[0] == "O-1"
+    assert route_warnings(navmap, True) == [
+        f"routes[0] drives {MAX_RUN + 1} cf steps between O-1 oor C-1 and C-1 iol O-3, more "
+        f"than the {MAX_RUN} the route memory reads; the model plans that count itself"]
+    assert route_warnings(_driven("O-1 ool C-1 iol O-2"), True) == []
+    assert graph.execute("O-1", [Step(b, t) for b, t in zip(six.split()[1::2],
+                                                             six.split()[2::2], strict=True)])

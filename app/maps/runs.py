@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
+from app.maps.fingerprints import per_object
 from app.maps.schema import NavMap
 
 __all__ = ["CF", "corridor_runs", "corridors", "entry_of_start", "route_disagreements",
@@ -55,19 +56,29 @@ def corridor_runs(start: str, plan: Sequence[tuple[str, str]], *, corridors: Ite
     return out
 
 
-def route_disagreements(navmap: NavMap) -> list[tuple[int, int, str, str, int, int]]:
-    """Pairs of driven routes that give one (entry, exit) two counts: (first route, other
-    route, entry, exit, its count, the other's count), one per pair of (entry, exit)."""
+@per_object
+def route_runs(navmap: NavMap) -> list[tuple[int, str, str, int]]:
+    """(route, entry, exit, count of cf steps between them) for every corridor run of the
+    map's driven routes, in order."""
     halls = corridors(navmap)
-    first: dict[tuple[str, str], tuple[int, int]] = {}
     out = []
-    reported: set[tuple[str, str]] = set()
     for i, route in enumerate(navmap.routes or ()):
         tokens = route.tokens()
         steps = list(zip(tokens[1::2], tokens[2::2], strict=True))
-        for entry, exit_, run in corridor_runs(tokens[0], steps, corridors=halls):
-            seen = first.setdefault((entry, exit_), (i, run))
-            if seen[1] != run and (entry, exit_) not in reported:
-                reported.add((entry, exit_))
-                out.append((seen[0], i, entry, exit_, seen[1], run))
+        out.extend((i, entry, exit_, run)
+                   for entry, exit_, run in corridor_runs(tokens[0], steps, corridors=halls))
+    return out
+
+
+def route_disagreements(navmap: NavMap) -> list[tuple[int, int, str, str, int, int]]:
+    """Pairs of driven routes that give one (entry, exit) two counts: (first route, other
+    route, entry, exit, its count, the other's count), one per pair of (entry, exit)."""
+    first: dict[tuple[str, str], tuple[int, int]] = {}
+    out = []
+    reported: set[tuple[str, str]] = set()
+    for i, entry, exit_, run in route_runs(navmap):
+        seen = first.setdefault((entry, exit_), (i, run))
+        if seen[1] != run and (entry, exit_) not in reported:
+            reported.add((entry, exit_))
+            out.append((seen[0], i, entry, exit_, seen[1], run))
     return out

@@ -7,8 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.maps.runs import route_runs
 from app.maps.schema import Edge, NavMap
 from app.translator.config import ModelConfig
+from app.translator.decoding.runtokens import MAX_RUN
 from app.translator.errors import EmptyInstruction, TranslatorInputError, UnknownStart
 
 __all__ = ["MAX_BEAM", "PlanJob", "PlanResult", "Rows", "check_requests", "edge_plan",
@@ -46,11 +48,16 @@ def reads_driven_routes(config: ModelConfig) -> bool:
 
 
 def route_warnings(navmap: NavMap, reads_routes: bool) -> list[str]:
-    """The warning a plan carries when its map has driven routes that the model ignores."""
-    if not navmap.routes or reads_routes:
+    """The warnings a plan carries when its map has driven routes that the model ignores,
+    or counts in them longer than its route memory reads (:data:`MAX_RUN` cf steps)."""
+    if not navmap.routes:
         return []
-    return [f"map {navmap.id!r} has {len(navmap.routes)} driven routes, but this model has "
-            "no route memory and plans without their cf counts"]
+    if not reads_routes:
+        return [f"map {navmap.id!r} has {len(navmap.routes)} driven routes, but this model "
+                "has no route memory and plans without their cf counts"]
+    return [f"routes[{i}] drives {run} cf steps between {entry} and {exit_}, more than the "
+            f"{MAX_RUN} the route memory reads; the model plans that count itself"
+            for i, entry, exit_, run in route_runs(navmap) if run > MAX_RUN]
 
 
 @dataclass

@@ -43,6 +43,7 @@ from app.data.dataset import Example, Step, parse_answer
 from app.graph.behavioral import BehavioralGraph
 from app.graph.triplets import TripletEncoding
 from app.maps.runs import CF, corridor_runs, corridors, entry_of_start, run_edge
+from app.translator.decoding.runtokens import MAX_RUN
 
 __all__ = ["ROUTE_CAPACITY", "KnownCounts", "RouteTable", "driven_counts", "entry_of_start",
            "route_key", "run_pairs"]
@@ -184,7 +185,7 @@ class RouteTable:
             for row, entry in entries:
                 key = route_key(map_key, entry, names[j])
                 count = driven.get(key, self.counts.get(key))
-                if count is not None:
+                if count is not None and count <= MAX_RUN:  # longer: the model reads none
                     cells.append((row, j, 1 + count, key))
         rows, cols, values, keys = zip(*cells, strict=True) if cells else ((), (), (), ())
         return KnownCounts(len(steps), rows, cols, values, keys)
