@@ -17,7 +17,14 @@ from app.graph.trace import count_paths, parse_behaviors, trace_behaviors
 from app.graph.triplets import encode_triplets
 from app.maps.notation import format_edge
 from app.maps.schema import NavMap
-from app.maps.validate import MapInvalid, Problem, ValidationReport, summarize, validate_map
+from app.maps.validate import (
+    MapInvalid,
+    Problem,
+    ValidationReport,
+    parse_document,
+    summarize,
+    validate_map,
+)
 from app.refine import refine_map
 from app.refine.orient import refine_layout
 
@@ -40,8 +47,8 @@ def _read(path: Path) -> tuple[Any, Problem | None]:
     except (OSError, UnicodeDecodeError) as err:
         return None, Problem("(file)", f"cannot read: {err}")
     try:
-        return json.loads(text), None
-    except json.JSONDecodeError as err:
+        return parse_document(text), None
+    except ValueError as err:
         return None, Problem("(file)", f"not JSON: {err}")
 
 

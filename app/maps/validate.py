@@ -29,7 +29,8 @@ from app.maps.schema import (
     NavMap,
 )
 
-__all__ = ["MapInvalid", "Problem", "ValidationReport", "load_map", "validate_map"]
+__all__ = ["MapInvalid", "Problem", "ValidationReport", "load_map", "parse_document",
+           "validate_map"]
 
 Granularity = Literal["place-level", "fine-grained"]
 
@@ -267,16 +268,34 @@ def validate_map(doc: Any, *, strict: bool = False) -> ValidationReport:
     return report
 
 
+def parse_document(raw: str | bytes) -> Any:
+    """The JSON document ``raw`` holds; :class:`ValueError` saying what is wrong where it
+    holds none: not UTF-8, not JSON, nested too deeply, or a number too long to read.
+
+    >>> parse_document('{"id": 1}')
+    {'id': 1}
+    >>> parse_document("[" * 100000 + "]" * 100000)
+    Traceback (most recent call last):
+    ValueError: nested too deeply to read
+    """
+    try:
+        return json.loads(raw)
+    except RecursionError:
+        raise ValueError("nested too deeply to read") from None
+    except ValueError as err:  # JSONDecodeError, UnicodeDecodeError, a number of 4300 digits
+        raise ValueError(str(err).split("; use sys.")[0]) from None
+
+
 def load_map(source: str | Path | dict[str, Any]) -> NavMap:
     """Read and validate a map from a JSON file or document; raise :class:`MapInvalid`."""
     if isinstance(source, dict):
         doc: Any = source
     else:
         try:
-            doc = json.loads(Path(source).read_text(encoding="utf-8"))
+            doc = parse_document(Path(source).read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError) as err:
             raise MapInvalid([Problem(str(source), f"cannot read: {err}")]) from err
-        except json.JSONDecodeError as err:
+        except ValueError as err:
             raise MapInvalid([Problem(str(source), f"not JSON: {err}")]) from err
     report = validate_map(doc)
     if not report.ok or report.map is None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 
+import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
@@ -84,6 +85,21 @@ def test_not_json_and_not_an_object_are_422(client: TestClient) -> None:
     assert r.status_code == 422 and r.json()["problems"][0]["location"] == "(body)"
     r = client.post("/maps", json=[1, 2])
     assert r.status_code == 422 and "JSON object" in r.text
+    assert ids(client) == ["test-floor"]
+
+
+@pytest.mark.parametrize(("body", "said"), [
+    (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),  # past Python's recursion
+    (b'{"id": 1' + b"0" * 5000 + b"}", "4300 digits"),  # past its longest int
+])
+def test_json_that_python_cannot_read_is_422_naming_why(client: TestClient, body: bytes,
+                                                        said: str) -> None:
+    for r in (client.post("/maps", content=body, headers={"content-type": "application/json"}),
+              client.put("/maps/deep", content=body,
+                         headers={"content-type": "application/json"})):
+        assert r.status_code == 422, r.text
+        problem = r.json()["problems"][0]
+        assert problem["location"] == "(body)" and said in problem["message"]
     assert ids(client) == ["test-floor"]
 
 

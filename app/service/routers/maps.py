@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import json
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Path, Query, Request, Response, status
@@ -12,7 +11,7 @@ from app.drawing.overlay import Route
 from app.drawing.render import ImpossiblePlan, build_scene, render_svg, scene_to_svg
 from app.graph.behavioral import PlanError
 from app.maps.schema import ID_PATTERN, MAX_ROUTES
-from app.maps.validate import MapInvalid, Problem, summarize
+from app.maps.validate import MapInvalid, Problem, parse_document, summarize
 from app.service.catalog import MapRecord
 from app.service.deps import CatalogDep, WriterDep
 from app.service.schemas import ErrorResponse, MapSummary, RoutesRequest
@@ -50,8 +49,8 @@ def summary(rec: MapRecord) -> MapSummary:
 async def _document(request: Request) -> Any:
     raw = await request.body()
     try:
-        return json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        return parse_document(raw)
+    except ValueError as err:
         raise MapInvalid([Problem("(body)", f"not JSON: {err}")]) from None
 
 
