@@ -137,13 +137,14 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
 
 
 def _allowed_methods(request: Request) -> str:
-    """Every method any route offers on this path (Starlette names only the first route's)."""
+    """Every method any route offers on this path, HEAD wherever GET is (Starlette names
+    only the first route's; the app keeps its routes flat in ``app.state.routes``)."""
     methods: set[str] = set()
-    for route in request.app.router.routes:
+    for route in request.app.state.routes:
         match, _ = route.matches(request.scope)
         if match != Match.NONE:
             methods |= set(getattr(route, "methods", None) or ())
-    return ", ".join(sorted(methods))
+    return ", ".join(sorted(methods | ({"HEAD"} if "GET" in methods else set())))
 
 
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:

@@ -13,7 +13,12 @@ from app.service.errors import install_error_handlers
 from app.service.inference import TranslatorFactory, load_translator
 from app.service.logging import configure_logging
 from app.service.metrics import ServiceMetrics
-from app.service.middleware import BodyLimitMiddleware, ObserveMiddleware, QuietStartupFailure
+from app.service.middleware import (
+    BodyLimitMiddleware,
+    HeadAsGet,
+    ObserveMiddleware,
+    QuietStartupFailure,
+)
 from app.service.routers import docs, maps, ops, plan, web
 from app.service.settings import Settings
 from app.service.state import ServiceState
@@ -56,6 +61,8 @@ def create_app(settings: Settings | None = None, *,
     # Every route, flat: the app's own (docs, the mount) and each router's, prefixed.
     routes = [r for r in app.router.routes if isinstance(getattr(r, "path", None), str)]
     routes += [r for router in routers for r in router.routes]
+    app.state.routes = routes  # what a 405's Allow names
+    app.add_middleware(HeadAsGet)
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     app.add_middleware(ObserveMiddleware, metrics=metrics, routes=routes)
     app.add_middleware(QuietStartupFailure, startup_error=lambda: state.startup_error)

@@ -1,5 +1,5 @@
-"""Pure ASGI middleware: the request body limit, metrics plus one log line per request, and
-start-up failures told in one line."""
+"""Pure ASGI middleware: the request body limit, metrics plus one log line per request,
+HEAD wherever GET is answered, and start-up failures told in one line."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from app.service.logging import log_request
 from app.service.metrics import ServiceMetrics
 
-__all__ = ["METHODS", "BodyLimitMiddleware", "ObserveMiddleware", "QuietStartupFailure",
-           "route_template"]
+__all__ = ["METHODS", "BodyLimitMiddleware", "HeadAsGet", "ObserveMiddleware",
+           "QuietStartupFailure", "route_template"]
 
 # The method label takes these, and "other" for anything else: clients cannot add series.
 METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
@@ -73,6 +73,29 @@ class BodyLimitMiddleware:
         body, headers = _too_large(self.max_bytes)
         await send({"type": "http.response.start", "status": 413, "headers": headers})
         await send({"type": "http.response.body", "body": body})
+
+
+class HeadAsGet:
+    """Answer ``HEAD`` as the same ``GET`` is answered, status and headers, with no body
+    (RFC 9110, 9.3.2). Routes declare GET alone, and HEAD comes with it."""
+
+    def __init__(self, app: ASGIApp):
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] != "HEAD":
+            await self.app(scope, receive, send)
+            return
+
+        async def headers_only(message: Message) -> None:
+            if message["type"] == "http.response.body":
+                if message.get("more_body", False):
+                    return
+                message = {"type": "http.response.body", "body": b"", "more_body": False}
+            await send(message)
+
+        await self.app({**scope, "method": "GET"}, receive, headers_only)  # a copy: the
+        # outer middleware still sees the request as it came
 
 
 def route_template(routes: Sequence[BaseRoute], scope: Scope) -> str:

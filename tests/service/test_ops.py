@@ -148,6 +148,21 @@ def test_unknown_route_is_a_json_404(client: TestClient) -> None:
     assert r.status_code == 405 and r.json()["error"] == "method_not_allowed"
 
 
+def test_a_405_names_the_methods_the_path_allows(client: TestClient) -> None:
+    assert client.put("/plan").headers["allow"] == "POST"
+    assert client.post("/healthz").headers["allow"] == "GET, HEAD"
+    allowed = client.patch("/maps/test-floor").headers["allow"].split(", ")
+    assert {"GET", "HEAD", "PUT", "DELETE"} <= set(allowed)
+
+
+def test_head_is_answered_wherever_get_is(client: TestClient) -> None:
+    for path in ("/maps", "/maps/test-floor", "/metrics", "/models", "/"):
+        got, head = client.get(path), client.head(path)
+        assert head.status_code == got.status_code == 200, path
+        assert head.content == b"" and head.headers["content-type"] == \
+            got.headers["content-type"], path
+
+
 def test_unexpected_errors_are_500_without_a_traceback(make_app: Callable[..., FastAPI]) -> None:
     class Broken(FirstValidPlannerDouble):
         def plan(self, *args, **kwargs):  # type: ignore[no-untyped-def]

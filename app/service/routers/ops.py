@@ -1,7 +1,8 @@
 """Operations: ``/healthz``, ``/readyz``, ``/metrics`` and ``/models``.
 
 ``/healthz`` says the process answers; ``/readyz`` that it can plan: the model
-is loaded and the map store answers. Both take ``HEAD`` too, for probes.
+is loaded and the map store answers. Both take ``HEAD`` too, for probes, as every GET
+route does (:class:`app.service.middleware.HeadAsGet`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ router = APIRouter(tags=["ops"])
 log = get_logger("ops")
 
 
-@router.head("/healthz", include_in_schema=False)
 @router.get("/healthz", response_model=Health, summary="The process is alive")
 async def healthz() -> Health:
     return Health()
@@ -37,7 +37,6 @@ async def _store_answers(state: StateDep) -> bool:
     return True
 
 
-@router.head("/readyz", include_in_schema=False)
 @router.get("/readyz", response_model=Readiness, response_model_exclude_none=True,
             summary="The service can plan: model loaded, map store answering",
             responses={503: {"model": Readiness, "description": "not started, or store down"}})
