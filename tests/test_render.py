@@ -128,6 +128,14 @@ def test_labels_are_escaped() -> None:
     assert "R&D <lab> \"1\"" in texts(root)
 
 
+@pytest.mark.parametrize("odd", ["\x00", "\x01", "\x1b", "\ufffe"])
+def test_a_name_with_a_character_xml_cannot_hold_still_renders_well_formed(odd: str) -> None:
+    doc = place_level_doc()
+    doc["nodes"][0]["name"] = f"lab{odd}one"
+    svg = render_svg(navmap(doc))
+    assert "lab\ufffdone" in texts(parse(svg))  # shown as the replacement character
+
+
 def overlaps(layout: Layout) -> list[tuple[str, str]]:
     boxes = sorted(layout.boxes.items())
     return [(a, b) for i, (a, p) in enumerate(boxes) for b, q in boxes[i + 1:]

@@ -21,8 +21,9 @@ True
 from __future__ import annotations
 
 import io
+import re
 from collections.abc import Sequence
-from html import escape
+from html import escape as escape_html
 
 from app.drawing.drawing import draw_edges, draw_nodes
 from app.drawing.floorplan import draw_floor_nodes, draw_floor_plan
@@ -55,12 +56,31 @@ BACKGROUND = "#fbfaf7"
 FONT = "DejaVu Sans, Verdana, Arial, sans-serif"
 
 
+# what XML 1.0 cannot hold: control characters but tab and newlines, surrogates, U+FFFE/F
+NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def escape(text: str) -> str:
+    """``text`` for an SVG's text or attribute: escaped, with each character that XML
+    cannot hold (a map's names may carry any) shown as U+FFFD.
+
+    >>> escape("a<b" + chr(0) + "c") == "a&lt;b" + chr(0xFFFD) + "c"
+    True
+    """
+    return escape_html(NOT_XML.sub("\ufffd", text))
+
+
 class RenderError(MapError):
     """A drawing was asked for with a start or plan that does not fit the map."""
 
 
 class ImpossiblePlan(PlanError, RenderError):
-    """The behaviors cannot run from the start; ``index`` is the first impossible step."""
+    """The behaviors cannot run from the start; ``index`` is the first impossible step, and
+    ``location`` the query parameter at fault."""
+
+    def __init__(self, index: int, reason: str, location: str = "query.plan"):
+        super().__init__(index, reason)
+        self.location = location
 
 
 def plan_route(navmap: NavMap, start: str | None, behaviors: Sequence[str] | None

@@ -75,8 +75,8 @@ def _problems(exc: BaseException) -> list[ErrorProblem]:
                 for p in exc.problems]
     if isinstance(exc, UnknownStart):
         return [ErrorProblem(location=exc.location, message=str(exc))]
-    if isinstance(exc, PlanError) and isinstance(exc, render.RenderError):
-        return [ErrorProblem(location="query.plan", message=str(exc))]
+    if isinstance(exc, render.ImpossiblePlan):
+        return [ErrorProblem(location=exc.location, message=str(exc))]
     return []
 
 

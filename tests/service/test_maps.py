@@ -243,7 +243,14 @@ def test_render_draws_the_exact_node_path_when_given(client: TestClient) -> None
     assert bad.status_code == 422 and bad.json()["problems"][0]["location"] == "query.plan"
     short = client.get("/maps/test-floor/render.svg",
                        params={"start": "O-1", "plan": "oor cf", "path": "O-1 C-1"})
-    assert short.status_code == 422 and "3 nodes" in short.json()["detail"]
+    assert short.status_code == 422 and "3 nodes for 2 behaviors, got 2" in short.json()["detail"]
+    assert short.json()["problems"][0]["location"] == "query.path"
+    elsewhere = client.get("/maps/test-floor/render.svg",
+                           params={"start": "O-1", "plan": "oor cf", "path": "C-1 C-1 C-1"})
+    assert elsewhere.status_code == 422
+    assert elsewhere.json()["problems"] == [{"location": "query.path", "severity": "error",
+                                             "message": "step 0: path must begin at the start "
+                                                        "'O-1', not 'C-1'"}]
 
 
 def test_routes_are_added_to_an_uploaded_map_and_bad_ones_change_nothing(

@@ -86,9 +86,13 @@ def _draw(rec: MapRecord, start: str | None, plan: str | None, path: str | None)
         return render_svg(rec.map, start=start, behaviors=behaviors)
     # A place-level map may fit the behaviors with several node paths: draw the one asked for.
     nodes = path.replace(",", " ").split()
-    if not nodes or nodes[0] != start or len(nodes) != len(behaviors) + 1:
-        raise ImpossiblePlan(0, f"path must be the start then one node per behavior "
-                             f"({len(behaviors) + 1} nodes), got {len(nodes)}")
+    if not nodes or nodes[0] != start:
+        raise ImpossiblePlan(0, f"path must begin at the start {start!r}, not "
+                             f"{nodes[0] if nodes else ''!r}", "query.path")
+    if len(nodes) != len(behaviors) + 1:
+        raise ImpossiblePlan(0, f"path must be the start then one node per behavior: "
+                             f"{len(behaviors) + 1} nodes for {len(behaviors)} behaviors, got "
+                             f"{len(nodes)}", "query.path")
     try:
         rec.graph.execute(start, list(zip(behaviors, nodes[1:], strict=True)))
     except PlanError as err:
