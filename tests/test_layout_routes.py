@@ -81,6 +81,17 @@ def test_a_turn_the_layout_cannot_make_is_named() -> None:
         layout_routes(NavMap.model_validate(doc))
 
 
+def test_a_layout_that_gives_no_route_and_no_driven_routes_is_named() -> None:
+    """One office on one corridor: no two doors to walk between, no turn, no routes."""
+    doc = {"id": "tiny", "nodes": [{"id": "C-1", "type": "corridor", "x": 0, "y": 0},
+                                   _room("O-1", 0, 2)], "edges": _doors("C-1", "O-1")}
+    with pytest.raises(LayoutError) as err:
+        refine_layout(NavMap.model_validate(doc))
+    (problem,) = err.value.problems
+    assert problem.location == "edges"
+    assert problem.message.startswith("map 'tiny': its layout gives no route to solve")
+
+
 def test_driven_routes_that_contradict_the_layout_are_a_conflict() -> None:
     doc = corner_doc()
     doc["routes"] = [{"plan": "O-1 ool C-1 cf C-1 cf C-1 cf C-1 iol O-3"}]  # the layout: 1 cf

@@ -26,7 +26,7 @@ from app.maps.schema import NavMap, Route
 from app.refine.build import Refined, refine_map
 from app.refine.groups import COMPASS, POSITION
 from app.refine.layout_marks import place_loop_marks
-from app.refine.layout_routes import layout_routes
+from app.refine.layout_routes import LayoutError, layout_routes
 
 __all__ = ["POSITION", "refine_layout", "turned"]
 
@@ -93,6 +93,10 @@ def refine_layout(navmap: NavMap) -> Refined:
     :class:`~app.refine.layout_routes.LayoutError` for a layout without routes in it."""
     plans = layout_routes(navmap)
     own = list(navmap.routes or ())
+    if not plans and not own:
+        raise LayoutError(navmap.id, "edges", "its layout gives no route to solve (no "
+                          "corridor has two doors along it, and no edge joins two corridors "
+                          "or two rooms), and it has no driven routes")
     routes = own + [Route(plan=p) for p in plans]
     refined = refine_map(navmap.model_copy(update={"routes": routes}))
     best = max(range(4), key=lambda k: _agreement(refined.map, navmap, k))
