@@ -15,6 +15,7 @@ token frequent in the training text are *protected*: they are never "corrected".
 from __future__ import annotations
 
 import re
+import unicodedata
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
@@ -104,14 +105,20 @@ class PreprocessResult:
 def tokenize(text: str, *, lowercase: bool = True, split_alnum: bool = True,
              punctuation: bool = True) -> list[str]:
     """Words, numbers and sentence punctuation; hyphens, quotes and brackets separate words.
+    Letters with accents and full-width forms read as their plain letters.
 
     >>> tokenize("Go to Room-0; it's the 3rd door (left)")
     ['go', 'to', 'room', '0', ',', "it's", 'the', '3rd', 'door', 'left']
     >>> tokenize("office12 o12", split_alnum=False)
     ['office12', 'o12']
+    >>> tokenize("Ｅｘｉｔ the café")
+    ['exit', 'the', 'cafe']
     """
     if not isinstance(text, str):
         raise PreprocessError(f"instruction must be a string, got {type(text).__name__}")
+    if not text.isascii():  # compatibility forms to their letters, accents left off
+        text = "".join(c for c in unicodedata.normalize("NFKD", text)
+                       if not unicodedata.combining(c))
     text = text.replace("\u2019", "'").replace("\u2018", "'")
     if lowercase:
         text = text.lower()
