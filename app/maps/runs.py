@@ -61,7 +61,7 @@ def route_runs(navmap: NavMap) -> list[tuple[int, str, str, int]]:
     """(route, entry, exit, count of cf steps between them) for every corridor run of the
     map's driven routes, in order."""
     halls = corridors(navmap)
-    out = []
+    out: list[tuple[int, str, str, int]] = []
     for i, route in enumerate(navmap.routes or ()):
         tokens = route.tokens()
         steps = list(zip(tokens[1::2], tokens[2::2], strict=True))
