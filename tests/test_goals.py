@@ -68,7 +68,9 @@ def test_a_missed_named_room_takes_the_likeliest_beam_plan_ending_there() -> Non
 def test_the_plan_stands_when_no_beam_plan_ends_in_the_named_room() -> None:
     out = honour_named_goals([_job("enter office 3")], [_result("O-2", -0.1)],
                              lambda jobs: [_result("O-2", -0.1, _result("R-1", -1.0))])
-    assert out[0].goal == "O-2" and out[0].warnings == ["w"]
+    assert out[0].goal == "O-2" and out[0].warnings == [
+        "w", "the instruction's last sentence names O-3, but no plan of a beam of "
+        f"{RERANK_BEAMS[-1]} ends there: this plan, the model's likeliest, ends in O-2"]
 
 
 def test_a_wide_beam_is_searched_in_its_own_alternatives() -> None:
@@ -166,9 +168,13 @@ def test_the_translator_ends_where_its_beams_can_reach_the_named_room(
         assert (got.behaviors, got.path) == (reached[beam][0].behaviors,
                                              reached[beam][0].path)
         assert got.goal == goal and got.warnings[-1].startswith(f"ends in {goal}")
-    else:
+    else:  # the model's plan stands, saying that it misses the room named
+        room = goal or "a kitchen"
         assert (got.behaviors, got.path, got.warnings) == (
-            greedy.behaviors, greedy.path, greedy.warnings)
+            greedy.behaviors, greedy.path, [
+                *greedy.warnings, f"the instruction's last sentence names {room}, but no "
+                f"plan of a beam of {RERANK_BEAMS[-1]} ends there: this plan, the model's "
+                f"likeliest, ends in {greedy.goal}"])
 
 
 def _two_bathrooms() -> NavMap:
@@ -211,5 +217,8 @@ def test_a_fine_map_is_searched_again_with_its_own_beams() -> None:
         return [missed]  # no beam reaches room 1
 
     job = PlanJob(fine, start, "walk on and enter room 1 on your left")
-    assert honour_named_goals([job], [missed], replan) == [missed]
+    (out,) = honour_named_goals([job], [missed], replan)
+    assert out.path == missed.path and out.warnings == [
+        "the instruction's last sentence names R-1, but no plan of a beam of "
+        f"{FINE_RERANK_BEAMS[-1]} ends there: this plan, the model's likeliest, ends in {start}"]
     assert widths == list(FINE_RERANK_BEAMS)

@@ -292,6 +292,14 @@ def honour_named_goals(requests: Sequence[PlanJob], results: list[PlanResult],
             if hit is not None and hit[0] == named:
                 del pending[i]
     out = list(results)
+    for i, named in pending.items():
+        if i not in found and (named.goal or named.kind):  # no plan of any beam ends there
+            room = named.goal or f"a {TYPE_NAMES[named.kind or '']}"
+            out[i] = replace(results[i], warnings=[
+                *results[i].warnings,
+                f"the instruction's last sentence names {room}, but no plan of a beam of "
+                f"{max(beams[i])} ends there: this plan, the model's likeliest, ends in "
+                f"{results[i].goal}"])
     for i, (held, best, source) in found.items():
         if held.met_by(results[i]):  # the model's plan already meets what could be held
             continue
