@@ -220,12 +220,12 @@ class MapCatalog:
         return self.get(map_id), created
 
     def add_routes(self, map_id: str, routes: Sequence[Any], *,
-                   if_match: str | None = None) -> MapRecord:
+                   if_match: str | Sequence[str] | None = None) -> MapRecord:
         """Append driven routes to an uploaded map, validated with it."""
         return self._edit_routes(map_id, lambda held: [*held, *routes], if_match=if_match)
 
     def remove_routes(self, map_id: str, indices: Sequence[int] | None = None, *,
-                      if_match: str | None = None) -> MapRecord:
+                      if_match: str | Sequence[str] | None = None) -> MapRecord:
         """Remove the driven routes at ``indices`` (every route for None)."""
         def keep(held: Sequence[Any]) -> Sequence[Any]:
             if indices is None:
@@ -239,19 +239,21 @@ class MapCatalog:
         return self._edit_routes(map_id, keep, if_match=if_match)
 
     def _edit_routes(self, map_id: str, edit: Callable[[Sequence[Any]], Sequence[Any]], *,
-                     if_match: str | None) -> MapRecord:
+                     if_match: str | Sequence[str] | None) -> MapRecord:
         """Rewrite a map's routes in one locked read-modify-write of the store.
 
         Writers on other threads, workers or replicas wait for the lock, then edit
         the version this one wrote: concurrent additions are never lost. With
-        ``if_match`` the edit applies to that version only (:class:`MapChanged`).
+        ``if_match`` the edit applies to that version (or one of those versions) only
+        (:class:`MapChanged`).
         """
         if map_id in self.bundled:
             raise MapReadOnly(map_id)
 
         def change(row: StoredMap) -> tuple[str, str]:
-            if if_match is not None and row.etag != if_match:
-                raise MapChanged(map_id, row.etag, if_match)
+            wanted = (if_match,) if isinstance(if_match, str) else if_match
+            if wanted is not None and row.etag not in wanted:
+                raise MapChanged(map_id, row.etag, " or ".join(repr(w) for w in wanted))
             doc = self._parsed(row).map.model_dump(exclude_none=True)
             held = doc.pop("routes", [])
             routes = edit(held)

@@ -55,10 +55,10 @@ class MapReadOnly(MapStoreError):
 class MapChanged(MapStoreError):
     """A write conditioned on a version (``If-Match``) that is no longer the map's."""
 
-    def __init__(self, map_id: str, etag: str, expected: str):
+    def __init__(self, map_id: str, etag: str, expected: str):  # expected: quoted
         self.etag = etag
         super().__init__(map_id, f"map {map_id!r} is now at version {etag!r}, not the "
-                         f"{expected!r} the request was made for; read it again")
+                         f"{expected} the request was made for; read it again")
 
 
 class MapStoreUnavailable(ServiceError):

@@ -343,9 +343,10 @@ def test_route_edits_with_if_match_apply_to_that_version_only(client: TestClient
                          headers={"If-Match": etag})
     assert gone.status_code == 412
     assert client.get("/maps/floor-6").json()["routes"] == [first]  # unchanged
+    current = client.get("/maps/floor-6").headers["ETag"]
     now = client.delete("/maps/floor-6/routes", params={"index": 0},
-                        headers={"If-Match": r.json()["etag"]})
-    assert now.status_code == 200 and now.json()["routes"] == 0
+                        headers={"If-Match": f'"zzz", {current}'})
+    assert now.status_code == 200 and now.json()["routes"] == 0  # one of a list is enough
 
 
 def test_described_routes_keep_their_words_and_overlong_words_change_nothing(

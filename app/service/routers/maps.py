@@ -143,15 +143,19 @@ ROUTE_WRITE: dict[int | str, dict[str, Any]] = {
     412: _err("If-Match names a version the map is no longer at")}
 
 
-def _version(if_match: str | None) -> str | None:
-    """The etag an If-Match header names (quoted or not, weak or not); None for none or *.
+def _version(if_match: str | None) -> tuple[str, ...] | None:
+    """The etags an If-Match header names, one or a comma-separated list (quoted or not,
+    weak or not); None for none or *.
 
     >>> _version('"0a1b"'), _version('W/"0a1b"'), _version("0a1b"), _version("*")
-    ('0a1b', '0a1b', '0a1b', None)
+    (('0a1b',), ('0a1b',), ('0a1b',), None)
+    >>> _version('"0a1b", W/"2c3d"')
+    ('0a1b', '2c3d')
     """
     if if_match is None or if_match.strip() == "*":
         return None
-    return if_match.strip().removeprefix("W/").strip('"')
+    return tuple(tag.strip().removeprefix("W/").strip('"') for tag in if_match.split(",")
+                 if tag.strip())
 
 
 @router.post("/{map_id}/routes", response_model=MapSummary,
