@@ -112,6 +112,27 @@ def test_id_pattern(bad_id: str) -> None:
     assert found == [f"nodes[7].id: invalid id {bad_id!r}: 1-64 letters, digits or _.:@#-"]
 
 
+def test_a_landmark_gives_x_and_y_together_or_neither() -> None:
+    doc = place_level_doc()
+    loop = next(e for e in doc["edges"] if e["behavior"] == "cf")
+    loop["landmarks"] = [{"type": "vase", "side": "left", "x": 4}]
+    found = problems(doc)
+    assert len(found) == 1 and found[0].endswith(
+        "give the landmark's x and y together, or neither: it has only x")
+
+
+@pytest.mark.parametrize("dots", [".", "..", "..."])
+def test_a_map_id_of_dots_alone_is_refused(dots: str) -> None:
+    """No URL can name it: a client reads /maps/.. as /maps/, so it could not be read or
+    deleted once stored. A node's id of dots is no such problem (it is never a path)."""
+    doc = place_level_doc()
+    doc["id"] = dots
+    assert problems(doc) == [f"id: a map id of dots alone ({dots!r}) cannot be named in a URL"]
+    doc["id"] = "a.b"
+    doc["nodes"].append({"id": dots, "type": "room"})
+    assert problems(doc) == []
+
+
 @pytest.mark.parametrize("good_id", ["a", "C-0:2:E", "x_y.z@1#2", "x" * 64])
 def test_id_pattern_accepts(good_id: str) -> None:
     doc = place_level_doc()

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = [
     "BEHAVIORS",
@@ -88,13 +88,8 @@ class Landmark(_Strict):
     """Something the robot passes along an edge, on one side; ``x`` and ``y``, given
     together, say where it stands in the map's drawing. On a ``cf`` loop of a map drawn
     to scale they say where along the corridor it stands, and on which side
-    (:mod:`app.refine.layout_marks`).
-
-    >>> Landmark.model_validate({"type": "vase", "side": "left", "x": 4})
-    Traceback (most recent call last):
-    ...
-    pydantic_core._pydantic_core.ValidationError: 1 validation error for Landmark
-      Value error, give the landmark's x and y together, or neither: it has only x ...
+    (:mod:`app.refine.layout_marks`). This text is the schema's description in the
+    service's OpenAPI document, so its examples are in ``tests/test_validate.py``.
     """
 
     type: LandmarkType
@@ -176,6 +171,13 @@ class NavMap(_Strict):
     nodes: Annotated[list[Node], Field(min_length=1, max_length=MAX_NODES)]
     edges: Annotated[list[Edge], Field(max_length=MAX_EDGES)]
     routes: Annotated[list[Route], Field(max_length=MAX_ROUTES)] | None = None
+
+    @field_validator("id")
+    @classmethod
+    def _named_in_a_url(cls, value: str) -> str:
+        if not value.strip("."):  # "/maps/.." is "/maps/" to every client
+            raise ValueError(f"a map id of dots alone ({value!r}) cannot be named in a URL")
+        return value
 
     def node_index(self) -> dict[str, Node]:
         return {n.id: n for n in self.nodes}

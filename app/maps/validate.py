@@ -94,6 +94,8 @@ def _schema_problems(err: ValidationError) -> list[Problem]:
             msg = f"unknown value {e['input']!r}: {msg.lower()}"
         elif e["type"] == "string_pattern_mismatch":
             msg = f"invalid id {e['input']!r}: 1-64 letters, digits or _.:@#-"
+        elif e["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")
         problems.append(Problem(_loc(loc), msg))
     return problems
 

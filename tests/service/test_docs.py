@@ -48,3 +48,9 @@ def test_the_oauth2_redirect_page_and_the_spec_are_served(client: TestClient) ->
     spec = client.get("/openapi.json").json()
     assert "/docs" not in spec["paths"] and "/redoc" not in spec["paths"]
     assert "/plan" in spec["paths"]
+
+
+def test_the_specs_descriptions_hold_no_doctests(client: TestClient) -> None:
+    """A schema's description is its class's docstring: examples belong in the tests."""
+    text = client.get("/openapi.json").text
+    assert "Traceback" not in text and ">>>" not in text
