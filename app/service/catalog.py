@@ -46,6 +46,7 @@ from app.service.store import (
     MapStore,
     StoredMap,
 )
+from app.service.store_base import utc_now
 
 __all__ = ["IdMismatch", "MapCatalog", "MapRecord", "canonical", "load_bundled"]
 
@@ -206,7 +207,7 @@ class MapCatalog:
             raise MapExists(navmap.id, bundled=True)
         text, etag = canonical(navmap)
         self.store.insert(navmap.id, text, etag)
-        return self.get(navmap.id)
+        return self._written(navmap.id, text, etag)
 
     def replace(self, map_id: str, doc: Any) -> tuple[MapRecord, bool]:
         """Validate and add or replace ``map_id``; return the record and whether it is new."""
@@ -217,7 +218,18 @@ class MapCatalog:
             raise MapReadOnly(map_id)
         text, etag = canonical(navmap)
         created = self.store.upsert(map_id, text, etag)
-        return self.get(map_id), created
+        return self._written(map_id, text, etag), created
+
+    def _written(self, map_id: str, text: str, etag: str) -> MapRecord:
+        """The record of what a write just stored: read back, or, where another write or
+        a delete came between the two, made from what this one wrote (it did happen)."""
+        try:
+            rec = self.get(map_id)
+        except MapNotFound:
+            rec = None
+        if rec is not None and rec.etag == etag:
+            return rec
+        return self._parsed(StoredMap(map_id, text, etag, utc_now()))
 
     def add_routes(self, map_id: str, routes: Sequence[Any], *,
                    if_match: str | Sequence[str] | None = None) -> MapRecord:

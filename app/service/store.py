@@ -25,7 +25,6 @@ import sqlite3
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -40,6 +39,7 @@ from app.service.store_base import (
     MapStoreUnavailable,
     StoredMap,
     pending,
+    utc_now,
 )
 
 if TYPE_CHECKING:
@@ -69,10 +69,6 @@ SQLITE_MIGRATIONS = (
         updated_at TEXT NOT NULL
     )""",
 )
-
-
-def _now() -> str:
-    return datetime.now(UTC).isoformat(timespec="milliseconds")
 
 
 _COLUMNS = "id, doc, etag, updated_at"
@@ -154,7 +150,7 @@ class SQLiteMapStore(MapStore):
         with self._transaction() as db:
             try:
                 db.execute("INSERT INTO maps (id, doc, etag, updated_at) VALUES (?,?,?,?)",
-                           (map_id, doc, etag, _now()))
+                           (map_id, doc, etag, utc_now()))
             except sqlite3.IntegrityError:
                 raise MapExists(map_id) from None
 
@@ -164,7 +160,7 @@ class SQLiteMapStore(MapStore):
             db.execute(
                 "INSERT INTO maps (id, doc, etag, updated_at) VALUES (?,?,?,?) "
                 "ON CONFLICT(id) DO UPDATE SET doc = excluded.doc, etag = excluded.etag, "
-                "updated_at = excluded.updated_at", (map_id, doc, etag, _now()))
+                "updated_at = excluded.updated_at", (map_id, doc, etag, utc_now()))
         return exists is None
 
     def update(self, map_id: str, change: Change) -> StoredMap:
@@ -173,7 +169,7 @@ class SQLiteMapStore(MapStore):
             if row is None:
                 raise MapNotFound(map_id)
             doc, etag = change(StoredMap(*row))
-            new = StoredMap(map_id, doc, etag, _now())
+            new = StoredMap(map_id, doc, etag, utc_now())
             db.execute("UPDATE maps SET doc = ?, etag = ?, updated_at = ? WHERE id = ?",
                        (new.doc, new.etag, new.updated_at, map_id))
         return new

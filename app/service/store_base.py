@@ -10,6 +10,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from datetime import UTC, datetime
 
 from app.errors import ServiceError
 
@@ -24,7 +25,13 @@ __all__ = [
     "MapStoreUnavailable",
     "StoredMap",
     "pending",
+    "utc_now",
 ]
+
+
+def utc_now() -> str:
+    """Now, as a stored map's ``updated_at`` says it: ISO 8601, UTC, to the millisecond."""
+    return datetime.now(UTC).isoformat(timespec="milliseconds")
 
 
 class MapStoreError(ServiceError):
@@ -70,7 +77,7 @@ class StoredMap:
     id: str
     doc: str  # canonical JSON of the map
     etag: str  # changes whenever ``doc`` does
-    updated_at: str  # ISO 8601, UTC
+    updated_at: str  # ISO 8601, UTC (utc_now)
 
 
 # What a locked edit computes from the current row: the new (doc, etag).

@@ -35,6 +35,30 @@ def test_catalog_validates_before_writing(make_catalog: MakeCatalog) -> None:
     assert cat.store.count() == 0
 
 
+@pytest.mark.parametrize("between", ["delete", "replace"])
+def test_a_write_answers_what_it_wrote_whatever_came_between(make_catalog: MakeCatalog,
+                                                             between: str) -> None:
+    """Another replica deletes or replaces the map between this write and its read-back:
+    the write did happen, so it answers its own version, not a 404 or the other's."""
+    cat, other = make_catalog(), make_catalog()
+    upsert = cat.store.upsert
+
+    def and_then(map_id: str, doc: str, etag: str) -> bool:
+        created = upsert(map_id, doc, etag)
+        if between == "delete":
+            other.delete(map_id)
+        else:
+            changed = floor(map_id)
+            changed["nodes"][0]["name"] = "changed"
+            other.replace(map_id, changed)
+        return created
+
+    cat.store.upsert = and_then  # type: ignore[method-assign]
+    rec, created = cat.replace("raced", floor("raced"))
+    assert created and rec.map == NavMap.model_validate(floor("raced"))
+    assert rec.etag == canonical(rec.map)[1] and rec.updated_at
+
+
 def test_catalog_keeps_bundled_maps_read_only(make_catalog: MakeCatalog) -> None:
     cat = make_catalog()
     with pytest.raises(MapExists, match="bundled"):
