@@ -75,6 +75,8 @@ def _problems(exc: BaseException) -> list[ErrorProblem]:
                 for p in exc.problems]
     if isinstance(exc, UnknownStart):
         return [ErrorProblem(location=exc.location, message=str(exc))]
+    if isinstance(exc, translator_errors.EmptyInstruction):  # only a plan request has one
+        return [ErrorProblem(location="body.instruction", message=str(exc))]
     if isinstance(exc, render.ImpossiblePlan):
         return [ErrorProblem(location=exc.location, message=str(exc))]
     return []

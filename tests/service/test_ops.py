@@ -196,5 +196,11 @@ def test_translator_input_errors_are_422_not_500(make_app: Callable[..., FastAPI
         body = {"map_id": "test-floor", "start": "O-1", "instruction": "empty after preprocessing"}
         r = c.post("/plan", json=body)
         assert r.status_code == 422 and r.json()["error"] == "empty_instruction"
+        assert r.json()["problems"] == [{"location": "body.instruction", "severity": "error",
+                                         "message": "the instruction has no words the model "
+                                                    "knows"}]
+        r = c.post("/plan/batch", json={"requests": [{**body, "instruction": "go"}, body]})
+        assert [i["error"]["problems"][0]["location"] for i in r.json()["results"][1:]] == [
+            "body.requests[1].instruction"]
         r = c.post("/plan", json={**body, "instruction": "go", "beam_size": 3})
         assert r.status_code == 422 and r.json()["problems"][0]["location"] == "body.start"
