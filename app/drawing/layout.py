@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import re
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import networkx as nx
 import numpy as np
@@ -221,21 +221,35 @@ def _flower(m: NavMap, sizes: dict[str, tuple[float, float]], hub_of: dict[str, 
     centre = {h: (float(p[0]), float(p[1])) for h, p in zip(hubs, where, strict=True)}
     out: dict[str, Point] = dict(centre)
     links = sorted({tuple(sorted((a, b))) for a in hubs for b in neighbours[a]})
+    crossing = _Lines(np.array([(centre[a], centre[b]) for a, b in links]).reshape(-1, 2, 2))
     for h in hubs:
         if not sats[h]:
             continue
         towards = [centre[o] for o in neighbours[h]]
         if h in looped:  # keep the top free for the loop drawn there
             towards.append((centre[h][0], centre[h][1] - 1.0))
-        crossing = [(centre[a], centre[b]) for a, b in links]
         widest = max(sizes[s][0] for s in sats[h])
         out.update(_place_ring(sats[h], centre[h], rings[h], towards, crossing,
                                (widest / 2 + cfg.gap, cfg.room_height / 2 + cfg.gap)))
     return out
 
 
+@dataclass(frozen=True)
+class _Lines:
+    """The lines between hubs, ``(L, 2, 2)``, with each one's bounding box: made once for
+    a map, not once for each ring that checks them."""
+
+    segs: np.ndarray
+    lo: np.ndarray = field(init=False)  # (L, 2)
+    hi: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lo", self.segs.min(axis=1) if len(self.segs) else self.segs)
+        object.__setattr__(self, "hi", self.segs.max(axis=1) if len(self.segs) else self.segs)
+
+
 def _place_ring(sats: list[str], centre: Point, ring: tuple[float, float, int],
-                towards: list[Point], crossing: list[Segment], clear: tuple[float, float]
+                towards: list[Point], crossing: _Lines, clear: tuple[float, float]
                 ) -> dict[str, Point]:
     """Put rooms on the ring's free slots: away from the lines to neighbouring hubs and
     off other hubs' connecting lines (``crossing``) that pass through the ring."""
@@ -257,16 +271,15 @@ def _place_ring(sats: list[str], centre: Point, ring: tuple[float, float, int],
             for node, j in zip(sats, chosen, strict=True)}
 
 
-def _blocked(spots: np.ndarray, crossing: list[Segment], radii: tuple[float, float],
+def _blocked(spots: np.ndarray, crossing: _Lines, radii: tuple[float, float],
              centre: Point, clear: tuple[float, float]) -> np.ndarray:
     """Which slots ``(S, 2)`` a box of half size ``clear`` would put on a crossing line."""
-    if not crossing:
+    if not len(crossing.segs):
         return np.zeros(len(spots), dtype=bool)
-    segs = np.array(crossing)  # (L, 2, 2)
     lo = np.array(centre) - np.array(radii) - np.array(clear)  # ring's bounding box
     hi = np.array(centre) + np.array(radii) + np.array(clear)
-    near = (segs.min(axis=1) <= hi).all(axis=1) & (segs.max(axis=1) >= lo).all(axis=1)
-    segs = segs[near]
+    near = (crossing.lo <= hi).all(axis=1) & (crossing.hi >= lo).all(axis=1)
+    segs = crossing.segs[near]
     if not len(segs):
         return np.zeros(len(spots), dtype=bool)
     t = np.linspace(0.0, 1.0, 25)[None, :, None]  # (1, 25, 1)
