@@ -21,7 +21,8 @@ from app.translator.store.folder import save_model
 
 # cf runs with the route memory (the default's kind), cf runs alone, and plain edges.
 VARIANTS = [("edge-pointer-routes", {}), ("edge-pointer", {}),
-            ("edge-pointer", {"cf_runs": False})]
+            ("edge-pointer", {"cf_runs": False}),
+            ("edge-pointer", {"cf_runs": False, "edge_attention": "dot"})]  # the fine kind
 
 
 @pytest.mark.parametrize(("row", "changes"), VARIANTS)

@@ -100,6 +100,9 @@ class ModelConfig:
     # memory; 1.0 turns the memory off (the model then plans every map as a new one)
     route_memory: bool = False  # edge decoder with cf_runs: cf counts between the entry and
     # exit edges of a corridor, remembered from training routes (app.translator.models.routes)
+    edge_attention: Literal["additive", "dot"] = "additive"  # edge decoder: the decoder's
+    # attention over the edges, Bahdanau's (a tanh over every edge each step) or a scaled
+    # dot product of its state with each edge's key (benchmarks/attention_cost.py)
 
     def __post_init__(self) -> None:
         if self.decoder not in ("behavior", "edge"):
@@ -119,6 +122,9 @@ class ModelConfig:
                               f"got {self.verify_max_changes!r}")
         if self.route_memory and not (self.decoder == "edge" and self.cf_runs):
             raise ConfigError("route_memory needs the edge decoder with cf_runs")
+        if self.edge_attention not in ("additive", "dot"):
+            raise ConfigError("ModelConfig.edge_attention must be 'additive' or 'dot', "
+                              f"got {self.edge_attention!r}")
         if self.decoder == "edge" and not self.use_graph:
             raise ConfigError("an edge-pointing decoder needs the graph (use_graph=True)")
 

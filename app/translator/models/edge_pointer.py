@@ -58,6 +58,7 @@ from app.translator.decoding.search import (
     make_search,
 )
 from app.translator.featurizer import Featurizer
+from app.translator.models.attention import EDGE_ATTENTION, Attention, WordAttention
 from app.translator.models.edge_encoder import EdgeEncoder, NodeFeatures
 from app.translator.models.mapkeys import map_key
 from app.translator.models.route_memory import RouteMemory
@@ -115,22 +116,6 @@ def gru_cell(cell: nn.GRUCell, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor
     return n + z * (h - n)  # (1 - z) * n + z * h
 
 
-class WordAttention(nn.Module):
-    """Additive attention of the decoder state over the encoded instruction."""
-
-    def __init__(self, hidden: int, memory: int):
-        super().__init__()
-        self.query = nn.Linear(hidden, hidden, bias=False)
-        self.key = nn.Linear(memory, hidden)
-        self.v = nn.Linear(hidden, 1, bias=False)
-
-    def forward(self, h: torch.Tensor, keys: torch.Tensor, values: torch.Tensor,
-                mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        e = self.v(torch.tanh(self.query(h)[:, None] + keys)).squeeze(-1)  # (R, M)
-        a = torch.softmax(e.masked_fill(~mask, NEG_INF), dim=-1)  # (R, M)
-        return torch.bmm(a[:, None], values).squeeze(1), a  # (R, D), (R, M)
-
-
 class EdgePointerModel(nn.Module):
     """Instruction BiGRU + edge encoder + a GRU decoder that scores outgoing edges."""
 
@@ -150,7 +135,7 @@ class EdgePointerModel(nn.Module):
         self.init = nn.Linear(2 * h, h)
         self.cell = nn.GRUCell(h + 2 * h, h)
         self.words_att = WordAttention(h, 2 * h)
-        self.graph_att = WordAttention(h, h)
+        self.graph_att: Attention = EDGE_ATTENTION[config.edge_attention](h, h)
         self.query = nn.Linear(4 * h, h)
         self.candidate = nn.Linear(h, h)
         self.stop = nn.Sequential(nn.Linear(4 * h, h), nn.Tanh(), nn.Linear(h, 1))
