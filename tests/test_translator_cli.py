@@ -220,6 +220,18 @@ def test_train_takes_a_batch_size_and_scheduled_sampling_off(tmp_path: Path) -> 
     assert saved["train"]["batch_size"] == 8
 
 
+def test_train_takes_the_attention_over_the_edges(tmp_path: Path) -> None:
+    data = write_fixture_dataset(tmp_path / "data")
+    args = ["train", "--row", "edge-pointer-routes", "--data", str(data), "--epochs", "1",
+            "--out", str(tmp_path / "m"), "--run-dir", str(tmp_path / "run")]
+    bad = runner.invoke(app, [*args, "--edge-attention", "cosine"])
+    assert bad.exit_code == 1 and "edge_attention must be 'additive' or 'dot'" in bad.output
+    ok = runner.invoke(app, [*args, "--edge-attention", "dot"])
+    assert ok.exit_code == 0, ok.output
+    saved = json.loads((tmp_path / "m" / "config.json").read_text())
+    assert saved["model"]["edge_attention"] == "dot"
+
+
 STORE = ROOT / "model_store"
 
 

@@ -7,7 +7,7 @@ import json
 import os
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 import typer
 
@@ -57,6 +57,9 @@ def train(
     scheduled_sampling: Annotated[bool | None, typer.Option(
         "--scheduled-sampling/--no-scheduled-sampling",
         help="feed the decoder its own choices in training (default: the row's)")] = None,
+    edge_attention: Annotated[str | None, typer.Option(
+        help="an edge decoder's attention over the edges: additive or dot (default: the "
+             "row's); give another --run-dir than the row's")] = None,
 ) -> None:
     """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
     from app.data.dataset import load_split
@@ -73,7 +76,8 @@ def train(
             fail(f"{row} is an ensemble of {r.members}, seeds "
                  f"{', '.join(map(str, r.member_seeds))}: train those (navplan train --row "
                  f"{r.members} --seed N), then join them with navplan ensemble", 2)
-        mc = r.model
+        mc = r.model if edge_attention is None else replace(
+            r.model, edge_attention=cast(Any, edge_attention))  # ModelConfig checks it
         tc = _train_config(r.train_config(seed=seed), epochs=epochs, patience=patience,
                            batch_size=batch_size, scheduled_sampling=scheduled_sampling)
         tr = load_split(data, train_split, maps_dir=maps)
