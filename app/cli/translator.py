@@ -14,8 +14,8 @@ import typer
 from app.cli.common import ROOT, errors, fail
 from app.cli.experiments import baselines, routes_curve, table3
 from app.data.dataset import DEFAULT_DATA_DIR
-from app.experiments.rows import ROWS
-from app.translator.config import TrainConfig
+from app.experiments.rows import ROWS, Row
+from app.translator.config import ModelConfig, TrainConfig
 
 __all__ = ["ensemble", "evaluate", "plan", "register", "train"]
 
@@ -33,6 +33,25 @@ def _train_config(tc: TrainConfig, *, epochs: int | None, patience: int | None,
     changes: dict[str, Any] = {"patience": patience, "batch_size": batch_size,
                                "scheduled_sampling": scheduled_sampling}
     return replace(tc, **{k: v for k, v in changes.items() if v is not None})
+
+
+def _trainable(name: str) -> Row:
+    """The Table 3 row ``name``, unless it is an ensemble, which is joined, not trained."""
+    from app.experiments.rows import row
+
+    r = row(name)
+    if r.members:
+        fail(f"{name} is an ensemble of {r.members}, seeds "
+             f"{', '.join(map(str, r.member_seeds))}: train those (navplan train --row "
+             f"{r.members} --seed N), then join them with navplan ensemble", 2)
+    return r
+
+
+def _model_config(mc: ModelConfig, edge_attention: str | None) -> ModelConfig:
+    """A row's model config with the attention over the edges given (ModelConfig checks
+    the value)."""
+    return mc if edge_attention is None else replace(mc, edge_attention=cast(Any,
+                                                                              edge_attention))
 
 
 def train(
@@ -63,7 +82,6 @@ def train(
 ) -> None:
     """Train one row (resumable), keep the best dev-EM epoch, save it to --out."""
     from app.data.dataset import load_split
-    from app.experiments.rows import row as table_row
     from app.experiments.table3 import model_card
     from app.translator.evaluate import evaluate_items
     from app.translator.store.folder import save_model
@@ -71,13 +89,8 @@ def train(
     from app.translator.training.train import train_run
 
     try:
-        r = table_row(row)
-        if r.members:
-            fail(f"{row} is an ensemble of {r.members}, seeds "
-                 f"{', '.join(map(str, r.member_seeds))}: train those (navplan train --row "
-                 f"{r.members} --seed N), then join them with navplan ensemble", 2)
-        mc = r.model if edge_attention is None else replace(
-            r.model, edge_attention=cast(Any, edge_attention))  # ModelConfig checks it
+        r = _trainable(row)
+        mc = _model_config(r.model, edge_attention)
         tc = _train_config(r.train_config(seed=seed), epochs=epochs, patience=patience,
                            batch_size=batch_size, scheduled_sampling=scheduled_sampling)
         tr = load_split(data, train_split, maps_dir=maps)
