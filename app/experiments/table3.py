@@ -106,7 +106,8 @@ def model_card(name: str, mc: ModelConfig, metrics: dict[str, Any], *, trained_o
              f"{mc.ordered_triplets}, DFS verification {mc.verify_dfs}; H={mc.hidden}, "
              f"word dim {mc.word_dim}, dropout {mc.dropout}"
              + (f"; cf runs {mc.cf_runs}, map memory {mc.memory_dropout < 1.0}, route "
-                f"memory {mc.route_memory}." if mc.decoder == "edge" else "."),
+                f"memory {mc.route_memory}, attention over the edges {mc.edge_attention}."
+                if mc.decoder == "edge" else "."),
              _word_vectors(embeddings),
              "- Figures (EM/F1/GM in %, ED mean count):"]
     if avg := metrics.get("averaging"):
